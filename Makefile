@@ -1,0 +1,49 @@
+# srm-cosim: every target creates the virtual environment and builds what it needs.
+#   make run    build the FMUs, simulate the default scenario, print figures, write results/
+#   make test   the whole test suite, then the physics tests again on the ASan+UBSan build
+#   make bench  cost figures (plant step, ...)
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+FMU_INPUTS := $(shell find fmu_src modelDescription build_scripts -type f -not -name '*.pyc') docs/machine-data-format.md
+MODELS := SRMPlant
+FMUS   := $(MODELS:%=dist/%.fmu)
+SANITIZED := $(MODELS:%=build/sanitize/%.fmu)
+ASAN_RUNTIME = $(shell gcc -print-file-name=libasan.so)
+
+.PHONY: all venv fmus sanitize run test test-sanitize bench clean
+all: fmus
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $@
+venv: $(STAMP)
+
+dist/%.fmu: $(STAMP) $(FMU_INPUTS)
+	$(PY) build_scripts/build_fmu.py $*
+build/sanitize/%.fmu: $(STAMP) $(FMU_INPUTS)
+	$(PY) build_scripts/build_fmu.py $* --sanitize
+
+fmus: $(FMUS)
+sanitize: $(SANITIZED)
+
+run: fmus
+	$(PY) -m srm_cosim.plant_demo --output results
+
+test: fmus sanitize
+	$(PY) -m pytest tests
+	$(MAKE) --no-print-directory test-sanitize
+
+# The physics tests again, loading the ASan+UBSan FMUs into this Python process.
+test-sanitize: sanitize
+	SRM_COSIM_FMU_DIR=build/sanitize LD_PRELOAD=$(ASAN_RUNTIME) ASAN_OPTIONS=detect_leaks=0 \
+	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(PY) -m pytest -m physics -p no:cacheprovider tests
+
+bench: fmus
+	$(PY) -m srm_cosim.bench
+
+clean:
+	rm -rf build dist results

@@ -1,0 +1,620 @@
+/* The FMI 2.0 Co-Simulation API, written once for every FMU of the project (see fmi2_cs.h).
+ * It owns the call sequence, variable access by the generated tables, logging, FMU state and
+ * the communication-point bookkeeping; the physics lives behind the model_* hooks. */
+#include "fmi2_cs.h"
+#include "fmu_util.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define ANY_STATE (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
+#define SNAPSHOT_MAGIC 0x53524D53u   /* "SRMS" */
+#define SNAPSHOT_VERSION 1u
+
+/* ---------------------------------------------------------------- logging and call sequence */
+
+void fmu_log(FmuInstance *c, fmi2Status status, int category, const char *fmt, ...)
+{
+    if (!c || !c->logger) return;
+    int is_error = status == fmi2Error || status == fmi2Fatal;
+    if (!is_error && (!c->logging_on || category < 0 || category >= N_LOG_CATEGORIES ||
+                      !c->category_on[category]))
+        return;
+    char text[1024], escaped[2048];
+    va_list args;
+    va_start(args, fmt);
+    vsnprintf(text, sizeof text, fmt, args);
+    va_end(args);
+    fmu_escape_percent(text, escaped, sizeof escaped);
+    const char *name = (category >= 0 && category < N_LOG_CATEGORIES) ? LOG_CATEGORY_NAMES[category]
+                                                                       : "logStatusError";
+    c->logger(c->env, c->instance_name ? c->instance_name : "?", status, name, escaped);
+}
+
+static int error_category(void)
+{
+    for (int k = 0; k < N_LOG_CATEGORIES; k++)
+        if (strcmp(LOG_CATEGORY_NAMES[k], "logStatusError") == 0) return k;
+    return 0;
+}
+
+/* Rejects a call in a state the standard does not allow, with a message; NULL is rejected too. */
+static int allowed(FmuInstance *c, const char *function, int mask)
+{
+    if (!c) return 0;
+    if (c->s.phase & mask) return 1;
+    fmu_log(c, fmi2Error, error_category(), "%s: illegal call sequence (the FMU is in state %s)",
+            function,
+            c->s.phase == ST_INSTANTIATED ? "instantiated" :
+            c->s.phase == ST_INITIALIZATION ? "initialization mode" :
+            c->s.phase == ST_STEP_COMPLETE ? "step complete" :
+            c->s.phase == ST_TERMINATED ? "terminated" : "error");
+    return 0;
+}
+
+static fmi2Status fail(FmuInstance *c, fmi2Status status)
+{
+    if (status == fmi2Error || status == fmi2Fatal) c->s.phase = ST_ERROR;
+    return status;
+}
+
+/* ---------------------------------------------------------------- instantiation */
+
+static void apply_start_values(FmuInstance *c)
+{
+    for (int k = 0; k < N_REAL; k++) c->s.r[k] = REAL_VARS[k].real_start;
+    for (int k = 0; k < N_INTEGER; k++) c->s.i[k] = INTEGER_VARS[k].int_start;
+    for (int k = 0; k < N_BOOLEAN; k++) c->s.b[k] = BOOLEAN_VARS[k].int_start;
+    for (int k = 0; k < N_STRING; k++) {
+        free(c->str[k]);
+        c->str[k] = fmu_strdup(STRING_VARS[k].string_start);
+    }
+    c->s.time = 0.0;
+    c->s.start_time = 0.0;
+    c->s.phase = ST_INSTANTIATED;
+}
+
+static void free_instance(FmuInstance *c)
+{
+    if (!c) return;
+    model_free_resources(c);
+    for (int k = 0; k < N_STRING; k++) free(c->str[k]);
+    free(c->instance_name);
+    free(c->resource_dir);
+    free(c);
+}
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    (void)visible;
+    if (!functions || !functions->logger) return NULL;   /* nobody to tell why */
+    FmuInstance *c = calloc(1, sizeof *c);
+    if (!c) {
+        functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
+                          "fmi2Instantiate: out of memory");
+        return NULL;
+    }
+    c->logger = functions->logger;
+    c->env = functions->componentEnvironment;
+    c->instance_name = fmu_strdup(instanceName && *instanceName ? instanceName : "?");
+    c->logging_on = loggingOn ? 1 : 0;
+    for (int k = 0; k < N_LOG_CATEGORIES; k++) c->category_on[k] = 1;
+    int cat = error_category();
+    if (!instanceName || !*instanceName) {
+        fmu_log(c, fmi2Error, cat, "fmi2Instantiate: instanceName must be a non-empty string");
+        free_instance(c);
+        return NULL;
+    }
+    if (fmuType != fmi2CoSimulation) {
+        fmu_log(c, fmi2Error, cat, "fmi2Instantiate: %s supports Co-Simulation only (fmuType %d)",
+                MODEL_IDENTIFIER_STRING, (int)fmuType);
+        free_instance(c);
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0) {
+        fmu_log(c, fmi2Error, cat, "fmi2Instantiate: wrong GUID '%s', expected '%s'",
+                fmuGUID ? fmuGUID : "(null)", MODEL_GUID);
+        free_instance(c);
+        return NULL;
+    }
+    if (fmuResourceLocation && *fmuResourceLocation) {
+        c->resource_dir = fmu_uri_to_path(fmuResourceLocation);
+        if (!c->resource_dir)
+            fmu_log(c, fmi2Warning, LOG_logStatusWarning,
+                    "fmi2Instantiate: resource location '%s' is not a local file URI", fmuResourceLocation);
+    }
+    apply_start_values(c);
+    if (model_instantiate(c) != fmi2OK) {
+        free_instance(c);
+        return NULL;
+    }
+    return c;
+}
+
+void fmi2FreeInstance(fmi2Component comp) { free_instance((FmuInstance *)comp); }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t n,
+                               const fmi2String categories[])
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2SetDebugLogging", ANY_STATE)) return fmi2Error;
+    c->logging_on = loggingOn ? 1 : 0;
+    for (int k = 0; k < N_LOG_CATEGORIES; k++) c->category_on[k] = n == 0;
+    for (size_t j = 0; j < n; j++) {
+        int found = 0;
+        for (int k = 0; k < N_LOG_CATEGORIES; k++) {
+            if (categories[j] && strcmp(categories[j], LOG_CATEGORY_NAMES[k]) == 0) {
+                c->category_on[k] = 1;
+                found = 1;
+            }
+        }
+        if (!found) {
+            fmu_log(c, fmi2Error, error_category(), "fmi2SetDebugLogging: unknown log category '%s'",
+                    categories[j] ? categories[j] : "(null)");
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    FmuInstance *c = comp;
+    (void)toleranceDefined; (void)tolerance;
+    if (!allowed(c, "fmi2SetupExperiment", ST_INSTANTIATED)) return fmi2Error;
+    if (!isfinite(startTime) || (stopTimeDefined && !(stopTime >= startTime))) {
+        fmu_log(c, fmi2Error, error_category(),
+                "fmi2SetupExperiment: startTime must be finite and stopTime >= startTime (got %g, %g)",
+                startTime, stopTime);
+        return fail(c, fmi2Error);
+    }
+    c->s.start_time = startTime;
+    c->s.time = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component comp)
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2EnterInitializationMode", ST_INSTANTIATED)) return fmi2Error;
+    c->s.phase = ST_INITIALIZATION;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2ExitInitializationMode", ST_INITIALIZATION)) return fmi2Error;
+    fmi2Status status = model_exit_initialization(c);
+    if (status > fmi2Warning) return fail(c, status);
+    c->s.phase = ST_STEP_COMPLETE;
+    return status;
+}
+
+fmi2Status fmi2Terminate(fmi2Component comp)
+{
+    FmuInstance *c = comp;
+    /* Some importers terminate after an error: tolerate it, the state stays "error". */
+    if (c && c->s.phase == ST_ERROR) return fmi2OK;
+    if (!allowed(c, "fmi2Terminate", ST_STEP_COMPLETE | ST_INITIALIZATION)) return fmi2Error;
+    c->s.phase = ST_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component comp)
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2Reset", ANY_STATE)) return fmi2Error;
+    model_free_resources(c);
+    memset(&c->s.model, 0, sizeof c->s.model);
+    memset(&c->res, 0, sizeof c->res);
+    apply_start_values(c);
+    if (model_instantiate(c) != fmi2OK) return fail(c, fmi2Error);
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- variable access */
+
+typedef enum { T_REAL, T_INTEGER, T_BOOLEAN, T_STRING } VarType;
+
+static const VarInfo *var_info(VarType type, fmi2ValueReference vr, int *slot)
+{
+    static const unsigned base[] = {REAL_VR_BASE, INTEGER_VR_BASE, BOOLEAN_VR_BASE, STRING_VR_BASE};
+    static const int count[] = {N_REAL, N_INTEGER, N_BOOLEAN, N_STRING};
+    if (vr < base[type] || vr - base[type] >= (unsigned)count[type]) return NULL;
+    *slot = (int)(vr - base[type]);
+    switch (type) {
+    case T_REAL: return &REAL_VARS[*slot];
+    case T_INTEGER: return &INTEGER_VARS[*slot];
+    case T_BOOLEAN: return &BOOLEAN_VARS[*slot];
+    default: return &STRING_VARS[*slot];
+    }
+}
+
+static const char *TYPE_NAME[] = {"Real", "Integer", "Boolean", "String"};
+
+/* Resolves one value reference for reading or writing; logs and returns NULL if not allowed. */
+static const VarInfo *resolve(FmuInstance *c, const char *function, VarType type,
+                              fmi2ValueReference vr, int writing, int *slot)
+{
+    const VarInfo *v = var_info(type, vr, slot);
+    if (!v) {
+        fmu_log(c, fmi2Error, error_category(), "%s: no %s variable has value reference %u", function,
+                TYPE_NAME[type], vr);
+        return NULL;
+    }
+    if (!writing) return v;
+    int ok;
+    switch (v->causality) {
+    case CAUS_INPUT:
+        ok = 1;
+        break;
+    case CAUS_PARAMETER:
+        ok = (c->s.phase & (ST_INSTANTIATED | ST_INITIALIZATION)) ||
+             (v->variability == VAR_TUNABLE && c->s.phase == ST_STEP_COMPLETE);
+        break;
+    default:
+        ok = 0;
+    }
+    if (!ok) {
+        fmu_log(c, fmi2Error, error_category(),
+                "%s: variable '%s' cannot be set now (causality %s, variability %s, FMU %s)", function,
+                v->name, v->causality == CAUS_OUTPUT ? "output" : v->causality == CAUS_PARAMETER ? "parameter" : "local",
+                v->variability == VAR_TUNABLE ? "tunable" : v->variability == VAR_FIXED ? "fixed" : "other",
+                c->s.phase == ST_STEP_COMPLETE ? "initialized" : "not in a settable state");
+        return NULL;
+    }
+    return v;
+}
+
+#define SET_MASK (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE)
+#define GET_MASK (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
+
+static void refresh_initial_outputs(FmuInstance *c)
+{
+    if (c->s.phase == ST_INITIALIZATION || c->s.phase == ST_INSTANTIATED) model_initial_outputs(c);
+}
+
+fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2GetReal", GET_MASK)) return fmi2Error;
+    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    refresh_initial_outputs(c);
+    for (size_t k = 0; k < nvr; k++) {
+        int slot;
+        if (!resolve(c, "fmi2GetReal", T_REAL, vr[k], 0, &slot)) return fail(c, fmi2Error);
+        value[k] = c->s.r[slot];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2SetReal", SET_MASK)) return fmi2Error;
+    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    fmi2Status status = fmi2OK;
+    for (size_t k = 0; k < nvr; k++) {
+        int slot;
+        const VarInfo *v = resolve(c, "fmi2SetReal", T_REAL, vr[k], 1, &slot);
+        if (!v) return fail(c, fmi2Error);
+        if (!isfinite(value[k])) {
+            fmu_log(c, fmi2Error, error_category(), "fmi2SetReal: '%s' must be a finite number, got %g",
+                    v->name, value[k]);
+            return fail(c, fmi2Error);
+        }
+        double x = value[k];
+        fmi2Status s = model_filter_real(c, slot, &x);
+        if (s > fmi2Warning) return fail(c, s);
+        if (s > status) status = s;
+        c->s.r[slot] = x;
+    }
+    return status;
+}
+
+static fmi2Status get_ints(FmuInstance *c, const char *function, VarType type,
+                           const fmi2ValueReference vr[], size_t nvr, int value[])
+{
+    if (!allowed(c, function, GET_MASK)) return fmi2Error;
+    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    for (size_t k = 0; k < nvr; k++) {
+        int slot;
+        if (!resolve(c, function, type, vr[k], 0, &slot)) return fail(c, fmi2Error);
+        value[k] = type == T_INTEGER ? c->s.i[slot] : c->s.b[slot];
+    }
+    return fmi2OK;
+}
+
+static fmi2Status set_ints(FmuInstance *c, const char *function, VarType type,
+                           const fmi2ValueReference vr[], size_t nvr, const int value[])
+{
+    if (!allowed(c, function, SET_MASK)) return fmi2Error;
+    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    for (size_t k = 0; k < nvr; k++) {
+        int slot;
+        if (!resolve(c, function, type, vr[k], 1, &slot)) return fail(c, fmi2Error);
+        if (type == T_INTEGER) c->s.i[slot] = value[k];
+        else c->s.b[slot] = value[k] ? 1 : 0;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
+{
+    return get_ints(comp, "fmi2GetInteger", T_INTEGER, vr, nvr, value);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
+{
+    return set_ints(comp, "fmi2SetInteger", T_INTEGER, vr, nvr, value);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
+{
+    return get_ints(comp, "fmi2GetBoolean", T_BOOLEAN, vr, nvr, value);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
+{
+    return set_ints(comp, "fmi2SetBoolean", T_BOOLEAN, vr, nvr, value);
+}
+
+fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2GetString", GET_MASK)) return fmi2Error;
+    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    for (size_t k = 0; k < nvr; k++) {
+        int slot;
+        if (!resolve(c, "fmi2GetString", T_STRING, vr[k], 0, &slot)) return fail(c, fmi2Error);
+        value[k] = c->str[slot] ? c->str[slot] : "";
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2SetString", SET_MASK)) return fmi2Error;
+    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    for (size_t k = 0; k < nvr; k++) {
+        int slot;
+        if (!resolve(c, "fmi2SetString", T_STRING, vr[k], 1, &slot)) return fail(c, fmi2Error);
+        char *copy = fmu_strdup(value[k] ? value[k] : "");
+        if (!copy) return fail(c, fmi2Error);
+        free(c->str[slot]);
+        c->str[slot] = copy;
+    }
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- stepping */
+
+fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
+                      fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    FmuInstance *c = comp;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!allowed(c, "fmi2DoStep", ST_STEP_COMPLETE)) return fmi2Error;
+    double t = currentCommunicationPoint, h = communicationStepSize;
+    if (!isfinite(t) || !isfinite(h) || !(h > 0.0)) {
+        fmu_log(c, fmi2Error, error_category(),
+                "fmi2DoStep: the communication point must be finite and the step size positive (t=%g, h=%g)",
+                t, h);
+        return fail(c, fmi2Error);
+    }
+    /* The master's time and ours may differ by rounding only: the tolerance scales with the
+     * step and the clock, never an absolute constant. */
+    double tol = 1e-6 * h + 16.0 * 2.220446049250313e-16 * fabs(c->s.time);
+    if (fabs(t - c->s.time) > tol) {
+        fmu_log(c, fmi2Error, error_category(),
+                "fmi2DoStep: communication point %.17g does not match the FMU time %.17g", t, c->s.time);
+        return fail(c, fmi2Error);
+    }
+    fmi2Status status = model_do_step(c, t, h);
+    if (status > fmi2Warning) return fail(c, status);
+    c->s.time = t + h;
+    return status;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component comp)
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2CancelStep", ANY_STATE)) return fmi2Error;
+    fmu_log(c, fmi2Error, error_category(), "fmi2CancelStep: steps complete synchronously");
+    return fmi2Error;
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[])
+{
+    FmuInstance *c = comp;
+    (void)vr; (void)nvr; (void)order; (void)value;
+    if (!allowed(c, "fmi2SetRealInputDerivatives", ANY_STATE)) return fmi2Error;
+    fmu_log(c, fmi2Error, error_category(),
+            "fmi2SetRealInputDerivatives: not supported (canInterpolateInputs is false)");
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[])
+{
+    FmuInstance *c = comp;
+    (void)vr; (void)nvr; (void)order; (void)value;
+    if (!allowed(c, "fmi2GetRealOutputDerivatives", ANY_STATE)) return fmi2Error;
+    fmu_log(c, fmi2Error, error_category(),
+            "fmi2GetRealOutputDerivatives: not supported (maxOutputDerivativeOrder is 0)");
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference unknown[], size_t nu,
+                                        const fmi2ValueReference known[], size_t nk,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    FmuInstance *c = comp;
+    (void)unknown; (void)nu; (void)known; (void)nk; (void)dvKnown; (void)dvUnknown;
+    if (!allowed(c, "fmi2GetDirectionalDerivative", ANY_STATE)) return fmi2Error;
+    fmu_log(c, fmi2Error, error_category(), "fmi2GetDirectionalDerivative: not supported");
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *value)
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2GetStatus", ANY_STATE) || !value) return fmi2Error;
+    if (s == fmi2DoStepStatus) {
+        *value = c->s.phase == ST_ERROR ? fmi2Error : fmi2OK;
+        return fmi2OK;
+    }
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *value)
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2GetRealStatus", ANY_STATE) || !value) return fmi2Error;
+    if (s == fmi2LastSuccessfulTime) {
+        *value = c->s.time;
+        return fmi2OK;
+    }
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)s; (void)value;
+    return allowed(comp, "fmi2GetIntegerStatus", ANY_STATE) ? fmi2Discard : fmi2Error;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2GetBooleanStatus", ANY_STATE) || !value) return fmi2Error;
+    if (s == fmi2Terminated) {
+        *value = fmi2False;
+        return fmi2OK;
+    }
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)s; (void)value;
+    return allowed(comp, "fmi2GetStringStatus", ANY_STATE) ? fmi2Discard : fmi2Error;
+}
+
+/* ---------------------------------------------------------------- FMU state */
+
+#define STATE_MASK (ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED)
+
+fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state)
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2GetFMUstate", STATE_MASK) || !state) return fmi2Error;
+    FmuSnapshot *snap = *state ? (FmuSnapshot *)*state : malloc(sizeof *snap);
+    if (!snap) return fmi2Error;
+    memcpy(snap, &c->s, sizeof *snap);
+    *state = snap;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state)
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2SetFMUstate", STATE_MASK)) return fmi2Error;
+    if (!state) {
+        fmu_log(c, fmi2Error, error_category(), "fmi2SetFMUstate: the state is NULL");
+        return fmi2Error;
+    }
+    memcpy(&c->s, state, sizeof c->s);
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *state)
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2FreeFMUstate", ANY_STATE) || !state) return fmi2Error;
+    free(*state);
+    *state = NULL;
+    return fmi2OK;
+}
+
+/* Serialized layout: magic, version, GUID length, GUID bytes, payload size, payload. */
+typedef struct {
+    uint32_t magic;
+    uint32_t version;
+    uint32_t guid_length;
+    uint32_t payload_size;
+} SnapshotHeader;
+
+static size_t serialized_size(void)
+{
+    return sizeof(SnapshotHeader) + strlen(MODEL_GUID) + sizeof(FmuSnapshot);
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate state, size_t *size)
+{
+    FmuInstance *c = comp;
+    (void)state;
+    if (!allowed(c, "fmi2SerializedFMUstateSize", ANY_STATE) || !size) return fmi2Error;
+    *size = serialized_size();
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2SerializeFMUstate", ANY_STATE)) return fmi2Error;
+    if (!state || !bytes || size < serialized_size()) {
+        fmu_log(c, fmi2Error, error_category(), "fmi2SerializeFMUstate: buffer of %zu bytes, %zu needed",
+                size, serialized_size());
+        return fmi2Error;
+    }
+    SnapshotHeader h = {SNAPSHOT_MAGIC, SNAPSHOT_VERSION, (uint32_t)strlen(MODEL_GUID),
+                        (uint32_t)sizeof(FmuSnapshot)};
+    memcpy(bytes, &h, sizeof h);
+    memcpy(bytes + sizeof h, MODEL_GUID, h.guid_length);
+    memcpy(bytes + sizeof h + h.guid_length, state, sizeof(FmuSnapshot));
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *state)
+{
+    FmuInstance *c = comp;
+    if (!allowed(c, "fmi2DeSerializeFMUstate", ANY_STATE) || !state) return fmi2Error;
+    SnapshotHeader h;
+    const char *why = NULL;
+    if (!serializedState || size < sizeof h) {
+        why = "shorter than its header";
+    } else {
+        memcpy(&h, serializedState, sizeof h);
+        if (h.magic != SNAPSHOT_MAGIC) why = "not an FMU state of this project (bad magic number)";
+        else if (h.version != SNAPSHOT_VERSION) why = "of another format version";
+        else if (h.guid_length != strlen(MODEL_GUID) || size < sizeof h + h.guid_length ||
+                 memcmp(serializedState + sizeof h, MODEL_GUID, h.guid_length) != 0)
+            why = "from another FMU (GUID differs)";
+        else if (h.payload_size != sizeof(FmuSnapshot) || size != serialized_size())
+            why = "truncated or of another size";
+    }
+    if (why) {
+        fmu_log(c, fmi2Error, error_category(), "fmi2DeSerializeFMUstate: the %zu-byte state is %s", size, why);
+        return fmi2Error;
+    }
+    FmuSnapshot *snap = *state ? (FmuSnapshot *)*state : malloc(sizeof *snap);
+    if (!snap) return fmi2Error;
+    memcpy(snap, serializedState + sizeof h + h.guid_length, sizeof *snap);
+    *state = snap;
+    return fmi2OK;
+}

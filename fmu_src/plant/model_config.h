@@ -1,0 +1,23 @@
+/* SRMPlant: the model-specific types the shared FMI layer stores per instance. */
+#ifndef MODEL_CONFIG_H
+#define MODEL_CONFIG_H
+
+#include "machine_data.h"
+#include "plant_ode.h"
+
+/* Plain data, part of every FMU state snapshot. */
+typedef struct {
+    PlantState plant;
+    double W_field_0;   /* field energy at start, for the energy balance */
+} ModelState;
+
+/* Loaded once, not part of a snapshot. */
+typedef struct {
+    MachineData *shipped;   /* resources/machine_data.txt */
+    MachineData *user;      /* from the machine_data parameter, if set */
+    const MachineData *md;  /* the one in use */
+} ModelResources;
+
+#define MACHINE_DATA_RESOURCE "machine_data.txt"
+
+#endif

@@ -1,0 +1,305 @@
+/* SRMPlant: the model hooks of the shared FMI layer. Parameters and inputs come from the
+ * generated variable slots; each communication step is split at the PWM edges and handed to the
+ * integrator (plant_ode.c). */
+#include "fmi2_cs.h"
+#include "fmu_util.h"
+#include "plant_ode.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MAX_EDGES 64
+
+static const int V_DUTY[PLANT_PHASES] = {V_duty_1, V_duty_2, V_duty_3};
+static const int V_I[PLANT_PHASES] = {V_i_1, V_i_2, V_i_3};
+static const int V_PSI[PLANT_PHASES] = {V_psi_1, V_psi_2, V_psi_3};
+static const int V_TPH[PLANT_PHASES] = {V_T_phase_1, V_T_phase_2, V_T_phase_3};
+static const int V_VMEAN[PLANT_PHASES] = {V_v_mean_1, V_v_mean_2, V_v_mean_3};
+
+static PlantParams params_of(const FmuInstance *c)
+{
+    PlantParams p;
+    p.md = c->res.md;
+    p.R = c->s.r[V_R];
+    p.J = c->s.r[V_J];
+    p.B = c->s.r[V_B];
+    p.T_load = c->s.r[V_T_load];
+    p.held_speed = c->s.i[VI_speed_mode] == 1;
+    p.max_substep = c->s.r[V_max_substep];
+    return p;
+}
+
+static MachineData *load_data(FmuInstance *c, const char *path, const char *origin)
+{
+    char err[600];
+    MachineData *md = md_load(path, err, sizeof err);
+    if (!md) {
+        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: invalid machine data: %s", origin, err);
+        return NULL;
+    }
+    if (md->phases != PLANT_PHASES) {
+        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: %s describes %d phases, SRMPlant has %d", origin, path,
+                md->phases, PLANT_PHASES);
+        md_free(md);
+        return NULL;
+    }
+    return md;
+}
+
+fmi2Status model_instantiate(FmuInstance *c)
+{
+    if (!c->resource_dir) return fmi2OK;  /* machine_data must then be given as a parameter */
+    char *path = fmu_path_join(c->resource_dir, MACHINE_DATA_RESOURCE);
+    if (!path) return fmi2Error;
+    c->res.shipped = load_data(c, path, "fmi2Instantiate");
+    free(path);
+    if (!c->res.shipped) return fmi2Error;
+    c->res.md = c->res.shipped;
+    return fmi2OK;
+}
+
+void model_free_resources(FmuInstance *c)
+{
+    md_free(c->res.shipped);
+    md_free(c->res.user);
+    c->res.shipped = c->res.user = NULL;
+    c->res.md = NULL;
+}
+
+fmi2Status model_filter_real(FmuInstance *c, int slot, double *value)
+{
+    for (int k = 0; k < PLANT_PHASES; k++) {
+        if (slot != V_DUTY[k] || (*value >= -1.0 && *value <= 1.0)) continue;
+        fmu_log(c, fmi2Warning, LOG_logStatusWarning, "'%s' = %g is outside -1..1 and saturates",
+                REAL_VARS[slot].name, *value);
+        *value = *value > 1.0 ? 1.0 : -1.0;
+        return fmi2Warning;
+    }
+    return fmi2OK;
+}
+
+/* Writes every output from the plant state and the step accumulator (h = 0: no step yet). */
+static void write_outputs(FmuInstance *c, const StepAccumulator *acc, double h)
+{
+    PlantParams p = params_of(c);
+    const PlantState *s = &c->s.model.plant;
+    double i[PLANT_PHASES], T[PLANT_PHASES], T_e = 0.0, i_sq = 0.0;
+    if (p.md) {
+        plant_phase_quantities(&p, s, i, T);
+    } else {
+        for (int k = 0; k < PLANT_PHASES; k++) i[k] = T[k] = 0.0;
+    }
+    for (int k = 0; k < PLANT_PHASES; k++) {
+        c->s.r[V_I[k]] = i[k];
+        c->s.r[V_PSI[k]] = s->psi[k];
+        c->s.r[V_TPH[k]] = T[k];
+        c->s.r[V_VMEAN[k]] = h > 0.0 ? acc->int_v[k] / h : 0.0;
+        T_e += T[k];
+        i_sq += i[k] * i[k];
+    }
+    c->s.r[V_T_e] = T_e;
+    c->s.r[V_T_e_mean] = h > 0.0 ? acc->int_T_e / h : T_e;
+    c->s.r[V_T_e_min] = h > 0.0 ? (acc->T_e_min < T_e ? acc->T_e_min : T_e) : T_e;
+    c->s.r[V_T_e_max] = h > 0.0 ? (acc->T_e_max > T_e ? acc->T_e_max : T_e) : T_e;
+    c->s.r[V_i_sq_mean] = h > 0.0 ? acc->int_i_sq / h : i_sq;
+    c->s.r[V_theta] = s->theta;
+    c->s.r[V_omega] = s->omega;
+    c->s.r[V_P_cu] = p.R * i_sq;
+    c->s.r[V_E_in] = s->E_in;
+    c->s.r[V_E_cu] = s->E_cu;
+    c->s.r[V_E_mech] = s->E_mech;
+    c->s.r[V_W_field] = p.md ? plant_field_energy(&p, s) : 0.0;
+}
+
+static void initial_state(FmuInstance *c)
+{
+    PlantState *s = &c->s.model.plant;
+    memset(s, 0, sizeof *s);
+    s->theta = c->s.r[V_theta_0];
+    s->omega = c->s.i[VI_speed_mode] == 1 ? c->s.r[V_omega_set] : c->s.r[V_omega_0];
+    for (int k = 0; k < PLANT_PHASES; k++) s->clamped[k] = 1;
+    c->s.model.W_field_0 = 0.0;
+}
+
+void model_initial_outputs(FmuInstance *c)
+{
+    initial_state(c);
+    write_outputs(c, NULL, 0.0);
+}
+
+static int check_parameters(FmuInstance *c)
+{
+    struct { int slot; int ok; const char *expected; } checks[] = {
+        {V_U_dc, c->s.r[V_U_dc] > 0.0, "> 0"},
+        {V_R, c->s.r[V_R] >= 0.0, ">= 0"},
+        {V_J, c->s.r[V_J] > 0.0, "> 0"},
+        {V_B, c->s.r[V_B] >= 0.0, ">= 0"},
+        {V_T_pwm, c->s.r[V_T_pwm] > 0.0, "> 0"},
+        {V_max_substep, c->s.r[V_max_substep] > 0.0, "> 0"},
+    };
+    for (size_t k = 0; k < sizeof checks / sizeof checks[0]; k++) {
+        if (checks[k].ok) continue;
+        fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2ExitInitializationMode: parameter '%s' = %g must be %s",
+                REAL_VARS[checks[k].slot].name, c->s.r[checks[k].slot], checks[k].expected);
+        return 0;
+    }
+    if (c->s.i[VI_pwm_mode] != 0 && c->s.i[VI_pwm_mode] != 1) {
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "fmi2ExitInitializationMode: parameter 'pwm_mode' = %d must be 0 (average) or 1 (carrier)",
+                c->s.i[VI_pwm_mode]);
+        return 0;
+    }
+    if (c->s.i[VI_speed_mode] != 0 && c->s.i[VI_speed_mode] != 1) {
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "fmi2ExitInitializationMode: parameter 'speed_mode' = %d must be 0 (free) or 1 (held)",
+                c->s.i[VI_speed_mode]);
+        return 0;
+    }
+    return 1;
+}
+
+/* The machine_data parameter: an absolute path or a file: URI; empty keeps the shipped file. */
+static int select_machine_data(FmuInstance *c)
+{
+    const char *given = c->str[VS_machine_data];
+    if (given && *given) {
+        char *path = NULL;
+        if (strncmp(given, "file:", 5) == 0) {
+            path = fmu_uri_to_path(given);
+            if (path) path[strlen(path) - 1] = '\0';   /* a file, not a directory */
+        } else if (given[0] == '/') {
+            path = fmu_strdup(given);
+        }
+        if (!path) {
+            fmu_log(c, fmi2Error, LOG_logStatusError,
+                    "fmi2ExitInitializationMode: parameter 'machine_data' = '%s' must be an absolute path "
+                    "or a file: URI", given);
+            return 0;
+        }
+        md_free(c->res.user);
+        c->res.user = load_data(c, path, "fmi2ExitInitializationMode");
+        free(path);
+        if (!c->res.user) return 0;
+        c->res.md = c->res.user;
+    } else {
+        c->res.md = c->res.shipped;
+    }
+    if (!c->res.md) {
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "fmi2ExitInitializationMode: no machine data: the resources folder was not given at "
+                "instantiation and the parameter 'machine_data' is empty");
+        return 0;
+    }
+    return 1;
+}
+
+fmi2Status model_exit_initialization(FmuInstance *c)
+{
+    if (!check_parameters(c) || !select_machine_data(c)) return fmi2Error;
+    initial_state(c);
+    PlantParams p = params_of(c);
+    c->s.model.W_field_0 = plant_field_energy(&p, &c->s.model.plant);
+    write_outputs(c, NULL, 0.0);
+    return fmi2OK;
+}
+
+static int compare_doubles(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Switching edges of the centre-aligned carrier inside (t, t+h), as offsets from t, sorted.
+ * Carrier period k starts at t0 + k*T_pwm (never accumulated). */
+static int carrier_edges(const FmuInstance *c, double t, double h, double *edges, int max_edges)
+{
+    const double T_pwm = c->s.r[V_T_pwm], t0 = c->s.start_time;
+    int n = 0;
+    double k0 = floor((t - t0) / T_pwm) - 1.0;
+    for (double k = k0; t0 + k * T_pwm < t + h && n < max_edges - 2 * PLANT_PHASES; k += 1.0) {
+        double start = t0 + k * T_pwm;
+        for (int q = 0; q < PLANT_PHASES; q++) {
+            double d = fabs(c->s.r[V_DUTY[q]]);
+            if (d <= 0.0 || d >= 1.0) continue;
+            double on = start + 0.5 * (1.0 - d) * T_pwm - t, off = start + 0.5 * (1.0 + d) * T_pwm - t;
+            if (on > 0.0 && on < h) edges[n++] = on;
+            if (off > 0.0 && off < h) edges[n++] = off;
+        }
+    }
+    qsort(edges, (size_t)n, sizeof edges[0], compare_doubles);
+    return n;
+}
+
+/* Phase voltages in carrier mode at offset tau from t (the middle of an inter-edge interval). */
+static void carrier_voltages(const FmuInstance *c, double t, double tau, double v[PLANT_PHASES])
+{
+    const double T_pwm = c->s.r[V_T_pwm], t0 = c->s.start_time, U = c->s.r[V_U_dc];
+    double u = (t - t0 + tau) / T_pwm;
+    u -= floor(u);                      /* position in the carrier period, 0..1 */
+    for (int q = 0; q < PLANT_PHASES; q++) {
+        double d = c->s.r[V_DUTY[q]], m = fabs(d);
+        int on = u >= 0.5 * (1.0 - m) && u < 0.5 * (1.0 + m);
+        v[q] = on ? (d > 0.0 ? U : -U) : 0.0;
+    }
+}
+
+static fmi2Status integrate_step(FmuInstance *c, double t, double h, StepAccumulator *acc)
+{
+    PlantParams p = params_of(c);
+    PlantState *s = &c->s.model.plant;
+    if (p.held_speed) s->omega = c->s.r[V_omega_set];
+    double v[PLANT_PHASES];
+    if (c->s.i[VI_pwm_mode] == 0) {
+        for (int q = 0; q < PLANT_PHASES; q++) v[q] = c->s.r[V_DUTY[q]] * c->s.r[V_U_dc];
+        plant_integrate(&p, s, v, h, acc);
+        return fmi2OK;
+    }
+    /* Carrier mode: integrate piecewise between edges; a long step is done carrier period by
+     * carrier period so the edge buffer stays bounded. */
+    const double T_pwm = c->s.r[V_T_pwm];
+    double done = 0.0;
+    while (done < h) {
+        double chunk = h - done > 4.0 * T_pwm ? 4.0 * T_pwm : h - done;
+        double edges[MAX_EDGES + 1];
+        int n = carrier_edges(c, t + done, chunk, edges, MAX_EDGES);
+        edges[n] = chunk;
+        double a = 0.0;
+        for (int e = 0; e <= n; e++) {
+            double b = edges[e];
+            if (b - a <= 1e-12 * T_pwm && e < n) continue;  /* coincident edges */
+            if (b > a) {
+                carrier_voltages(c, t + done, 0.5 * (a + b), v);
+                plant_integrate(&p, s, v, b - a, acc);
+            }
+            a = b;
+        }
+        done = (chunk == h - done) ? h : done + chunk;
+    }
+    return fmi2OK;
+}
+
+fmi2Status model_do_step(FmuInstance *c, double t, double h)
+{
+    StepAccumulator acc;
+    memset(&acc, 0, sizeof acc);
+    acc.T_e_min = INFINITY;
+    acc.T_e_max = -INFINITY;
+    fmi2Status status = integrate_step(c, t, h, &acc);
+    if (status != fmi2OK) return status;
+    const PlantState *s = &c->s.model.plant;
+    const char *bad = NULL;
+    for (int k = 0; k < PLANT_PHASES && !bad; k++)
+        if (!isfinite(s->psi[k])) bad = REAL_VARS[V_PSI[k]].name;
+    if (!bad && !isfinite(s->theta)) bad = "theta";
+    if (!bad && !isfinite(s->omega)) bad = "omega";
+    if (bad) {
+        fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2DoStep: state '%s' diverged at t = %.9g s", bad, t + h);
+        return fmi2Error;
+    }
+    if (acc.clamp_events)
+        fmu_log(c, fmi2OK, LOG_logEvents, "t = %.9g s: %d phase(s) reached zero flux and were clamped",
+                t + h, acc.clamp_events);
+    write_outputs(c, &acc, h);
+    return fmi2OK;
+}

@@ -1,0 +1,90 @@
+"""Our FMUs in the importers users have: fmpy's validator, fmu_manipulation_toolbox's checker,
+libcosim (OSP), and a rebuild from sources/ with `fmpy compile`."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmu_driver import Fmu, fmu_path
+
+HERE = Path(__file__).resolve().parent
+MODELS = ["SRMPlant"]
+# inputs that make each model do something while an importer steps it
+EXERCISE = {"SRMPlant": ["speed_mode=1", "omega_set=41.9", "duty[1]=0.3", "duty[2]=-0.5"]}
+
+
+@pytest.fixture(params=MODELS)
+def model(request) -> str:
+    return request.param
+
+
+def test_fmpy_validation_reports_no_problem(model):
+    from fmpy.validation import validate_fmu
+    problems = validate_fmu(str(fmu_path(model)))
+    assert problems == []
+
+
+def test_fmutool_check_reports_no_problem(model):
+    fmutool = Path(sys.executable).parent / "fmutool"
+    result = subprocess.run([str(fmutool), "-input", str(fmu_path(model)), "-check"], capture_output=True,
+                            text=True, timeout=120)
+    output = result.stdout + result.stderr
+    assert result.returncode == 0, output
+    assert "seems to be compliant with FMI-2.0" in output
+    assert "No semantic error" in output
+    assert "ERROR" not in output and "WARNING" not in output, output
+
+
+def test_libcosim_loads_and_steps_with_no_error_logged(model):
+    result = subprocess.run([sys.executable, str(HERE / "libcosim_run.py"), str(fmu_path(model)), "0.01", "1e-4",
+                             *EXERCISE[model]], capture_output=True, text=True, timeout=300,
+                            env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert result.returncode == 0, result.stderr
+    assert "error" not in result.stderr.lower(), result.stderr
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    assert report["ok"] and report["error_code"] == 0
+    assert report["current_time"] == pytest.approx(0.01, abs=1e-12)
+    if model == "SRMPlant":
+        # 10 ms at 30 % duty from standstill: the phase carries current and did work
+        assert report["values"]["i[1]"] > 1.0 and report["values"]["E_in"] > 0.0
+
+
+def strip_binaries(src: Path, dst: Path) -> None:
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            if not item.filename.startswith("binaries/"):
+                zout.writestr(item, zin.read(item.filename))
+
+
+def test_fmpy_compile_rebuilds_from_sources_with_the_same_outputs(model, tmp_path):
+    rebuilt = tmp_path / f"{model}.fmu"
+    strip_binaries(fmu_path(model), rebuilt)
+    with zipfile.ZipFile(rebuilt) as z:
+        assert not any(n.startswith("binaries/") for n in z.namelist())
+    result = subprocess.run([sys.executable, "-m", "fmpy", "compile", str(rebuilt)], capture_output=True,
+                            text=True, timeout=600, cwd=tmp_path)
+    assert result.returncode == 0, result.stdout + result.stderr
+    with zipfile.ZipFile(rebuilt) as z:
+        assert f"binaries/linux64/{model}.so" in z.namelist()
+    runs = []
+    for path in (fmu_path(model), rebuilt):
+        fmu = Fmu(path, {"speed_mode": 1, "omega_set": 41.9, "pwm_mode": 1})
+        rng = np.random.default_rng(7)
+        rows = []
+        for _ in range(200):
+            fmu.set(dict(zip(["duty[1]", "duty[2]", "duty[3]"], rng.uniform(-1, 1, 3))))
+            fmu.step(1e-4)
+            rows.append(fmu.get_many(["i[1]", "i[2]", "i[3]", "T_e_mean", "E_in", "W_field"]))
+        fmu.free()
+        runs.append(np.array(rows))
+    identical = np.array_equal(runs[0], runs[1])
+    print(f"{model}: rebuilt binary gives {'bit-identical' if identical else 'different'} outputs, "
+          f"largest difference {np.max(np.abs(runs[0] - runs[1])):.3e}")
+    np.testing.assert_allclose(runs[1], runs[0], rtol=1e-12, atol=1e-12)

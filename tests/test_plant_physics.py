@@ -1,0 +1,179 @@
+"""SRMPlant against known answers: R-L circuit, zero-flux clamp, coast-down, PWM averaging,
+energy balance, and an independent reference solution at a 100x finer step."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fmu_driver import Fmu
+
+pytestmark = pytest.mark.physics
+
+DEG = math.pi / 180.0
+U_DC, R, J, B = 300.0, 0.9, 0.01, 0.005
+LOCKED_UNALIGNED = {"speed_mode": 1, "omega_set": 0.0, "theta_0": 0.0}
+
+
+def unaligned_inductance(md) -> float:
+    """At x = 0 the analytic model is linear, psi = Lq*i: the table's slope there."""
+    return float(md.psi_xi[0, -1] / md.i[-1])
+
+
+def set_duties(plant: Fmu, d) -> None:
+    plant.set({"duty[1]": d[0], "duty[2]": d[1], "duty[3]": d[2]})
+
+
+def test_locked_unaligned_voltage_step_follows_the_analytic_rl_current(plant_fmu, plant_machine_data):
+    Lq = unaligned_inductance(plant_machine_data)
+    duty = 0.01
+    for pwm_mode in (0, 1):
+        plant = Fmu(plant_fmu, {**LOCKED_UNALIGNED, "pwm_mode": pwm_mode})
+        set_duties(plant, (duty, 0.0, 0.0))
+        t, i = [], []
+        for _ in range(600):  # 60 ms, 2.4 time constants
+            plant.step(1e-4)
+            t.append(plant.time)
+            i.append(plant.get("i[1]"))
+        t, i = np.array(t), np.array(i)
+        analytic = duty * U_DC / R * (1.0 - np.exp(-R * t / Lq))
+        error = np.max(np.abs(i - analytic)) / np.max(analytic)
+        print(f"pwm_mode {pwm_mode}: max |i - i_RL| = {error * 100:.4f} % of the final current")
+        # carrier mode samples at the carrier valley: the ripple's mean, 0.5 % as required
+        assert error < 0.005
+        if pwm_mode == 0:
+            assert error < 1e-6  # average mode solves the same linear ODE: RK4 error only
+        plant.free()
+
+
+def test_demagnetisation_reaches_zero_flux_at_the_analytic_time_and_stays(plant_fmu, plant_machine_data):
+    Lq = unaligned_inductance(plant_machine_data)
+    h = 1e-4
+    plant = Fmu(plant_fmu, {**LOCKED_UNALIGNED, "pwm_mode": 1})
+    set_duties(plant, (1.0, 0.0, 0.0))
+    for _ in range(8):
+        plant.step(h)
+    psi0, t_start = plant.get("psi[1]"), plant.time
+    # dpsi/dt = -U - (R/Lq) psi  ->  zero at t* = (Lq/R) ln(1 + psi0 R / (U Lq))
+    t_star = Lq / R * math.log(1.0 + psi0 * R / (U_DC * Lq))
+    set_duties(plant, (-1.0, 0.0, 0.0))
+    t_zero = None
+    for _ in range(40):
+        t_before = plant.time
+        plant.step(h)
+        psi, i = plant.get("psi[1]"), plant.get("i[1]")
+        assert psi >= 0.0 and i >= 0.0
+        if psi == 0.0 and t_zero is None:
+            # the step's mean voltage tells how long the phase was under -U_dc within the step
+            t_zero = t_before - t_start - plant.get("v_mean[1]") * h / U_DC
+    assert t_zero is not None
+    print(f"zero flux after {t_zero * 1e6:.6f} us, analytic {t_star * 1e6:.6f} us")
+    assert abs(t_zero - t_star) < 1e-9
+    set_duties(plant, (0.0, 0.0, 0.0))
+    for _ in range(20):
+        plant.step(h)
+        assert plant.get("psi[1]") == 0.0 and plant.get("i[1]") == 0.0 and plant.get("v_mean[1]") == 0.0
+    plant.free()
+
+
+def test_coast_down_follows_the_exponential(plant_fmu):
+    omega_0 = 100.0
+    plant = Fmu(plant_fmu, {"speed_mode": 0, "omega_0": omega_0, "theta_0": 0.3})
+    worst_omega = worst_theta = 0.0
+    for _ in range(200):
+        plant.step(1e-2)
+        t = plant.time
+        omega_exact = omega_0 * math.exp(-B * t / J)
+        theta_exact = 0.3 + omega_0 * J / B * (1.0 - math.exp(-B * t / J))
+        worst_omega = max(worst_omega, abs(plant.get("omega") - omega_exact) / omega_0)
+        worst_theta = max(worst_theta, abs(plant.get("theta") - theta_exact) / theta_exact)
+        assert plant.get("T_e") == 0.0 and plant.get("i[1]") == 0.0
+    print(f"coast-down over 2 s: omega error {worst_omega:.2e}, theta error {worst_theta:.2e} (relative)")
+    assert worst_omega < 1e-9 and worst_theta < 1e-9
+    plant.free()
+
+
+def test_carrier_mean_current_agrees_with_average_mode_within_the_ripple(plant_fmu):
+    """At a locked mid position (nonlinear inductance), the carrier current's mean over each
+    period equals the average-mode current to within the PWM ripple measured here."""
+    theta = 11.25 * DEG
+    duty = 0.02
+    fine = 100  # sub-steps per carrier period to see the ripple
+    runs = {}
+    for mode in (0, 1):
+        plant = Fmu(plant_fmu, {"speed_mode": 1, "omega_set": 0.0, "theta_0": theta, "pwm_mode": mode})
+        set_duties(plant, (duty, 0.0, 0.0))
+        samples = []
+        for _ in range(300 * fine):  # 30 ms
+            plant.step(1e-4 / fine)
+            samples.append(plant.get("i[1]"))
+        runs[mode] = np.array(samples).reshape(300, fine)
+        plant.free()
+    carrier, average = runs[1], runs[0]
+    ripple = np.max(carrier[-50:].max(axis=1) - carrier[-50:].min(axis=1))
+    period_mean_carrier = carrier.mean(axis=1)
+    period_mean_average = average.mean(axis=1)
+    difference = np.max(np.abs(period_mean_carrier - period_mean_average))
+    print(f"PWM current ripple {ripple * 1e3:.2f} mA peak-peak at d = {duty}; "
+          f"largest period-mean difference carrier vs average {difference * 1e3:.3f} mA")
+    assert ripple > 0.0
+    assert difference < ripple
+
+
+def angle_duty_pattern(theta: float) -> tuple[float, float, float]:
+    """A plain open-loop drive: phase on (d = 0.4) from 2 to 16 deg after unaligned, then -1."""
+    duties = []
+    for p in range(3):
+        x = (theta - p * 15 * DEG) % (45 * DEG)
+        duties.append(0.4 if 2 * DEG <= x < 16 * DEG else -1.0)
+    return tuple(duties)
+
+
+@pytest.mark.parametrize("speed_mode", [1, 0])
+def test_energy_balance_closes(plant_fmu, speed_mode):
+    params = {"speed_mode": speed_mode, "omega_set": 400 * math.pi / 30, "omega_0": 400 * math.pi / 30,
+              "pwm_mode": 1}
+    plant = Fmu(plant_fmu, params)
+    plant.set({"T_load": 2.0})
+    for _ in range(600):  # 60 ms
+        set_duties(plant, angle_duty_pattern(plant.get("theta")))
+        plant.step(1e-4)
+    E_in, E_cu, E_mech, W = (plant.get(n) for n in ("E_in", "E_cu", "E_mech", "W_field"))
+    residual = E_in - E_cu - E_mech - W
+    print(f"speed_mode {speed_mode}: E_in {E_in:.4f} J, E_cu {E_cu:.4f} J, E_mech {E_mech:.4f} J, "
+          f"W_field {W:.5f} J, residual {residual / E_in * 100:.4f} % of E_in")
+    assert E_in > 1.0 and E_mech > 0.1
+    assert abs(residual) < 0.005 * E_in
+    plant.free()
+
+
+def varying_duties(n: int) -> np.ndarray:
+    """A duty pattern that changes every period on all phases: charging, freewheeling and
+    demagnetising, with the zero-flux clamp hit repeatedly."""
+    k = np.arange(n)[:, None]
+    phase = np.array([0.0, 2.1, 4.2])[None, :]
+    d = 0.5 * np.sin(2 * np.pi * k / 31.0 + phase) + 0.45 * np.sin(2 * np.pi * k / 5.3 + 2 * phase)
+    return np.clip(d, -1.0, 1.0)
+
+
+def test_carrier_run_matches_an_independent_reference_at_a_100x_finer_step(plant_fmu, plant_machine_data):
+    from reference_plant import simulate
+    n = 200  # 20 ms
+    duties = varying_duties(n)
+    omega = 400 * math.pi / 30
+    plant = Fmu(plant_fmu, {"speed_mode": 1, "omega_set": omega, "theta_0": 0.05, "pwm_mode": 1})
+    currents = []
+    for d in duties:
+        set_duties(plant, d)
+        plant.step(1e-4)
+        currents.append(plant.get_many(["i[1]", "i[2]", "i[3]"]))
+    currents = np.array(currents)
+    ref = simulate(plant_machine_data, duties, Ts=1e-4, U_dc=U_DC, R=R, J=J, B=B, theta0=0.05, omega0=omega,
+                   speed_mode="held", pwm="carrier", max_step=1e-6)
+    ref_i = np.asarray(ref["i"])
+    peak = np.max(ref_i)
+    error = np.max(np.abs(currents - ref_i)) / peak
+    print(f"peak current {peak:.3f} A, largest deviation from the reference {error * 100:.5f} % of it")
+    assert 3.0 < peak < 15.0  # the drive's range, with the clamp hit on every phase
+    assert error < 0.002

@@ -1,0 +1,196 @@
+"""SRMPlant under bad input: every fault is a clear error that names the thing, never a crash."""
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmu_driver import Fmu, FmuError, copy_unpacked
+
+HELD_400 = {"speed_mode": 1, "omega_set": 400 * math.pi / 30}
+
+
+def run_pattern(plant: Fmu, duties: np.ndarray, h: float = 1e-4) -> np.ndarray:
+    out = []
+    for d in duties:
+        plant.set({"duty[1]": d[0], "duty[2]": d[1], "duty[3]": d[2]})
+        plant.step(h)
+        out.append(plant.get_many(["i[1]", "i[2]", "i[3]", "T_e", "T_e_mean", "E_in"]))
+    return np.array(out)
+
+
+def pattern(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1.0, 1.0, size=(n, 3))
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize("name", ["duty[2]", "T_load", "omega_set"])
+def test_non_finite_input_is_an_error_naming_the_variable(plant_fmu, name, value):
+    plant = Fmu(plant_fmu)
+    with pytest.raises(FmuError) as err:
+        plant.set({name: value})
+    assert any(f"'{name}'" in m and "finite" in m for m in err.value.messages)
+    plant.slave.freeInstance()
+
+
+def test_duty_outside_range_saturates_with_a_warning(plant_fmu):
+    plant = Fmu(plant_fmu)
+    plant.set({"duty[1]": 1.5, "duty[3]": -7.0})
+    assert plant.get("duty[1]") == 1.0 and plant.get("duty[3]") == -1.0
+    assert sum("logStatusWarning" in m and "'duty[1]'" in m for m in plant.messages) == 1
+    plant.free()
+
+
+@pytest.mark.parametrize("name, value, expected", [
+    ("R", -0.1, ">= 0"), ("J", 0.0, "> 0"), ("J", -1.0, "> 0"), ("U_dc", 0.0, "> 0"),
+    ("U_dc", -300.0, "> 0"), ("B", -1e-3, ">= 0"), ("max_substep", 0.0, "> 0"),
+    ("pwm_mode", 2, "0 (average) or 1 (carrier)"), ("speed_mode", -1, "0 (free) or 1 (held)")])
+def test_non_physical_parameters_are_rejected_at_initialization(plant_fmu, name, value, expected):
+    with pytest.raises(FmuError) as err:
+        Fmu(plant_fmu, {name: value})
+    assert any(f"'{name}'" in m and expected in m for m in err.value.messages), err.value.messages
+
+
+def corrupted_copy(plant_fmu: Path, tmp_path: Path, text: str | None) -> str:
+    target = copy_unpacked(plant_fmu, tmp_path / "fmu")
+    data = target / "resources" / "machine_data.txt"
+    if text is None:
+        data.unlink()
+    else:
+        data.write_text(text)
+    return str(target)
+
+
+def test_missing_machine_data_fails_instantiation(plant_fmu, tmp_path):
+    unzipdir = corrupted_copy(plant_fmu, tmp_path, None)
+    with pytest.raises(FmuError) as err:
+        Fmu(plant_fmu, unzipdir=unzipdir)
+    assert any("machine_data.txt:0: cannot open" in m for m in err.value.messages), err.value.messages
+
+
+def test_malformed_machine_data_fails_instantiation_with_file_and_line(plant_fmu, plant_dir, tmp_path):
+    from md_corruptions import corruptions
+    good = (Path(plant_dir) / "resources" / "machine_data.txt").read_text()
+    cases = corruptions(good)
+    assert len(cases) >= 7
+    for k, (label, text, line) in enumerate(cases):
+        unzipdir = corrupted_copy(plant_fmu, tmp_path / str(k), text)
+        with pytest.raises(FmuError) as err:
+            Fmu(plant_fmu, unzipdir=unzipdir)
+        assert any(f"machine_data.txt:{line}:" in m for m in err.value.messages), (label, err.value.messages)
+
+
+def test_machine_data_parameter_with_a_bad_file_fails_initialization(plant_fmu, plant_dir, tmp_path):
+    from md_corruptions import corruptions
+    good = (Path(plant_dir) / "resources" / "machine_data.txt").read_text()
+    label, text, line = corruptions(good)[0]
+    bad = tmp_path / "user machine.txt"
+    bad.write_text(text)
+    with pytest.raises(FmuError) as err:
+        Fmu(plant_fmu, {"machine_data": str(bad)})
+    assert any(f"{bad}:{line}:" in m for m in err.value.messages), err.value.messages
+    with pytest.raises(FmuError) as err:
+        Fmu(plant_fmu, {"machine_data": "relative/path.txt"})
+    assert any("absolute path" in m for m in err.value.messages)
+
+
+def test_machine_data_parameter_accepts_a_file_uri(plant_fmu, plant_dir, tmp_path):
+    copy = tmp_path / "my data%.txt"
+    shutil.copy(Path(plant_dir) / "resources" / "machine_data.txt", copy)
+    uri = copy.as_uri()
+    assert "%25" in uri
+    reference = run_pattern(Fmu(plant_fmu, HELD_400), pattern(30, 1))
+    via_uri = run_pattern(Fmu(plant_fmu, {**HELD_400, "machine_data": uri}), pattern(30, 1))
+    assert np.array_equal(reference, via_uri)
+
+
+def test_wrong_guid_is_rejected_with_a_message(plant_fmu):
+    with pytest.raises(FmuError) as err:
+        Fmu(plant_fmu, guid="{00000000-0000-0000-0000-000000000000}")
+    assert any("wrong GUID" in m for m in err.value.messages)
+
+
+def test_illegal_call_sequence_is_rejected_with_a_message(plant_fmu):
+    plant = Fmu(plant_fmu, initialize=False)
+    with pytest.raises(FmuError) as err:
+        plant.step(1e-4)
+    assert any("fmi2DoStep: illegal call sequence" in m for m in err.value.messages)
+    plant.slave.freeInstance()
+
+    plant = Fmu(plant_fmu)
+    with pytest.raises(FmuError) as err:
+        plant.set({"R": 1.0})
+    assert any("'R' cannot be set now" in m for m in err.value.messages)
+    plant.slave.freeInstance()
+
+    plant = Fmu(plant_fmu)
+    with pytest.raises(FmuError) as err:
+        plant.call("exitInitializationMode", plant.slave.exitInitializationMode)
+    assert any("fmi2ExitInitializationMode: illegal call sequence" in m for m in err.value.messages)
+    plant.slave.freeInstance()
+
+    plant = Fmu(plant_fmu)
+    with pytest.raises(FmuError) as err:
+        plant.call("doStep", plant.slave.doStep, 0.5, 1e-4)
+    assert any("does not match the FMU time" in m for m in err.value.messages)
+    # after an error only reset and free are legal; terminate is tolerated
+    with pytest.raises(FmuError):
+        plant.step(1e-4)
+    plant.slave.terminate()
+    plant.call("reset", plant.slave.reset)
+    plant.time, plant.steps = 0.0, 0
+    plant.initialize(HELD_400)
+    plant.step(1e-4)
+    plant.free()
+
+
+def test_two_instances_in_one_process_are_independent(plant_fmu):
+    alone = run_pattern(Fmu(plant_fmu, HELD_400, instance_name="alone"), pattern(40, 2))
+    a = Fmu(plant_fmu, HELD_400, instance_name="a")
+    b = Fmu(plant_fmu, {"speed_mode": 0, "omega_0": 10.0}, instance_name="b")
+    pa, pb = pattern(40, 2), pattern(40, 3)
+    interleaved = []
+    for k in range(40):
+        interleaved.append(run_pattern(a, pa[k:k + 1])[0])
+        run_pattern(b, pb[k:k + 1])
+    assert np.array_equal(alone, np.array(interleaved))
+
+
+def test_restoring_a_state_reproduces_outputs_bit_for_bit(plant_fmu):
+    plant = Fmu(plant_fmu, HELD_400)
+    run_pattern(plant, pattern(50, 4))
+    state = plant.slave.getFMUstate()
+    t_saved, steps_saved = plant.time, plant.steps
+    first = run_pattern(plant, pattern(50, 5))
+    plant.slave.setFMUstate(state)
+    plant.time, plant.steps = t_saved, steps_saved
+    second = run_pattern(plant, pattern(50, 5))
+    assert np.array_equal(first, second)
+
+    blob = plant.slave.serializeFMUstate(state)
+    other = Fmu(plant_fmu, HELD_400, instance_name="other")
+    restored = other.slave.deSerializeFMUstate(blob)
+    other.slave.setFMUstate(restored)
+    other.time, other.steps = t_saved, steps_saved
+    third = run_pattern(other, pattern(50, 5))
+    assert np.array_equal(first, third)
+
+
+def test_foreign_or_truncated_state_blobs_are_rejected(plant_fmu):
+    plant = Fmu(plant_fmu, HELD_400)
+    run_pattern(plant, pattern(5, 6))
+    blob = bytes(plant.slave.serializeFMUstate(plant.slave.getFMUstate()))
+    foreign = blob[:16] + blob[16:52].replace(b"f5598414", b"4dbab80c") + blob[52:]
+    cases = {"truncated": blob[:-8], "header only": blob[:10], "bad magic": b"XXXX" + blob[4:],
+             "foreign GUID": foreign, "too long": blob + b"\0"}
+    for label, bad in cases.items():
+        plant.messages.clear()
+        from fmpy.fmi1 import FMICallException
+        with pytest.raises(FMICallException):
+            plant.slave.deSerializeFMUstate(bad)
+        assert any("fmi2DeSerializeFMUstate" in m for m in plant.messages), label
+    plant.free()
