@@ -1,6 +1,6 @@
 # srm-cosim: every target creates the virtual environment and builds what it needs.
 #   make run    build the FMUs, simulate the default scenario, print figures, write results/
-#   make test   the whole test suite, then the physics tests again on the ASan+UBSan build
+#   make test   the whole test suite, then the physics and bad-input tests on the ASan+UBSan build
 #   make bench  cost figures (plant step, ...)
 PYTHON ?= python3
 VENV   := .venv
@@ -37,10 +37,10 @@ test: fmus sanitize
 	$(PY) -m pytest tests
 	$(MAKE) --no-print-directory test-sanitize
 
-# The physics tests again, loading the ASan+UBSan FMUs into this Python process.
+# The physics and bad-input tests again, loading the ASan+UBSan FMUs into this Python process.
 test-sanitize: sanitize
 	SRM_COSIM_FMU_DIR=build/sanitize LD_PRELOAD=$(ASAN_RUNTIME) ASAN_OPTIONS=detect_leaks=0 \
-	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(PY) -m pytest -m physics -p no:cacheprovider tests
+	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(PY) -m pytest -m 'physics or robustness' -p no:cacheprovider tests
 
 bench: fmus
 	$(PY) -m srm_cosim.bench

@@ -41,6 +41,7 @@
     <Unit name="Ohm"><BaseUnit kg="1" m="2" s="-3" A="-2"/></Unit>
     <Unit name="Wb"><BaseUnit kg="1" m="2" s="-2" A="-1"/></Unit>
     <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>
+    <Unit name="N2.m2"><BaseUnit kg="2" m="4" s="-4"/></Unit>
     <Unit name="N.m.s/rad"><BaseUnit kg="1" m="2" s="-1" rad="-1"/></Unit>
     <Unit name="kg.m2"><BaseUnit kg="1" m="2"/></Unit>
     <Unit name="J"><BaseUnit kg="1" m="2" s="-2"/></Unit>
@@ -118,6 +119,9 @@
     </ScalarVariable>
     <ScalarVariable name="i_sq_mean" valueReference="21" causality="output" variability="continuous" description="Mean of the sum of squared phase currents over the last communication step">
       <Real unit="A2"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_e_sq_mean" valueReference="37" causality="output" variability="continuous" description="Mean of T_e squared over the last communication step (exact RMS ripple)">
+      <Real unit="N2.m2"/>
     </ScalarVariable>
     <ScalarVariable name="theta" valueReference="22" causality="output" variability="continuous" description="Mechanical rotor angle (not wrapped)">
       <Real unit="rad"/>
@@ -200,6 +204,7 @@
       <Unknown index="27" dependencies=""/>
       <Unknown index="28" dependencies=""/>
       <Unknown index="29" dependencies=""/>
+      <Unknown index="30" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="6"/>
@@ -226,6 +231,7 @@
       <Unknown index="27"/>
       <Unknown index="28"/>
       <Unknown index="29"/>
+      <Unknown index="30"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

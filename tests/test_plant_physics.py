@@ -177,3 +177,30 @@ def test_carrier_run_matches_an_independent_reference_at_a_100x_finer_step(plant
     print(f"peak current {peak:.3f} A, largest deviation from the reference {error * 100:.5f} % of it")
     assert 3.0 < peak < 15.0  # the drive's range, with the clamp hit on every phase
     assert error < 0.002
+
+
+def test_step_statistics_are_exact_integrals_not_samples(plant_fmu):
+    """T_e mean/min/max, mean T_e^2 and mean sum i^2 over a 100 us step agree with the same run
+    reported at a 100x finer communication step (the duty still changes every 100 us)."""
+    omega = 400 * math.pi / 30
+    names = ["T_e_mean", "T_e_min", "T_e_max", "T_e_sq_mean", "i_sq_mean"]
+    params = {"speed_mode": 1, "omega_set": omega, "pwm_mode": 1}
+    coarse, fine = Fmu(plant_fmu, params), Fmu(plant_fmu, params)
+    worst = np.zeros(len(names))
+    for _ in range(300):
+        d = angle_duty_pattern(coarse.get("theta"))
+        set_duties(coarse, d)
+        set_duties(fine, d)
+        coarse.step(1e-4)
+        rows = []
+        for _ in range(100):
+            fine.step(1e-6)
+            rows.append(fine.get_many(names))
+        rows = np.array(rows)
+        expected = [rows[:, 0].mean(), rows[:, 1].min(), rows[:, 2].max(), rows[:, 3].mean(), rows[:, 4].mean()]
+        worst = np.maximum(worst, np.abs(np.array(coarse.get_many(names)) - expected))
+        assert coarse.get("T_e_sq_mean") >= coarse.get("T_e_mean") ** 2 - 1e-12
+    print("largest differences coarse vs fine:", dict(zip(names, worst.round(9))))
+    # means are integrals: equal to the integration error; extremes fall on PWM edges
+    assert worst[0] < 1e-3 and worst[3] < 1e-2 and worst[4] < 1e-2
+    assert worst[1] < 1e-3 and worst[2] < 1e-3

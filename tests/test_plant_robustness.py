@@ -10,6 +10,8 @@ import pytest
 
 from fmu_driver import Fmu, FmuError, copy_unpacked
 
+pytestmark = pytest.mark.robustness
+
 HELD_400 = {"speed_mode": 1, "omega_set": 400 * math.pi / 30}
 
 

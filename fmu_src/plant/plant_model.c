@@ -103,6 +103,7 @@ static void write_outputs(FmuInstance *c, const StepAccumulator *acc, double h)
     c->s.r[V_T_e_min] = h > 0.0 ? (acc->T_e_min < T_e ? acc->T_e_min : T_e) : T_e;
     c->s.r[V_T_e_max] = h > 0.0 ? (acc->T_e_max > T_e ? acc->T_e_max : T_e) : T_e;
     c->s.r[V_i_sq_mean] = h > 0.0 ? acc->int_i_sq / h : i_sq;
+    c->s.r[V_T_e_sq_mean] = h > 0.0 ? acc->int_T_e_sq / h : T_e * T_e;
     c->s.r[V_theta] = s->theta;
     c->s.r[V_omega] = s->omega;
     c->s.r[V_P_cu] = p.R * i_sq;

@@ -5,7 +5,7 @@
 
 #include <math.h>
 
-enum { Y_PSI = 0, Y_THETA = PLANT_PHASES, Y_OMEGA, Y_E_IN, Y_E_CU, Y_E_MECH, Y_INT_TE, Y_INT_ISQ, N_Y };
+enum { Y_PSI = 0, Y_THETA = PLANT_PHASES, Y_OMEGA, Y_E_IN, Y_E_CU, Y_E_MECH, Y_INT_TE, Y_INT_TE_SQ, Y_INT_ISQ, N_Y };
 
 typedef struct {
     const PlantParams *p;
@@ -42,6 +42,7 @@ static double rhs(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
     dy[Y_E_CU] = p->R * i_sq;
     dy[Y_E_MECH] = T_e * omega;
     dy[Y_INT_TE] = T_e;
+    dy[Y_INT_TE_SQ] = T_e * T_e;
     dy[Y_INT_ISQ] = i_sq;
     return T_e;
 }
@@ -104,6 +105,7 @@ static void pack(const PlantState *s, double y[N_Y])
     y[Y_E_CU] = s->E_cu;
     y[Y_E_MECH] = s->E_mech;
     y[Y_INT_TE] = 0.0;
+    y[Y_INT_TE_SQ] = 0.0;
     y[Y_INT_ISQ] = 0.0;
 }
 
@@ -164,6 +166,7 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
     s->E_cu = y[Y_E_CU];
     s->E_mech = y[Y_E_MECH];
     acc->int_T_e += y[Y_INT_TE];
+    acc->int_T_e_sq += y[Y_INT_TE_SQ];
     acc->int_i_sq += y[Y_INT_ISQ];
 }
 

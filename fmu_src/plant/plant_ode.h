@@ -23,7 +23,7 @@ typedef struct {
 
 /* Integrals and extremes over a communication step. */
 typedef struct {
-    double int_T_e, int_i_sq, int_v[PLANT_PHASES];
+    double int_T_e, int_T_e_sq, int_i_sq, int_v[PLANT_PHASES];
     double T_e_min, T_e_max;
     int clamp_events;
 } StepAccumulator;

@@ -1,0 +1,72 @@
+"""`make bench`: cost figures of the FMUs and the harness, printed as a table.
+
+Plant: SRMPlant's fmi2DoStep per 100 us step, timed one by one in a small C driver that loads
+the FMU's library with dlopen (no Python in the timed path), median over many steps."""
+from __future__ import annotations
+
+import importlib
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from fmpy import extract
+
+ROOT = Path(__file__).resolve().parents[2]
+Row = tuple[str, float, str]
+
+
+def fmi_headers() -> Path:
+    import fmpy
+    return Path(fmpy.__file__).parent / "c-code"
+
+
+def compile_driver(source: Path, gen_dir: Path, out: Path) -> Path:
+    cmd = ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{gen_dir}", f"-I{ROOT / 'fmu_src' / 'common'}",
+           f"-I{fmi_headers()}", str(source), "-o", str(out), "-ldl", "-lm"]
+    subprocess.run(cmd, check=True)
+    return out
+
+
+def plant_step_cost(steps: int = 50000) -> list[Row]:
+    fmu = ROOT / "dist" / "SRMPlant.fmu"
+    gen_dir = ROOT / "build" / "release" / "SRMPlant" / "gen"
+    work = Path(tempfile.mkdtemp(prefix="srm_bench_"))
+    try:
+        unzipdir = Path(extract(str(fmu), unzipdir=str(work / "fmu")))
+        driver = compile_driver(ROOT / "fmu_src" / "bench" / "plant_bench.c", gen_dir, work / "plant_bench")
+        library = unzipdir / "binaries" / "linux64" / "SRMPlant.so"
+        resources = (unzipdir / "resources").as_uri()
+        result = subprocess.run([str(driver), str(library), resources, str(steps)], capture_output=True, text=True,
+                                check=True)
+        median, p10, p90, conducting = map(float, result.stdout.split())
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return [("plant doStep, 100 us, carrier PWM, 400 rpm (median)", median, "us"),
+            ("plant doStep 10th / 90th percentile", p10, f"us / {p90:.3f} us"),
+            ("mean number of phases conducting in that run", conducting, "phases")]
+
+
+def optional_rows(module: str) -> list[Row]:
+    """Benchmarks of other parts, each a module with run() -> rows, when it is present."""
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError:
+        return []
+    return list(mod.run())
+
+
+def main() -> int:
+    rows = plant_step_cost()
+    for module in ("srm_cosim.bench_controller", "srm_cosim.bench_master"):
+        rows += optional_rows(module)
+    width = max(len(r[0]) for r in rows)
+    print(f"{'benchmark'.ljust(width)}  value")
+    for name, value, unit in rows:
+        print(f"{name.ljust(width)}  {value:10.3f} {unit}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,85 @@
+"""Figures of merit of a torque-controlled SRM drive (torque-control.md, the paper's (32)-(34)),
+computed from the plant's exact per-step statistics over whole electrical periods."""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+ELECTRICAL_PERIOD = 2 * math.pi / 8   # rad mech: one rotor pole pitch of the 12/8 machine
+
+
+@dataclass(frozen=True)
+class Figures:
+    T_avg: float          # N.m, mean electromagnetic torque
+    K_pk: float           # %, (T_max - T_min) / T_avg
+    K_rms: float          # %, RMS of T_e - T_avg over T_avg
+    I_cu: float           # A, sqrt(mean(sum i^2)): copper loss = R * I_cu^2
+    i_peak: float         # A, largest phase current sample
+    speed_error: float    # rpm, mean(omega - omega_ref)
+    periods: int          # whole electrical periods in the window
+    window: float         # s
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def steady_window(theta: np.ndarray, settle_fraction: float = 0.3, min_periods: int = 4,
+                  period: float = ELECTRICAL_PERIOD) -> slice:
+    """Steps [a, b) covering whole electrical periods after the first settle_fraction of the run.
+
+    theta holds the rotor angle at the END of each step; a step belongs to the window when it
+    starts at or after the first period boundary and ends at or before the last one."""
+    if len(theta) < 2:
+        raise ValueError("need at least two steps to find a window")
+    start_angle = theta[0] + settle_fraction * (theta[-1] - theta[0])
+    first = math.ceil(start_angle / period) * period
+    n_periods = math.floor((theta[-1] - first) / period)
+    if n_periods < min_periods:
+        raise ValueError(f"the run covers {n_periods} whole electrical periods after settling; "
+                         f"{min_periods} are needed (run longer)")
+    last = first + n_periods * period
+    theta_start = np.concatenate([[theta[0] - (theta[1] - theta[0])], theta[:-1]])
+    a = int(np.searchsorted(theta_start, first - 1e-12, side="left"))
+    b = int(np.searchsorted(theta, last + 1e-12, side="right"))
+    return slice(a, b)
+
+
+def figures_of_merit(signals: dict[str, np.ndarray], *, omega_ref: float | None = None,
+                     settle_fraction: float = 0.3, min_periods: int = 4) -> Figures:
+    """signals: per-step arrays 'theta', 'omega', 'T_e_mean', 'T_e_min', 'T_e_max', 'T_e_sq_mean',
+    'i_sq_mean' and 'i[1]'..'i[3]' (the plant's outputs), 'time'."""
+    w = steady_window(np.asarray(signals["theta"]), settle_fraction, min_periods)
+    T_mean = np.asarray(signals["T_e_mean"])[w]
+    T_avg = float(T_mean.mean())
+    if abs(T_avg) < 1e-9:
+        raise ValueError("the mean torque is zero: ripple figures are undefined")
+    T_max = float(np.max(np.asarray(signals["T_e_max"])[w]))
+    T_min = float(np.min(np.asarray(signals["T_e_min"])[w]))
+    T_sq = float(np.mean(np.asarray(signals["T_e_sq_mean"])[w]))
+    variance = max(T_sq - T_avg ** 2, 0.0)
+    currents = np.stack([np.asarray(signals[f"i[{p}]"])[w] for p in (1, 2, 3)])
+    omega = np.asarray(signals["omega"])[w]
+    time = np.asarray(signals["time"])
+    speed_error = float((omega.mean() - omega_ref) * 30 / math.pi) if omega_ref is not None else float("nan")
+    theta = np.asarray(signals["theta"])
+    periods = int(round((theta[w.stop - 1] - theta[max(w.start - 1, 0)]) / ELECTRICAL_PERIOD))
+    return Figures(
+        T_avg=T_avg,
+        K_pk=(T_max - T_min) / abs(T_avg) * 100.0,
+        K_rms=math.sqrt(variance) / abs(T_avg) * 100.0,
+        I_cu=math.sqrt(float(np.mean(np.asarray(signals["i_sq_mean"])[w]))),
+        i_peak=float(currents.max()),
+        speed_error=speed_error,
+        periods=periods,
+        window=float(time[w.stop - 1] - time[max(w.start - 1, 0)]),
+    )
+
+
+def switching_frequency(duty: np.ndarray, h: float) -> float:
+    """Mean switching frequency per phase [Hz] of a discrete (-1/0/1) duty sequence: each change
+    of converter state counts as one switching event."""
+    duty = np.asarray(duty)
+    changes = np.count_nonzero(np.diff(duty, axis=0), axis=0)
+    return float(np.mean(changes) / (h * (len(duty) - 1)))

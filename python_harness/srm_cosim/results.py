@@ -1,0 +1,56 @@
+"""Recorded signals: numpy arrays in memory, CSV on disk in the FMPy / FMI cross-check layout
+(time first, then the variables, names quoted as in the model description)."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+
+class Recorder:
+    """Collects one row per recorded step into a preallocated array, growing when needed."""
+
+    def __init__(self, names: list[str], capacity: int = 1024):
+        self.names = ["time", *names]
+        self._data = np.empty((max(capacity, 1), len(self.names)))
+        self.rows = 0
+
+    def append(self, time: float, values: np.ndarray) -> None:
+        if self.rows == len(self._data):
+            self._data = np.concatenate([self._data, np.empty_like(self._data)])
+        row = self._data[self.rows]
+        row[0] = time
+        row[1:] = values
+        self.rows += 1
+
+    def array(self) -> np.ndarray:
+        return self._data[:self.rows]
+
+    def signals(self) -> dict[str, np.ndarray]:
+        data = self.array()
+        return {name: data[:, k] for k, name in enumerate(self.names)}
+
+
+def write_csv(path: str | Path, signals: dict[str, np.ndarray]) -> Path:
+    """Writes `time` first, then every other signal, with quoted headers."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    names = ["time"] + [n for n in signals if n != "time"]
+    columns = np.column_stack([np.asarray(signals[n], dtype=float) for n in names])
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f, quoting=csv.QUOTE_NONNUMERIC)
+        writer.writerow(names)
+        for row in columns:
+            f.write(",".join(repr(float(v)) for v in row) + "\n")
+    return path
+
+
+def read_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Reads a CSV written by write_csv (or FMPy) into named arrays."""
+    with Path(path).open(newline="") as f:
+        reader = csv.reader(f)
+        names = next(reader)
+        rows = [[float(v) for v in row] for row in reader]
+    data = np.array(rows).reshape(len(rows), len(names))
+    return {name: data[:, k] for k, name in enumerate(names)}
