@@ -28,13 +28,20 @@ SANITIZE_FLAGS = ["-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,un
 
 @dataclass(frozen=True)
 class FmuRecipe:
-    model_dir: str       # folder under fmu_src/ with the model's own sources
-    grid: str            # machine-data preset shipped in resources/
+    model_dir: Path          # the model's own sources
+    xml: Path                # its model description
+    grid: str | None         # machine-data preset shipped in resources/, if any
+    test_only: bool = False  # built into build/test_fmus/, not shipped in dist/
 
 
 RECIPES = {
-    "SRMPlant": FmuRecipe(model_dir="plant", grid="fine"),
-    "DPTCController": FmuRecipe(model_dir="controller", grid="coarse"),
+    "SRMPlant": FmuRecipe(ROOT / "fmu_src" / "plant", ROOT / "modelDescription" / "SRMPlant.xml", "fine"),
+    "DPTCController": FmuRecipe(ROOT / "fmu_src" / "controller", ROOT / "modelDescription" / "DPTCController.xml",
+                                "coarse"),
+    # small FMUs the tests build to check the master against known answers and FMU swapping
+    "Probe": FmuRecipe(ROOT / "tests" / "fmus" / "probe", ROOT / "tests" / "fmus" / "Probe.xml", None, True),
+    "HysteresisController": FmuRecipe(ROOT / "tests" / "fmus" / "hysteresis",
+                                      ROOT / "tests" / "fmus" / "HysteresisController.xml", None, True),
 }
 SHARED_DIRS = ["common", "machine"]
 
@@ -79,11 +86,11 @@ def machine_data(grid: str, build_dir: Path) -> Path:
 
 def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path:
     recipe = RECIPES[model_id]
-    xml_path = ROOT / "modelDescription" / f"{model_id}.xml"
+    xml_path = recipe.xml
     work = build_dir / ("sanitize" if sanitize else "release") / model_id
     gen_dir = work / "gen"
     gen_model_vars.generate(xml_path, gen_dir)
-    src_dirs = [ROOT / "fmu_src" / d for d in SHARED_DIRS] + [ROOT / "fmu_src" / recipe.model_dir, gen_dir]
+    src_dirs = [ROOT / "fmu_src" / d for d in SHARED_DIRS] + [recipe.model_dir, gen_dir]
     sources = [locate(name, src_dirs) for name in source_files(xml_path)]
     headers = sorted({h for d in src_dirs for h in d.glob("*.h")})
     include = [f"-I{d}" for d in src_dirs] + [f"-I{fmi_headers()}"]
@@ -100,7 +107,7 @@ def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path
 
     out_dir.mkdir(parents=True, exist_ok=True)
     fmu = out_dir / f"{model_id}.fmu"
-    data = machine_data(recipe.grid, build_dir)
+    data = machine_data(recipe.grid, build_dir) if recipe.grid else None
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
         z.write(xml_path, "modelDescription.xml")
         z.write(binary, f"binaries/linux64/{model_id}.so")
@@ -108,9 +115,9 @@ def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path
             z.write(src, f"sources/{src.name}")
         for h in headers:
             z.write(h, f"sources/{h.name}")
-        z.write(data, "resources/machine_data.txt")
-        doc = ROOT / "docs" / "machine-data-format.md"
-        z.write(doc, "documentation/machine-data-format.md")
+        if data:
+            z.write(data, "resources/machine_data.txt")
+            z.write(ROOT / "docs" / "machine-data-format.md", "documentation/machine-data-format.md")
     return fmu
 
 
@@ -121,7 +128,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out-dir", type=Path, default=None)
     parser.add_argument("--build-dir", type=Path, default=ROOT / "build")
     args = parser.parse_args(argv)
-    out_dir = args.out_dir or (args.build_dir / "sanitize" if args.sanitize else ROOT / "dist")
+    default_dir = ROOT / "dist" if not RECIPES[args.model].test_only else args.build_dir / "test_fmus"
+    out_dir = args.out_dir or (args.build_dir / "sanitize" if args.sanitize else default_dir)
     try:
         fmu = build(args.model, out_dir, args.build_dir, args.sanitize)
     except gen_model_vars.ModelDescriptionError as exc:

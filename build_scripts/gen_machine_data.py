@@ -364,7 +364,7 @@ def bisect_increasing(function: Callable[[np.ndarray], np.ndarray], target: np.n
         the root, an array of target's shape
     """
     low, high = (np.broadcast_to(np.asarray(a, float), target.shape).copy() for a in (low, high))
-    for _ in range(2200):   # enough to exhaust the double exponent range
+    for _ in range(2200):   # ~60 for a bracket [0, b], 2200 exhausts any double bracket
         middle = low + 0.5 * (high - low)
         below = function(middle) < target
         converged = (middle == low) | (middle == high)
@@ -383,23 +383,18 @@ def invert_flux(model: Magnetisation, flux: np.ndarray, current_start: float) ->
         if not short.any():
             break
         high = np.where(short, 2.0 * high, high)
-    current = bisect_increasing(model.flux, flux, 0.0, high)
-    return np.where(flux == 0.0, 0.0, current)
+    # psi = 0 means i = 0; an empty bracket also spares bisecting down to subnormal numbers
+    return bisect_increasing(model.flux, flux, 0.0, np.where(flux > 0.0, high, 0.0))
 
 
 def invert_torque(model: Magnetisation, torque: np.ndarray, current_max: float) -> np.ndarray:
     """i(x, T) for T of shape (nx, n) on [0, current_max]; i_max where T is out of reach, 0 at T = 0."""
     reach = model.torque(np.full((torque.shape[0], 1), current_max))
-    reachable = (torque <= reach) & (reach > 0.0)
+    reachable = (torque <= reach) & (reach > 0.0) & (torque > 0.0)
     current = bisect_increasing(model.torque, np.where(reachable, torque, 0.0), 0.0,
                                 np.where(reachable, current_max, 0.0))
     current = np.where(reachable, current, current_max)
-    return np.where(torque == 0.0, 0.0, current)
-
-
-def printable(values: np.ndarray) -> np.ndarray:
-    """Axis values rounded as the file prints them (%.12g), so tables match the written axes."""
-    return np.array([float("%.12g" % v) for v in values])
+    return np.where(torque > 0.0, current, 0.0)
 
 
 def build_tables(model: Magnetisation, current_axis: np.ndarray, grid: GridSpec,
@@ -410,11 +405,10 @@ def build_tables(model: Magnetisation, current_axis: np.ndarray, grid: GridSpec,
         (axes, tables) keyed as machine_data.AXIS_UNITS / machine_data.TABLES, x in rad
     """
     rows = len(model.x)
-    current_axis = printable(current_axis)
     current = np.broadcast_to(current_axis, (rows, len(current_axis)))
     tables = {"psi_xi": model.flux(current), "T_xi": model.torque(current),
               "Wc_xi": model.coenergy(current)}
-    flux_axis = printable(np.linspace(0.0, tables["psi_xi"][-1, -1], grid.npsi))
+    flux_axis = np.linspace(0.0, tables["psi_xi"][-1, -1], grid.npsi)
     flux = np.broadcast_to(flux_axis, (rows, grid.npsi))
     current_of_flux = invert_flux(model, flux, current_axis[-1])
     tables["i_xpsi"] = current_of_flux
@@ -423,7 +417,7 @@ def build_tables(model: Magnetisation, current_axis: np.ndarray, grid: GridSpec,
     torque_end = float(tables["T_xi"].max()) if torque_max is None else torque_max
     if not torque_end > 0.0:
         raise InputError(f"the torque axis needs T-max > 0, got {torque_end:g}")
-    torque_axis = printable(np.linspace(0.0, torque_end, grid.nT))
+    torque_axis = np.linspace(0.0, torque_end, grid.nT)
     current_of_torque = invert_torque(model, np.broadcast_to(torque_axis, (rows, grid.nT)),
                                       float(current_axis[-1]))
     tables["i_xT"] = current_of_torque
@@ -433,8 +427,8 @@ def build_tables(model: Magnetisation, current_axis: np.ndarray, grid: GridSpec,
 
 
 def position_axis(params: MachineParameters, nx: int) -> np.ndarray:
-    """Uniform x axis 0..S [rad], built in degrees so the nodes print exactly."""
-    return np.radians(printable(np.linspace(0.0, 180.0 / params.rotor_poles, nx)))
+    """Uniform x axis 0..S [rad], built in degrees as the file stores it."""
+    return np.radians(np.linspace(0.0, 180.0 / params.rotor_poles, nx))
 
 
 def check_flux_rows(path: str, tables: dict[str, np.ndarray]) -> None:

@@ -32,6 +32,7 @@
       <File name="ctrl_speed_pi.c"/>
       <File name="ctrl_phase_roles.c"/>
       <File name="ctrl_speed_limit.c"/>
+      <File name="ctrl_allocation.c"/>
       <File name="method_ditc.c"/>
       <File name="method_fcs_mptc.c"/>
       <File name="method_pwm_ditc.c"/>
@@ -150,7 +151,7 @@
     <ScalarVariable name="i_max" valueReference="27" causality="parameter" variability="fixed" initial="exact" description="Current limit: candidates predicted above it get a penalty (FCS-MPTC, DPTC)">
       <Real unit="A" start="10"/>
     </ScalarVariable>
-    <ScalarVariable name="speed_hysteresis" valueReference="28" causality="parameter" variability="fixed" initial="exact" description="DPTC returns from the PWM-DITC fallback when omega < speed_hysteresis*omega_lim">
+    <ScalarVariable name="speed_hysteresis" valueReference="28" causality="parameter" variability="fixed" initial="exact" description="DPTC returns from the PWM-DITC fallback when omega &lt; speed_hysteresis*omega_lim">
       <Real unit="1" start="0.9"/>
     </ScalarVariable>
     <ScalarVariable name="U_dc" valueReference="29" causality="parameter" variability="fixed" initial="exact" description="DC link voltage assumed by the predictions">

@@ -6,6 +6,7 @@ default parameters.
 """
 from __future__ import annotations
 
+import importlib.util
 import math
 import subprocess
 import sys
@@ -15,7 +16,7 @@ import numpy as np
 import pytest
 
 import reference_plant
-from reference_plant import corruptions
+from md_corruptions import corruptions
 from srm_cosim import machine_data
 from srm_cosim.machine_data import MachineDataError, fold_position, lookup
 
@@ -187,7 +188,7 @@ def test_spec_mean_torque_at_flat_5A(fine):
     x = fine.x[k0:k1 + 1]
     table_mean = trapezoid(fine.T_xi[k0:k1 + 1, column], x) / (x[-1] - x[0])
     exact_mean = (g(x[-1]) - g(x[0])) / (x[-1] - x[0]) * sat_coenergy(5.0)
-    assert abs(table_mean - exact_mean) <= h**2 * sat_coenergy(5.0) / S**3
+    assert abs(table_mean - exact_mean) <= 1.001 * h**2 * sat_coenergy(5.0) / S**3
     # The formulas give 4.930 N.m; the spec's "about 4.92" is 0.2 % low (reported).
     assert round(exact_mean, 2) == 4.93
     assert abs(table_mean - 4.92) <= 0.003 * 4.92
@@ -222,12 +223,14 @@ def test_torque_is_position_derivative_of_coenergy(which, request):
     h = spacing(md.x)
     central = (md.Wc_xi[2:] - md.Wc_xi[:-2]) / (2 * h)
     error = np.abs(central - md.T_xi[1:-1])
-    # W' is a cubic in x, so the truncation error equals the bound; printing at %.12g adds
-    # 1e-12 * 25 J / (2h) < 1e-8 N.m. The resampled CSV adds the spline error in i of T and of
-    # the integrated psi (both below 4e-4 N.m from (5/384) h_i^4 |f''''| with h_i = 0.5 A,
-    # K1 K2^3 max|g'| and K1 K2^3 max|g'|; doubled for the not-a-knot ends).
-    spline = 1.6e-3 if which == "resampled" else 0.0
-    tolerance = 1.001 * coenergy_derivative_bound(md)[None, :] + 1e-8 + spline
+    # W' is a cubic in x, so the truncation error equals the bound; printing at %.12g (5e-12
+    # relative) adds 2 * 5e-12 max|W'| / (2h) + 5e-12 |T|. The CSV paths add the spline errors
+    # in i, (5/384) h_i^4 |f''''|: of T (max|g'| K1 K2^3) and of the integrated psi
+    # (max|g'| K1 K2^4 / K2), doubled for the not-a-knot ends: 3e-6 N.m at h_i = 0.125 A,
+    # 1.6e-3 N.m at h_i = 0.5 A.
+    spline = {"round_trip": 3e-6, "resampled": 1.6e-3}.get(which, 0.0)
+    printing = 5e-12 * (np.abs(md.Wc_xi).max() / h + np.abs(md.T_xi[1:-1]))
+    tolerance = 1.001 * coenergy_derivative_bound(md)[None, :] + printing + spline
     assert np.all(error <= tolerance), error.max()
 
 
@@ -235,9 +238,9 @@ def test_torque_is_position_derivative_of_coenergy(which, request):
 
 
 def test_current_table_inverts_flux_table(fine):
-    # Exact at the nodes: psi(x_k, i_xpsi[k, m]) = psi_m to 1e-12 relative (plus round-off at 0).
+    # Exact at the nodes: psi(x_k, i_xpsi[k, m]) = psi_m up to the file's %.12g (5e-12 relative).
     x = fine.x[:, None]
-    assert np.allclose(flux(x, fine.i_xpsi), fine.psi[None, :], rtol=1e-12, atol=1e-14)
+    assert np.allclose(flux(x, fine.i_xpsi), fine.psi[None, :], rtol=1e-11, atol=1e-14)
     # Round trip through the bilinear lookup: linear interpolation along psi errs by at most
     # h_psi^2/8 max|d^2 i/d psi^2|, d^2 i/d psi^2 = -psi_ii/psi_i^3 from the formulas.
     i_dense = np.linspace(0.0, 60.0, 6001)[None, :]
@@ -248,15 +251,41 @@ def test_current_table_inverts_flux_table(fine):
     assert error.max() > 0.1 * bound      # the bound is tight, not vacuous
 
 
+def load_generator():
+    spec = importlib.util.spec_from_file_location("gen_machine_data", GENERATOR)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module       # dataclasses look their module up while building
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_generator_inversions_reach_round_off():
+    """Before printing, i(x, psi) and i(x, T) solve the formulas to ~1e-13 relative."""
+    gen = load_generator()
+    x = np.radians(np.linspace(0.0, 22.5, 31))
+    model = gen.AnalyticMagnetisation(gen.MachineParameters(), x)
+    psi = np.broadcast_to(np.linspace(0.0, 1.3, 53), (len(x), 53))
+    current = gen.invert_flux(model, psi, I_MAX)
+    assert np.allclose(flux(x[:, None], current), psi, rtol=1e-13, atol=0.0)
+    target = np.broadcast_to(np.linspace(0.0, 50.0, 41), (len(x), 41))
+    current = gen.invert_torque(model, target, I_MAX)
+    reachable = (target <= torque(x[:, None], I_MAX)) & (target > 0)
+    assert reachable.sum() > 500
+    assert np.allclose(torque(x[:, None], current)[reachable], target[reachable], rtol=1e-13)
+
+
 def test_field_energy_table(fine):
     x = fine.x[:, None]
     exact = fine.psi[None, :] * fine.i_xpsi - coenergy(x, fine.i_xpsi)
     assert np.allclose(fine.Wf_xpsi, exact, rtol=1e-11, atol=1e-11)
     # Against psi*i - W' of the (x, i) tables through the lookup: d^2 Wf/d psi^2 = di/dpsi
-    # <= 1/Lq (incremental inductance >= Lq), so the error is at most h_psi^2 / (8 Lq).
+    # <= 1/Lq (incremental inductance >= Lq), so the error is at most h_psi^2 / (8 Lq), reached
+    # on the unaligned row where Wf = psi^2/(2 Lq); plus the %.12g printing of Wf, W' and psi.
     looked_up = lookup(fine, "Wf_xpsi", x, fine.psi_xi)
     error = np.abs(looked_up - (fine.psi_xi * fine.i[None, :] - fine.Wc_xi))
-    assert error.max() <= spacing(fine.psi) ** 2 / (8 * LQ)
+    printing = 3 * 5e-12 * np.abs(fine.Wc_xi).max()
+    assert error.max() <= spacing(fine.psi) ** 2 / (8 * LQ) + printing
+    assert error.max() >= 0.9 * spacing(fine.psi) ** 2 / (8 * LQ)
 
 
 @pytest.mark.parametrize("which", ["fine", "coarse"])
@@ -392,6 +421,8 @@ def test_reader_accepts_the_written_file_unchanged(coarse, data_dir):
     path = data_dir / "rewritten.txt"
     machine_data.write(path, coarse, comments=["rewritten by the tests"])
     again = machine_data.load(path)
+    for axis in machine_data.AXIS_UNITS:           # axes are written to round-trip exactly
+        assert np.array_equal(again.axis(axis), coarse.axis(axis))
     for table in machine_data.TABLES:
         assert np.array_equal(again.table(table), coarse.table(table))
 

@@ -54,6 +54,7 @@ typedef struct {
     PhaseRoles roles;
     double T_ref;                    /* total torque reference, N.m */
     double omega;                    /* sampled speed, rad/s */
+    double omega_lim;                /* DPTC speed limit of this period (ctrl_speed_limit.h) */
     double duty_prev[CTRL_PHASES];   /* the duties in effect during [t_k, t_(k+1)] */
 } ControlPeriod;
 

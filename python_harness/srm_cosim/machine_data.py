@@ -139,13 +139,30 @@ def _format_row(values: np.ndarray) -> str:
     return " ".join("%.12g" % v for v in values)
 
 
+def _format_axis(values: np.ndarray, in_degrees: bool) -> str:
+    """Shortest decimals (12 to 17 digits) that read back to exactly these values.
+
+    Exact axes keep uniform steps uniform, so the C and Python lookups agree to round-off;
+    x is written in degrees and must convert back to the same radians.
+    """
+    def shortest(value: float) -> str:
+        written = math.degrees(value) if in_degrees else value
+        for digits in range(12, 18):
+            text = "%.*g" % (digits, written)
+            read = float(np.radians(float(text))) if in_degrees else float(text)
+            if read == value:
+                break
+        return text
+    return " ".join(shortest(float(v)) for v in values)
+
+
 def _check_free_text(label: str, text: str) -> None:
     if "#" in text or "\n" in text or "\r" in text or not text.strip():
         raise ValueError(f"{label} must be one non-empty line without '#': {text!r}")
 
 
 def write(path: str | Path, md: MachineData, comments: Sequence[str] = ()) -> None:
-    """Writes `md` as a srm-machine-data v1 file, numbers as %.12g.
+    """Writes `md` as a srm-machine-data v1 file: axes exactly, table values as %.12g.
 
     Parameters:
         path: output file (its directory must exist)
@@ -166,10 +183,8 @@ def write(path: str | Path, md: MachineData, comments: Sequence[str] = ()) -> No
         lines.append(f"source {md.source.strip()}")
     for axis_name, unit in AXIS_UNITS.items():
         values = md.axis(axis_name)
-        if axis_name == "x":
-            values = np.degrees(values)
         lines.append(f"axis {axis_name} {unit} {len(values)}")
-        lines.append(_format_row(values))
+        lines.append(_format_axis(values, in_degrees=axis_name == "x"))
     for table_name, (unit, _) in TABLES.items():
         data = md.table(table_name)
         lines.append(f"table {table_name} {unit} {data.shape[0]} {data.shape[1]}")
@@ -429,7 +444,12 @@ def fold_position(md: MachineData, x: float | np.ndarray) -> tuple[np.ndarray | 
         (S..2S), the sign the torque takes; scalars for scalar input.
     """
     half_pitch = md.half_pitch
-    position = np.mod(np.asarray(x, dtype=float), 2.0 * half_pitch)
+    period = 2.0 * half_pitch
+    position = np.asarray(x, dtype=float)
+    # the same floating-point steps as the C loader, so both fold boundary values alike
+    position = position - period * np.floor(position * (1.0 / period))
+    position = np.where(position < 0.0, position + period, position)
+    position = np.where(position >= period, position - period, position)
     mirrored = position > half_pitch
     folded = np.where(mirrored, 2.0 * half_pitch - position, position)
     folded = np.clip(folded, 0.0, half_pitch)

@@ -1,0 +1,278 @@
+/* DPTCController: the model hooks of the shared FMI layer. One doStep is one control period:
+ * sample the inputs, update the speed PI, estimate at the planning instant, let the selected
+ * method decide, and output the duties for the next period. */
+#include "fmi2_cs.h"
+#include "fmu_util.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ctrl_estimation.h"
+#include "ctrl_phase_roles.h"
+#include "ctrl_speed_limit.h"
+#include "ctrl_speed_pi.h"
+#include "methods.h"
+
+static const int V_I[CTRL_PHASES] = {V_i_1, V_i_2, V_i_3};
+static const int V_DUTY[CTRL_PHASES] = {V_duty_1, V_duty_2, V_duty_3};
+static const int V_DUTY_0[CTRL_PHASES] = {V_duty_0_1, V_duty_0_2, V_duty_0_3};
+static const int V_T_PHASE_REF[CTRL_PHASES] = {V_T_ref_phase_1, V_T_ref_phase_2, V_T_ref_phase_3};
+static const MethodFn METHODS[] = {method_ditc, method_fcs_mptc, method_pwm_ditc, method_dptc};
+
+static CtrlParams params_of(const FmuInstance *c)
+{
+    const double *r = c->s.r;
+    CtrlParams p;
+    p.md = c->res.md;
+    p.Ts = r[V_Ts];
+    p.U_dc = r[V_U_dc];
+    p.R = r[V_R];
+    p.theta_on = r[V_theta_on];
+    p.theta_off = r[V_theta_off];
+    p.dT1 = r[V_dT1];
+    p.dT2 = r[V_dT2];
+    p.lambda_i = r[V_lambda_i];
+    p.lambda_sw = r[V_lambda_sw];
+    p.i_max = r[V_i_max];
+    p.speed_hysteresis = r[V_speed_hysteresis];
+    p.n_alloc = c->s.i[VI_n_alloc];
+    p.delay_compensation = c->s.b[VB_delay_compensation];
+    return p;
+}
+
+static SpeedPi speed_pi_of(const FmuInstance *c)
+{
+    SpeedPi pi = {c->s.r[V_Kp], c->s.r[V_Ki], c->s.r[V_T_max], c->s.r[V_Ts]};
+    return pi;
+}
+
+/* ---------------------------------------------------------------- machine data */
+
+static MachineData *load_data(FmuInstance *c, const char *path, const char *origin)
+{
+    char err[600];
+    MachineData *md = md_load(path, err, sizeof err);
+    if (!md) {
+        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: invalid machine data: %s", origin, err);
+        return NULL;
+    }
+    if (md->phases != CTRL_PHASES) {
+        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: %s describes %d phases, DPTCController handles %d",
+                origin, path, md->phases, CTRL_PHASES);
+        md_free(md);
+        return NULL;
+    }
+    return md;
+}
+
+fmi2Status model_instantiate(FmuInstance *c)
+{
+    if (!c->resource_dir) return fmi2OK;  /* machine_data must then be given as a parameter */
+    char *path = fmu_path_join(c->resource_dir, MACHINE_DATA_RESOURCE);
+    if (!path) return fmi2Error;
+    c->res.shipped = load_data(c, path, "fmi2Instantiate");
+    free(path);
+    if (!c->res.shipped) return fmi2Error;
+    c->res.md = c->res.shipped;
+    return fmi2OK;
+}
+
+void model_free_resources(FmuInstance *c)
+{
+    md_free(c->res.shipped);
+    md_free(c->res.user);
+    c->res.shipped = c->res.user = NULL;
+    c->res.md = NULL;
+}
+
+/* The machine_data parameter: an absolute path or a file: URI; empty keeps the shipped file. */
+static int select_machine_data(FmuInstance *c)
+{
+    const char *given = c->str[VS_machine_data];
+    if (given && *given) {
+        char *path = NULL;
+        if (strncmp(given, "file:", 5) == 0) {
+            path = fmu_uri_to_path(given);
+            if (path) path[strlen(path) - 1] = '\0';   /* a file, not a directory */
+        } else if (given[0] == '/') {
+            path = fmu_strdup(given);
+        }
+        if (!path) {
+            fmu_log(c, fmi2Error, LOG_logStatusError,
+                    "fmi2ExitInitializationMode: parameter 'machine_data' = '%s' must be an absolute path "
+                    "or a file: URI", given);
+            return 0;
+        }
+        md_free(c->res.user);
+        c->res.user = load_data(c, path, "fmi2ExitInitializationMode");
+        free(path);
+        if (!c->res.user) return 0;
+        c->res.md = c->res.user;
+    } else {
+        c->res.md = c->res.shipped;
+    }
+    if (!c->res.md) {
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "fmi2ExitInitializationMode: no machine data: the resources folder was not given at "
+                "instantiation and the parameter 'machine_data' is empty");
+        return 0;
+    }
+    return 1;
+}
+
+/* ---------------------------------------------------------------- parameters */
+
+static int reject_real(FmuInstance *c, int slot, const char *expected)
+{
+    fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2ExitInitializationMode: parameter '%s' = %g must be %s",
+            REAL_VARS[slot].name, c->s.r[slot], expected);
+    return 0;
+}
+
+static int reject_integer(FmuInstance *c, int slot, const char *expected)
+{
+    fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2ExitInitializationMode: parameter '%s' = %d must be %s",
+            INTEGER_VARS[slot].name, c->s.i[slot], expected);
+    return 0;
+}
+
+static int check_parameters(FmuInstance *c)
+{
+    const double *r = c->s.r;
+    const int method = c->s.i[VI_method];
+    if (method < METHOD_DITC || method > METHOD_DPTC)
+        return reject_integer(c, VI_method, "1 (DITC), 2 (FCS-MPTC), 3 (PWM-DITC) or 4 (DPTC)");
+    if (c->s.i[VI_control_mode] != 0 && c->s.i[VI_control_mode] != 1)
+        return reject_integer(c, VI_control_mode, "0 (speed) or 1 (torque)");
+    if (c->s.i[VI_n_alloc] < 1) return reject_integer(c, VI_n_alloc, ">= 1");
+    struct { int slot; int ok; const char *expected; } checks[] = {
+        {V_Ts, r[V_Ts] > 0.0, "> 0"},
+        {V_U_dc, r[V_U_dc] > 0.0, "> 0"},
+        {V_R, r[V_R] >= 0.0, ">= 0"},
+        {V_Kp, r[V_Kp] >= 0.0, ">= 0"},
+        {V_Ki, r[V_Ki] >= 0.0, ">= 0"},
+        {V_T_max, r[V_T_max] > 0.0, "> 0"},
+        {V_T_ref_0, r[V_T_ref_0] >= 0.0 && r[V_T_ref_0] <= r[V_T_max], "within 0..T_max"},
+        {V_dT1, r[V_dT1] >= 0.0, ">= 0"},
+        {V_dT2, r[V_dT2] >= 0.0, ">= 0"},
+        {V_lambda_i, r[V_lambda_i] >= 0.0, ">= 0"},
+        {V_lambda_sw, r[V_lambda_sw] >= 0.0, ">= 0"},
+        {V_i_max, r[V_i_max] > 0.0, "> 0"},
+        {V_speed_hysteresis, r[V_speed_hysteresis] > 0.0 && r[V_speed_hysteresis] <= 1.0, "within (0, 1]"},
+        {V_theta_off, r[V_theta_off] > r[V_theta_on], "> theta_on"},
+    };
+    for (size_t k = 0; k < sizeof checks / sizeof checks[0]; k++)
+        if (!checks[k].ok) return reject_real(c, checks[k].slot, checks[k].expected);
+    const int discrete = method == METHOD_DITC || method == METHOD_FCS_MPTC;
+    for (int k = 0; k < CTRL_PHASES; k++) {
+        double d = r[V_DUTY_0[k]];
+        if (!(d >= -1.0 && d <= 1.0)) return reject_real(c, V_DUTY_0[k], "within -1..1");
+        if (discrete && d != -1.0 && d != 0.0 && d != 1.0)
+            return reject_real(c, V_DUTY_0[k], "-1, 0 or 1 for a switching-state method (DITC, FCS-MPTC)");
+    }
+    return 1;
+}
+
+/* Angle checks that need the machine (S and the stroke). */
+static int check_angles(FmuInstance *c)
+{
+    const MachineData *md = c->res.md;
+    const double on = c->s.r[V_theta_on], off = c->s.r[V_theta_off];
+    if (!(on >= 0.0 && on < md->half_pitch))
+        return reject_real(c, V_theta_on, "within [0, S) rad, S = the aligned position of the machine data");
+    if (!(off <= on + 2.0 * md->stroke))
+        return reject_real(c, V_theta_off, "<= theta_on + 2*stroke (at most two phases conduct)");
+    return 1;
+}
+
+/* ---------------------------------------------------------------- initialization */
+
+static void initial_state_and_outputs(FmuInstance *c)
+{
+    ModelState *m = &c->s.model;
+    m->integrator = c->s.r[V_T_ref_0];
+    m->fallback = 0;
+    for (int k = 0; k < CTRL_PHASES; k++) {
+        m->duty_prev[k] = c->s.r[V_DUTY_0[k]];
+        c->s.r[V_DUTY[k]] = m->duty_prev[k];
+        c->s.r[V_T_PHASE_REF[k]] = 0.0;
+    }
+    c->s.r[V_T_ref] = c->s.r[V_T_ref_0];
+    c->s.r[V_T_est] = 0.0;
+    c->s.r[V_omega_lim] = OMEGA_LIM_UNBOUNDED;
+    c->s.i[VI_strategy] = c->s.i[VI_method];
+    c->s.i[VI_alloc_index] = -1;
+}
+
+fmi2Status model_filter_real(FmuInstance *c, int slot, double *value)
+{
+    (void)c; (void)slot; (void)value;
+    return fmi2OK;
+}
+
+void model_initial_outputs(FmuInstance *c)
+{
+    initial_state_and_outputs(c);
+}
+
+fmi2Status model_exit_initialization(FmuInstance *c)
+{
+    if (!check_parameters(c) || !select_machine_data(c) || !check_angles(c)) return fmi2Error;
+    initial_state_and_outputs(c);
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- one control period */
+
+fmi2Status model_do_step(FmuInstance *c, double t, double h)
+{
+    const double Ts = c->s.r[V_Ts];
+    /* The master's step may differ from Ts by rounding only (t_(k+1) - t_k of a t0 + k*h clock). */
+    if (fabs(h - Ts) > 1e-6 * Ts) {
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "fmi2DoStep: communication step %.9g s at t = %.9g s differs from the control period Ts = %.9g s: "
+                "DPTCController is a sampled controller and needs h = Ts "
+                "(canHandleVariableCommunicationStepSize=\"false\")", h, t, Ts);
+        return fmi2Error;
+    }
+    ModelState *m = &c->s.model;
+    const CtrlParams p = params_of(c);
+    const SpeedPi pi = speed_pi_of(c);
+    ControlPeriod cp;
+    cp.p = &p;
+    cp.omega = c->s.r[V_omega];
+    cp.T_ref = c->s.i[VI_control_mode] == 0 ? speed_pi_step(&pi, &m->integrator, c->s.r[V_omega_ref], cp.omega)
+                                             : speed_pi_clamp(&pi, c->s.r[V_T_ref_in]);
+    double i[CTRL_PHASES];
+    for (int k = 0; k < CTRL_PHASES; k++) {
+        i[k] = c->s.r[V_I[k]];
+        cp.duty_prev[k] = m->duty_prev[k];
+    }
+    const double theta = c->s.r[V_theta];
+    est_phase_states(&p, i, theta, cp.omega, m->duty_prev, cp.ph);
+    cp.roles = roles_at(&p, theta, cp.omega);
+    cp.omega_lim = speed_limit(&p, &cp.ph[cp.roles.outgoing]);
+
+    const int method = c->s.i[VI_method];
+    const int was_fallback = m->fallback;
+    MethodDecision d;
+    METHODS[method - 1](&cp, &m->fallback, &d);
+    if (m->fallback != was_fallback)
+        fmu_log(c, fmi2OK, LOG_logEvents, "t = %.9g s: DPTC %s (omega = %.6g rad/s, omega_lim = %.6g rad/s)", t,
+                m->fallback ? "falls back to PWM-DITC" : "resumes", cp.omega, cp.omega_lim);
+
+    double T_est = 0.0;
+    for (int k = 0; k < CTRL_PHASES; k++) {
+        m->duty_prev[k] = d.duty[k];
+        c->s.r[V_DUTY[k]] = d.duty[k];
+        c->s.r[V_T_PHASE_REF[k]] = d.T_phase_ref[k];
+        T_est += cp.ph[k].T;
+    }
+    c->s.r[V_T_ref] = cp.T_ref;
+    c->s.r[V_T_est] = T_est;
+    c->s.r[V_omega_lim] = cp.omega_lim;
+    c->s.i[VI_strategy] = d.strategy;
+    c->s.i[VI_alloc_index] = d.alloc_index;
+    return fmi2OK;
+}

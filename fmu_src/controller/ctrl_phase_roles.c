@@ -1,0 +1,32 @@
+/* DPTCController: phase roles (see ctrl_phase_roles.h). */
+#include "ctrl_phase_roles.h"
+
+#include <math.h>
+
+PhaseRoles roles_at(const CtrlParams *p, double theta, double omega)
+{
+    const MachineData *md = p->md;
+    const double period = 2.0 * md->half_pitch;   /* = 3 strokes for a three-phase machine */
+    double theta_base = p->delay_compensation ? theta + omega * p->Ts : theta;
+    double r = fmod(theta_base - p->theta_on, period);
+    if (r < 0.0) r += period;
+    int sector = (int)floor(r / md->stroke);
+    if (sector < 0) sector = 0;
+    if (sector > CTRL_PHASES - 1) sector = CTRL_PHASES - 1;
+    /* Phase q (0-based) is in sector (sector - q) mod 3: the incoming one is in sector 0. */
+    PhaseRoles roles;
+    roles.incoming = sector;
+    roles.outgoing = (sector + CTRL_PHASES - 1) % CTRL_PHASES;
+    roles.third = (sector + CTRL_PHASES - 2) % CTRL_PHASES;
+    return roles;
+}
+
+int roles_in_window(const CtrlParams *p, const PhaseState *ph)
+{
+    return ph->x_base >= p->theta_on && ph->x_base < p->theta_off;
+}
+
+int roles_commutating(const PhaseState *outgoing)
+{
+    return outgoing->psi_base > 0.0 && outgoing->sign_next > 0;
+}

@@ -1,0 +1,23 @@
+/* DPTCController: the model-specific types the shared FMI layer stores per instance. */
+#ifndef MODEL_CONFIG_H
+#define MODEL_CONFIG_H
+
+#include "machine_data.h"
+
+/* Plain data, part of every FMU state snapshot: all of the controller's memory. */
+typedef struct {
+    double integrator;   /* PI integrator, N.m (preloaded with T_ref_0) */
+    double duty_prev[3]; /* the duties in effect during the coming period (the last ones output) */
+    int fallback;        /* DPTC speed-limit hysteresis: 1 while PWM-DITC is in effect */
+} ModelState;
+
+/* Loaded once, not part of a snapshot. */
+typedef struct {
+    MachineData *shipped;   /* resources/machine_data.txt (the coarse controller grid) */
+    MachineData *user;      /* from the machine_data parameter, if set */
+    const MachineData *md;  /* the one in use */
+} ModelResources;
+
+#define MACHINE_DATA_RESOURCE "machine_data.txt"
+
+#endif

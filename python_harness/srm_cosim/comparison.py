@@ -1,0 +1,114 @@
+"""The paper's comparison: DITC, FCS-MPTC, PWM-DITC and DPTC at 200/400/800 rpm and 5 N.m, as
+table.md, table.csv and one figure per speed, printed next to the paper's figures."""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from .drive import DriveRun, run_drive  # noqa: E402
+from .metrics import steady_window  # noqa: E402
+from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHOD_NAMES, Profile, Scenario  # noqa: E402
+
+# torque-control.md, "What the paper reports" (simulation): K_pk [%] and I_cu [A]
+PAPER_K_PK = {1: {200: 39.1, 400: 42.9, 800: 58.4}, 2: {200: 38.2, 400: 41.8, 800: 53.2},
+              4: {200: 17.9, 400: 29.4, 800: 38.6}}
+PAPER_I_CU = {3: {200: 4.6230, 400: 4.8113, 800: 5.2329}, 4: {200: 4.2109, 400: 4.4360, 800: 4.9058}}
+LOAD = 5.0
+
+
+def stop_time(speed_rpm: float, periods: int) -> float:
+    period = 45.0 / (speed_rpm * 6.0)
+    return round(max(0.2, periods * period) / 1e-4) * 1e-4
+
+
+def run_all(*, plant: Path = DEFAULT_PLANT, controller: Path = DEFAULT_CONTROLLER, speeds=(200.0, 400.0, 800.0),
+            methods=(1, 2, 3, 4), stop_periods: int = 12, progress: bool = True) -> dict[tuple[int, float], DriveRun]:
+    runs = {}
+    jobs = [(m, s) for s in speeds for m in methods]
+    for method, speed in tqdm(jobs, desc="table", disable=not progress, leave=False):
+        scenario = Scenario(method=method, speed=Profile.constant(speed), load=Profile.constant(LOAD),
+                            stop_time=stop_time(speed, stop_periods))
+        runs[(method, speed)] = run_drive(scenario, plant=plant, controller=controller, progress=False)
+    return runs
+
+
+def table_rows(runs: dict[tuple[int, float], DriveRun]) -> list[dict]:
+    rows = []
+    for (method, speed), run in sorted(runs.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        f = run.figures
+        rows.append({
+            "method": METHOD_NAMES[method], "speed_rpm": speed, "T_avg": f.T_avg, "K_pk": f.K_pk, "K_rms": f.K_rms,
+            "I_cu": f.I_cu, "i_peak": f.i_peak, "speed_error_rpm": f.speed_error,
+            "T_min": None, "switching_kHz": None if run.switching_hz is None else run.switching_hz / 1e3,
+            "fallback_share": run.fallback_share,
+            "paper_K_pk": PAPER_K_PK.get(method, {}).get(int(speed)),
+            "paper_I_cu": PAPER_I_CU.get(method, {}).get(int(speed)),
+        })
+        w = steady_window(run.result.of("plant")["theta"])
+        rows[-1]["T_min"] = float(np.min(run.result.of("plant")["T_e_min"][w]))
+    return rows
+
+
+def fmt(value, spec: str) -> str:
+    return "" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
+
+
+def markdown(rows: list[dict]) -> str:
+    lines = ["| speed [rpm] | method | T_avg [N.m] | K_pk [%] | paper K_pk | K_rms [%] | I_cu [A] | paper I_cu | "
+             "peak i [A] | T_e min [N.m] | switching [kHz] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['speed_rpm']:g} | {r['method']} | {r['T_avg']:.3f} | {r['K_pk']:.1f} | "
+                     f"{fmt(r['paper_K_pk'], '.1f')} | {r['K_rms']:.2f} | {r['I_cu']:.4f} | "
+                     f"{fmt(r['paper_I_cu'], '.4f')} | {r['i_peak']:.2f} | {r['T_min']:.2f} | "
+                     f"{fmt(r['switching_kHz'], '.2f')} |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_speed(runs: dict[tuple[int, float], DriveRun], speed: float, path: Path) -> Path:
+    methods = sorted(m for (m, s) in runs if s == speed)
+    fig, axes = plt.subplots(len(methods), 2, figsize=(11, 2.3 * len(methods)), sharex="col",
+                             constrained_layout=True, squeeze=False)
+    per = int(round(45.0 / (speed * 6.0) / 1e-4))
+    for row, method in enumerate(methods):
+        sig = runs[(method, speed)].result.of("plant")
+        w = steady_window(sig["theta"])
+        window = slice(w.start, min(w.stop, w.start + 2 * per))
+        t = (sig["time"][window] - sig["time"][window][0]) * 1e3
+        for p in (1, 2, 3):
+            axes[row, 0].plot(t, sig[f"i[{p}]"][window], lw=0.9)
+        axes[row, 0].set_ylabel(f"{METHOD_NAMES[method]}\ni [A]")
+        axes[row, 1].fill_between(t, sig["T_e_min"][window], sig["T_e_max"][window], color="0.75", step="pre")
+        axes[row, 1].plot(t, sig["T_e_mean"][window], color="k", lw=0.8, drawstyle="steps-pre")
+        axes[row, 1].axhline(LOAD, color="tab:red", ls="--", lw=0.7)
+        axes[row, 1].set_ylabel("T_e [N.m]")
+    axes[-1, 0].set_xlabel("time [ms]")
+    axes[-1, 1].set_xlabel("time [ms]")
+    fig.suptitle(f"{speed:g} rpm, {LOAD:g} N.m: phase currents and torque (min..max per 100 us step)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def run_table(output: Path, **kwargs) -> list[dict]:
+    runs = run_all(**kwargs)
+    rows = table_rows(runs)
+    output.mkdir(parents=True, exist_ok=True)
+    (output / "table.md").write_text(markdown(rows))
+    with (output / "table.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    figures = [plot_speed(runs, s, output / f"comparison_{s:g}rpm.png") for s in sorted({s for _, s in runs})]
+    print(markdown(rows))
+    print("wrote " + ", ".join(map(str, [output / "table.md", output / "table.csv", *figures])))
+    return rows

@@ -1,0 +1,111 @@
+"""Runs one scenario of the drive through the master and computes its figures of merit:
+the function behind `srm-cosim run`, importable for scripted sweeps."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .connections import ConnectionMap
+from .master import Master, Result
+from .metrics import Figures, figures_of_merit, switching_frequency
+from .scenario import METHOD_NAMES, RPM, Scenario, default_map
+
+
+@dataclass
+class DriveRun:
+    scenario: Scenario
+    result: Result
+    figures: Figures | None
+    switching_hz: float | None
+    fallback_share: float | None   # share of periods DPTC spent in its PWM-DITC fallback
+
+    @property
+    def label(self) -> str:
+        return METHOD_NAMES.get(self.scenario.method, str(self.scenario.method))
+
+
+def run_drive(scenario: Scenario, *, plant: Path | None = None, controller: Path | None = None,
+              cmap: ConnectionMap | None = None, coupling: str | None = None,
+              overrides: dict[str, dict] | None = None, decimation: int = 1,
+              progress: bool | None = None) -> DriveRun:
+    """Couples plant and controller (the default map, or cmap) and runs the scenario.
+
+    overrides: extra parameters per FMU name, applied over the scenario's ("--set")."""
+    user_map = cmap is not None
+    if cmap is None:
+        kwargs = {k: v for k, v in (("plant", plant), ("controller", controller)) if v is not None}
+        cmap = default_map(**kwargs)
+    params = {"plant": scenario.plant_parameters(), "controller": scenario.controller_parameters()}
+    if coupling == "gauss-seidel":
+        params["controller"]["delay_compensation"] = False  # the ideal coupling has no delay
+    inputs = scenario.inputs()
+    if user_map:
+        # a user's FMUs take the scenario's signals and settings only where they have them
+        inputs, params = _applicable(cmap, inputs, params)
+    for name, extra in (overrides or {}).items():
+        params.setdefault(name, {}).update(extra)
+    params = {name: values for name, values in params.items() if name in cmap.fmus}
+    master = Master(cmap, coupling=coupling, step_size=scenario.step_size, inputs=inputs,
+                    overrides=params, decimation=decimation, progress=progress)
+    result = master.run(scenario.stop_time)
+    return summarize(scenario, result, decimation)
+
+
+def _applicable(cmap: ConnectionMap, inputs, params):
+    from fmpy import read_model_description
+    kept_inputs, kept_params = [], {}
+    fed = {(c.target_fmu, c.target) for c in cmap.connections}
+    for name, spec in cmap.fmus.items():
+        if not spec.path.is_file():
+            continue  # the master reports the missing FMU
+        variables = {v.name: v for v in read_model_description(str(spec.path)).modelVariables}
+        for signal in inputs:
+            var = variables.get(signal.variable)
+            if (signal.fmu == name and var is not None and var.causality == "input"
+                    and (name, signal.variable) not in fed and signal.variable not in spec.inputs):
+                kept_inputs.append(signal)
+        kept_params[name] = {k: v for k, v in params.get(name, {}).items()
+                             if k in variables and variables[k].causality == "parameter" and k not in spec.parameters}
+    return kept_inputs, kept_params
+
+
+def summarize(scenario: Scenario, result: Result, decimation: int = 1) -> DriveRun:
+    omega_ref = scenario.speed.sample(np.array([scenario.stop_time]))[0] * RPM
+    try:
+        figures = figures_of_merit(result.of("plant"), omega_ref=omega_ref) if decimation == 1 else None
+    except (ValueError, KeyError):
+        figures = None   # too short, or no FMU named plant with our outputs
+    switching = fallback = None
+    if "controller" in result.signals and "duty[1]" in result.signals["controller"]:
+        duties = np.column_stack([result.signals["controller"][f"duty[{p}]"] for p in (1, 2, 3)])
+        if scenario.method in (1, 2):
+            switching = switching_frequency(duties, scenario.step_size * decimation)
+        strategy = result.signals["controller"].get("strategy")
+        if strategy is not None and scenario.method == 4:
+            fallback = float(np.mean(strategy[len(strategy) // 3:] == 3))
+    return DriveRun(scenario, result, figures, switching, fallback)
+
+
+def format_figures(run: DriveRun) -> str:
+    f = run.figures
+    s = run.scenario
+    head = (f"{run.label} at {s.speed.initial():g} rpm, load {s.load.initial():g} N.m, {s.pwm} PWM, "
+            f"{run.result.coupling} coupling")
+    if f is None:
+        return head + ": too short for figures of merit (needs 4 electrical periods after settling)"
+    lines = [head,
+             f"  T_avg {f.T_avg:.3f} N.m  K_pk {f.K_pk:.1f} %  K_rms {f.K_rms:.2f} %  I_cu {f.I_cu:.4f} A  "
+             f"peak current {f.i_peak:.2f} A  speed error {f.speed_error:+.2f} rpm  "
+             f"({f.periods} electrical periods, {f.window * 1e3:.1f} ms)"]
+    if run.switching_hz is not None:
+        lines.append(f"  mean switching frequency {run.switching_hz / 1e3:.2f} kHz per phase")
+    if run.fallback_share is not None and run.fallback_share > 0:
+        lines.append(f"  speed-limit fallback to PWM-DITC in {run.fallback_share * 100:.1f} % of the periods")
+    return "\n".join(lines)
+
+
+def is_finite_result(run: DriveRun) -> bool:
+    return run.figures is not None and all(math.isfinite(v) for v in (run.figures.T_avg, run.figures.K_pk))

@@ -1,0 +1,42 @@
+"""The command line: `srm-cosim run` with its defaults, `info`, and clear errors."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "srm_cosim.cli", *args], capture_output=True, text=True,
+                          timeout=600, cwd=cwd)
+
+
+def test_run_defaults_print_figures_and_write_traces_and_a_plot(tmp_path):
+    proc = cli("run", "--output", str(tmp_path), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert "DPTC at 400 rpm, load 5 N.m" in proc.stdout and "K_pk" in proc.stdout
+    T_avg = float(proc.stdout.split("T_avg ")[1].split()[0])
+    assert abs(T_avg - (5.0 + 0.005 * 400 * 3.141592653589793 / 30)) < 0.05
+    header = (tmp_path / "plant.csv").read_text().splitlines()[0]
+    assert header.startswith('"time","i[1]","i[2]","i[3]"')
+    assert (tmp_path / "controller.csv").exists() and (tmp_path / "drive.png").stat().st_size > 10_000
+
+
+def test_set_overrides_a_parameter_and_bad_names_are_errors(tmp_path):
+    proc = cli("run", "--output", str(tmp_path), "--quiet", "--stop-time", "0.05", "--set", "plant.nonsense=1")
+    assert proc.returncode != 0
+    assert "nonsense" in proc.stderr
+    proc = cli("run", "--output", str(tmp_path), "--quiet", "--plant", str(tmp_path / "missing.fmu"))
+    assert proc.returncode == 2 and "missing.fmu' does not exist" in proc.stderr
+    proc = cli("run", "--method", "xyz")
+    assert proc.returncode == 2 and "unknown method 'xyz'" in proc.stderr
+
+
+def test_info_lists_variables_as_the_map_sees_them():
+    proc = cli("info", str(ROOT / "dist" / "SRMPlant.fmu"))
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert any(l.split()[:4] == ["input", "duty[1]", "Real", "1"] for l in lines if l.strip())
+    assert any(l.split()[:4] == ["output", "T_e_mean", "Real", "N.m"] for l in lines if l.strip())

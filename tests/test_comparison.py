@@ -1,0 +1,56 @@
+"""`srm-cosim table` in the test suite: the paper's relations between the four methods, checked
+on our machine (see docs/comparison.md for why the margins differ from the paper's)."""
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+
+@pytest.fixture(scope="module")
+def table(tmp_path_factory) -> dict[tuple[str, float], dict]:
+    out = tmp_path_factory.mktemp("table")
+    proc = subprocess.run([sys.executable, "-m", "srm_cosim.cli", "table", "--output", str(out), "--quiet"],
+                          capture_output=True, text=True, timeout=900)
+    print(proc.stdout)
+    assert proc.returncode == 0, proc.stderr
+    for name in ("table.md", "table.csv", "comparison_200rpm.png", "comparison_400rpm.png", "comparison_800rpm.png"):
+        assert (out / name).stat().st_size > 0
+    with (out / "table.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 12
+    return {(r["method"], float(r["speed_rpm"])): r for r in rows}
+
+
+SPEEDS = (200.0, 400.0, 800.0)
+
+
+def value(table, method: str, speed: float, key: str) -> float:
+    return float(table[(method, speed)][key])
+
+
+@pytest.mark.parametrize("speed", SPEEDS)
+def test_every_method_holds_the_load(table, speed):
+    for method in ("DITC", "FCS-MPTC", "PWM-DITC", "DPTC"):
+        expected = 5.0 + 0.005 * speed * 3.141592653589793 / 30    # load plus friction
+        assert value(table, method, speed, "T_avg") == pytest.approx(expected, rel=0.02)
+
+
+@pytest.mark.parametrize("speed", SPEEDS)
+def test_dptc_ripple_is_below_fcs_mptc_and_ditc(table, speed):
+    dptc = value(table, "DPTC", speed, "K_pk")
+    assert dptc < value(table, "FCS-MPTC", speed, "K_pk")
+    assert dptc < value(table, "DITC", speed, "K_pk")
+
+
+@pytest.mark.parametrize("speed", [200.0, 400.0])
+def test_dptc_copper_loss_index_is_below_pwm_ditc(table, speed):
+    assert value(table, "DPTC", speed, "I_cu") < value(table, "PWM-DITC", speed, "I_cu")
+
+
+def test_speed_limit_switch_keeps_torque_positive_at_800_rpm(table):
+    assert value(table, "DPTC", 800.0, "T_min") > 0.0
+    assert float(table[("DPTC", 800.0)]["fallback_share"]) > 0.0
