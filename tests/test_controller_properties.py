@@ -82,12 +82,16 @@ def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(tables, controller_
 @pytest.mark.physics
 @pytest.mark.parametrize("method", [FCS_MPTC, DPTC], ids=["FCS-MPTC", "DPTC"])
 def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, tables, controller_fmu):
-    params = Params(method=method, control_mode=1, i_max=6.0)
-    oracle = Oracle(tables, params)
+    """The candidates do not depend on i_max, only their cost does: for each state i_max is put
+    between the smallest and the largest predicted peak current of its candidates, so the limit
+    always binds, and the FMU must then pick a candidate below it."""
+    oracle = Oracle(tables, Params(method=method, control_mode=1))
     fmu = FmuController(controller_fmu)
     binding = 0
     try:
-        for u, duty_prev in states(12):
+        for u, duty_prev in states(12, 1000 if method == FCS_MPTC else 3000):
+            if method == FCS_MPTC:
+                duty_prev = tuple(float(round(d)) for d in duty_prev)   # switching states only
             ph = oracle.phases(u, duty_prev)
             roles = oracle.roles(ph)
             q_in, q_out = ph[roles[0]], ph[roles[1]]
@@ -97,29 +101,28 @@ def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, 
                     continue
                 _, _, b_in, b_out = found
                 T_ref = min(12.0, max(0.0, u.T_ref_in))
-                cands = oracle.dptc_candidates(T_ref, b_in, b_out, params.n_alloc)
-                currents = [(oracle.current_next(q_in, oracle.flux_target(q_in, a)),
+                cands = oracle.dptc_candidates(T_ref, b_in, b_out, 10)
+                peaks = [max(oracle.current_next(q_in, oracle.flux_target(q_in, a)),
                              oracle.current_next(q_out, oracle.flux_target(q_out, b))) for a, b in cands]
             else:
-                duty_prev = tuple(float(round(d)) for d in duty_prev)
                 cands = [(a, b) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)]
-                currents = [(oracle.current_next(q_in, oracle.flux_next(q_in, a)),
+                peaks = [max(oracle.current_next(q_in, oracle.flux_next(q_in, a)),
                              oracle.current_next(q_out, oracle.flux_next(q_out, b))) for a, b in cands]
-            feasible = [max(c) <= params.i_max for c in currents]
-            if not any(feasible) or all(feasible):
+            if max(peaks) - min(peaks) < 0.05 or min(peaks) <= 0.0:
                 continue
+            i_max = 0.5 * (min(peaks) + max(peaks))
             binding += 1
-            fmu.start(params, duty_prev)
+            fmu.start(Params(method=method, control_mode=1, i_max=i_max), duty_prev)
             got = fmu.period(u)
             if method == DPTC:
                 chosen = got["alloc_index"]
             else:
                 chosen = cands.index((got[f"duty[{roles[0] + 1}]"], got[f"duty[{roles[1] + 1}]"]))
-            assert feasible[chosen], (u, currents[chosen])
+            assert peaks[chosen] <= i_max, (u, i_max, peaks)
     finally:
         fmu.free()
-    print(f"\n{binding} states where i_max = 6 A excludes some candidates but not all")
-    assert binding >= 50
+    print(f"\n{binding} states with i_max set between the candidates' smallest and largest peak current")
+    assert binding >= 100
 
 
 @pytest.mark.physics
@@ -129,7 +132,7 @@ def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(tables, control
     fast = slow = 0
     worst = 0.0
     try:
-        for u, duty_prev in states(13):
+        for u, duty_prev in states(13, 3000):
             found = commutation_of(oracle, u, duty_prev)
             if found is None:
                 continue

@@ -78,6 +78,7 @@ def plot_speed(runs: dict[tuple[int, float], DriveRun], speed: float, path: Path
     fig, axes = plt.subplots(len(methods), 2, figsize=(11, 2.3 * len(methods)), sharex="col",
                              constrained_layout=True, squeeze=False)
     per = int(round(45.0 / (speed * 6.0) / 1e-4))
+    limits = [math.inf, -math.inf]
     for row, method in enumerate(methods):
         sig = runs[(method, speed)].result.of("plant")
         w = steady_window(sig["theta"])
@@ -88,11 +89,16 @@ def plot_speed(runs: dict[tuple[int, float], DriveRun], speed: float, path: Path
         axes[row, 0].set_ylabel(f"{METHOD_NAMES[method]}\ni [A]")
         axes[row, 1].fill_between(t, sig["T_e_min"][window], sig["T_e_max"][window], color="0.75", step="pre")
         axes[row, 1].plot(t, sig["T_e_mean"][window], color="k", lw=0.8, drawstyle="steps-pre")
-        axes[row, 1].axhline(LOAD, color="tab:red", ls="--", lw=0.7)
+        T_ref = runs[(method, speed)].result.signals["controller"]["T_ref"][window]
+        axes[row, 1].plot(t, T_ref, color="tab:red", ls="--", lw=0.7)
         axes[row, 1].set_ylabel("T_e [N.m]")
+        limits = [min(limits[0], sig["T_e_min"][window].min()), max(limits[1], sig["T_e_max"][window].max())]
+    for row in range(len(methods)):   # one torque scale for all methods, so ripples compare by eye
+        axes[row, 1].set_ylim(limits[0] - 0.1, limits[1] + 0.1)
     axes[-1, 0].set_xlabel("time [ms]")
     axes[-1, 1].set_xlabel("time [ms]")
-    fig.suptitle(f"{speed:g} rpm, {LOAD:g} N.m: phase currents and torque (min..max per 100 us step)")
+    fig.suptitle(f"{speed:g} rpm, {LOAD:g} N.m load: phase currents; torque min..max (grey) and mean (black) "
+                 f"per 100 us step, T_ref dashed")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)

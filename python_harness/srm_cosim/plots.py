@@ -34,7 +34,7 @@ def plot_drive(signals: dict[str, np.ndarray], path: str | Path, *, title: str, 
     if T_ref is not None:
         axes[1].axhline(T_ref, color="tab:red", ls="--", lw=0.8, label="T_ref")
     axes[1].set_ylabel("torque [N.m]")
-    axes[1].legend(loc="upper right", ncols=3, fontsize=8)
+    axes[1].legend(loc="lower right", ncols=4, fontsize=7, framealpha=0.9)
     axes[2].plot(t, np.asarray(signals["omega"])[w] * 30 / math.pi, color="k")
     axes[2].set_ylabel("speed [rpm]")
     axes[2].set_xlabel("time [ms]")

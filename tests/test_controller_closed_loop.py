@@ -1,0 +1,145 @@
+"""DPTCController driving SRMPlant: held speed 400 rpm, torque mode, T_ref = 5 N.m, carrier PWM,
+Jacobi coupling (one-period computation delay) with delay compensation on, unless a case says
+otherwise. Figures of merit per torque-control.md over whole electrical periods (45 deg mech) in
+steady state, from the plant's exact intra-step T_e min/max/mean, T_e^2 mean and sum(i^2) mean."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from fmu_driver import Fmu, fmu_path
+
+RPM = 9.549296585513721
+NAMES = {1: "DITC", 2: "FCS-MPTC", 3: "PWM-DITC", 4: "DPTC"}
+PLANT_OUT = ["i[1]", "i[2]", "i[3]", "theta", "omega", "T_e_mean", "T_e_min", "T_e_max", "T_e_sq_mean", "i_sq_mean"]
+
+
+@dataclass
+class Figures:
+    T_avg: float
+    K_pk: float       # %
+    K_rms: float      # %
+    I_cu: float       # A
+    i_peak: float     # A, largest sampled phase current
+    fallback: float   # share of periods in which DPTC ran PWM-DITC
+
+    def row(self, label: str) -> str:
+        return (f"{label:<34} T_avg {self.T_avg:6.3f} N.m  K_pk {self.K_pk:6.2f} %  K_rms {self.K_rms:5.2f} %  "
+                f"I_cu {self.I_cu:6.4f} A  i_peak {self.i_peak:5.3f} A  fallback {100 * self.fallback:4.1f} %")
+
+
+def closed_loop(method: int, *, delay_compensation: bool = True, speed_rpm: float = 400.0, T_ref: float = 5.0,
+                Ts: float = 1e-4, periods: int = 8, settle: float = 0.06, controller: dict | None = None) -> Figures:
+    """Jacobi: at t_k both FMUs' outputs are read, the controller gets the plant's samples and the
+    plant the duties the controller computed over the previous step; then both step."""
+    omega = speed_rpm / RPM
+    plant = Fmu(fmu_path("SRMPlant"), {"speed_mode": 1, "pwm_mode": 1, "T_pwm": Ts}, instance_name="plant")
+    plant.set({"omega_set": omega})
+    ctrl = Fmu(fmu_path("DPTCController"), {"method": method, "control_mode": 1, "Ts": Ts,
+                                            "delay_compensation": delay_compensation, **(controller or {})},
+               instance_name="controller")
+    ctrl.set({"T_ref_in": T_ref})
+    steps_per_period = math.radians(45.0) / omega / Ts
+    n_measure = int(round(periods * steps_per_period))
+    assert abs(n_measure - periods * steps_per_period) < 1e-6, "window must hold whole electrical periods"
+    n_settle = int(round(settle / Ts))
+    plant_vr = [plant.variables[n].valueReference for n in PLANT_OUT]
+    in_vr = [ctrl.variables[n].valueReference for n in ("i[1]", "i[2]", "i[3]", "theta", "omega")]
+    duty_out = [ctrl.variables[f"duty[{k}]"].valueReference for k in (1, 2, 3)]
+    duty_in = [plant.variables[f"duty[{k}]"].valueReference for k in (1, 2, 3)]
+    strategy_vr = [ctrl.variables["strategy"].valueReference]
+    rows, strategies = [], []
+    for k in range(n_settle + n_measure):
+        y = plant.slave.getReal(plant_vr)
+        duty = ctrl.slave.getReal(duty_out)
+        ctrl.slave.setReal(in_vr, y[:5])
+        plant.slave.setReal(duty_in, duty)
+        ctrl.step(Ts)
+        plant.step(Ts)
+        if k >= n_settle:
+            rows.append(plant.slave.getReal(plant_vr))
+            strategies.append(ctrl.slave.getInteger(strategy_vr)[0])
+    plant.free()
+    ctrl.free()
+    a = np.array(rows)
+    T_avg = a[:, 5].mean()
+    return Figures(T_avg=T_avg,
+                   K_pk=(a[:, 7].max() - a[:, 6].min()) / T_avg * 100.0,
+                   K_rms=math.sqrt(max(0.0, a[:, 8].mean() - T_avg ** 2)) / T_avg * 100.0,
+                   I_cu=math.sqrt(a[:, 9].mean()),
+                   i_peak=a[:, 0:3].max(),
+                   fallback=float(np.mean(np.array(strategies) == 3)) if method == 4 else 0.0)
+
+
+@pytest.fixture(scope="module")
+def figures() -> dict:
+    runs = {name: closed_loop(method) for method, name in NAMES.items()}
+    runs["DPTC, delay compensation off"] = closed_loop(4, delay_compensation=False)
+    print("\n400 rpm held, torque mode, T_ref = 5 N.m, carrier PWM, Jacobi (one-period delay):")
+    for label, fig in runs.items():
+        print(fig.row(label))
+    return runs
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("name", ["PWM-DITC", "DPTC"])
+def test_mean_torque_within_3_percent_of_the_reference(figures, name):
+    assert figures[name].T_avg == pytest.approx(5.0, rel=0.03)
+
+
+# The spec's defaults make two methods miss the 3 % band in torque mode; the two tests after these
+# show why (and that the cause, not the implementation, sets the number). Strict: if they start to
+# pass, someone changed the method and must look again.
+@pytest.mark.physics
+@pytest.mark.xfail(strict=True, reason="sampled hysteresis: at 10 kHz a +1 period raises T by ~0.6 N.m, 3x the "
+                                       "band, and the freewheel decay is slow, so the mean sits ~4 % above T_ref")
+def test_mean_torque_within_3_percent_of_the_reference_DITC(figures):
+    assert figures["DITC"].T_avg == pytest.approx(5.0, rel=0.03)
+
+
+@pytest.mark.physics
+@pytest.mark.xfail(strict=True, reason="the copper term lambda_i*sum(i^2) = 0.05 trades torque for current: the "
+                                       "optimum sits lambda_i/2*d(i^2)/dT ~ 0.2 N.m below T_ref")
+def test_mean_torque_within_3_percent_of_the_reference_FCS_MPTC(figures):
+    assert figures["FCS-MPTC"].T_avg == pytest.approx(5.0, rel=0.03)
+
+
+@pytest.mark.physics
+def test_ditc_bias_is_the_sampling_of_its_hysteresis(figures):
+    bias_10k = figures["DITC"].T_avg / 5.0 - 1.0
+    bias_40k = closed_loop(1, Ts=2.5e-5).T_avg / 5.0 - 1.0
+    print(f"\nDITC mean torque error: {100 * bias_10k:+.2f} % at 10 kHz, {100 * bias_40k:+.2f} % at 40 kHz")
+    assert bias_10k > 0.03 and abs(bias_40k) < 0.01
+
+
+@pytest.mark.physics
+def test_fcs_mptc_bias_is_its_copper_weight(figures):
+    bias = figures["FCS-MPTC"].T_avg / 5.0 - 1.0
+    unweighted = closed_loop(2, controller={"lambda_i": 0.0})
+    print(f"\nFCS-MPTC mean torque error: {100 * bias:+.2f} % with lambda_i = 0.05, "
+          f"{100 * (unweighted.T_avg / 5.0 - 1.0):+.2f} % with lambda_i = 0 (I_cu {unweighted.I_cu:.3f} A)")
+    assert bias < -0.03
+    assert unweighted.T_avg == pytest.approx(5.0, rel=0.01)
+
+
+@pytest.mark.physics
+def test_dptc_peak_ripple_is_below_fcs_mptc_and_ditc(figures):
+    assert figures["DPTC"].K_pk < figures["FCS-MPTC"].K_pk
+    assert figures["DPTC"].K_pk < figures["DITC"].K_pk
+
+
+@pytest.mark.physics
+def test_dptc_copper_loss_index_is_not_above_pwm_ditc(figures):
+    assert figures["DPTC"].I_cu <= figures["PWM-DITC"].I_cu
+
+
+@pytest.mark.physics
+def test_turning_delay_compensation_off_increases_dptc_ripple(figures):
+    on, off = figures["DPTC"], figures["DPTC, delay compensation off"]
+    print(f"\nDPTC with the one-period delay: K_pk {on.K_pk:.2f} % compensated, {off.K_pk:.2f} % not; "
+          f"K_rms {on.K_rms:.2f} % / {off.K_rms:.2f} %")
+    assert off.K_pk > 1.5 * on.K_pk
+    assert off.K_rms > 1.5 * on.K_rms

@@ -1,0 +1,188 @@
+"""DPTCController in the importers users have (fmpy's validator, fmu_manipulation_toolbox's checker,
+libcosim), and its robustness: non-finite inputs, invalid parameters, a wrong step size, two
+independent instances, FMU state restore bit for bit, and a truthful ModelStructure."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fmu_driver import Fmu, FmuError, fmu_path
+
+HERE = Path(__file__).resolve().parent
+MODEL = "DPTCController"
+COMMUTATION_INPUTS = {"i[1]": 5.0, "i[2]": 2.0, "i[3]": 0.0, "theta": math.radians(18.0), "omega": 41.9,
+                      "T_ref_in": 5.0}
+
+
+@pytest.fixture(scope="module")
+def controller_fmu() -> Path:
+    return fmu_path(MODEL)
+
+
+def test_fmpy_validation_reports_no_problem(controller_fmu):
+    from fmpy.validation import validate_fmu
+    assert validate_fmu(str(controller_fmu)) == []
+
+
+def test_fmutool_check_reports_no_problem(controller_fmu):
+    fmutool = Path(sys.executable).parent / "fmutool"
+    result = subprocess.run([str(fmutool), "-input", str(controller_fmu), "-check"], capture_output=True,
+                            text=True, timeout=120)
+    output = result.stdout + result.stderr
+    assert result.returncode == 0, output
+    assert "seems to be compliant with FMI-2.0" in output
+    assert "No semantic error" in output
+    assert "ERROR" not in output and "WARNING" not in output, output
+
+
+def test_libcosim_loads_and_steps_with_no_error_logged(controller_fmu):
+    # tests/libcosim_run.py runs one FMU in a subprocess (libcosim crashes the process on failure)
+    args = [f"{k}={v}" for k, v in COMMUTATION_INPUTS.items()] + ["control_mode=1"]
+    result = subprocess.run([sys.executable, str(HERE / "libcosim_run.py"), str(controller_fmu), "0.01", "1e-4",
+                             *args], capture_output=True, text=True, timeout=300,
+                            env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert result.returncode == 0, result.stderr
+    assert "error" not in result.stderr.lower(), result.stderr
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    assert report["ok"] and report["error_code"] == 0
+    assert report["current_time"] == pytest.approx(0.01, abs=1e-12)
+    values = report["values"]
+    # it really controlled: T_ref taken from T_ref_in, a commutation with flux on phase 1
+    assert values["T_ref"] == 5.0 and values["T_est"] > 1.0
+    assert -1.0 <= values["duty[2]"] <= 1.0 and values["omega_lim"] < 1e4
+
+
+def test_model_description_declares_a_fixed_step_sampled_controller(controller_fmu):
+    from fmpy import read_model_description
+    md = read_model_description(str(controller_fmu))
+    assert md.coSimulation.canHandleVariableCommunicationStepSize is False
+    assert md.defaultExperiment.stepSize == "1e-4"
+    outputs = [v for v in md.modelVariables if v.causality == "output"]
+    assert {v.name for v in outputs} >= {"duty[1]", "duty[2]", "duty[3]", "T_ref", "T_ref_phase[1]",
+                                         "T_ref_phase[2]", "T_ref_phase[3]", "T_est", "strategy", "omega_lim"}
+    assert all(u.dependencies == [] for u in md.outputs)   # sampled: no direct feedthrough
+    names = {v.name: v for v in md.modelVariables}
+    assert names["method"].type == "Integer" and names["method"].start == "4"
+    assert names["theta_on"].unit == "rad" and names["theta_on"].displayUnit == "deg"
+
+
+@pytest.mark.physics
+def test_outputs_do_not_depend_on_inputs_at_the_same_communication_point(controller_fmu):
+    fmu = Fmu(controller_fmu, {"control_mode": 1})
+    fmu.set(COMMUTATION_INPUTS)
+    fmu.step(1e-4)
+    names = ["duty[1]", "duty[2]", "duty[3]", "T_ref", "T_est", "omega_lim"]
+    before = fmu.get_many(names)
+    fmu.set({"i[1]": 9.0, "theta": 1.0, "T_ref_in": 1.0})
+    assert fmu.get_many(names) == before
+    fmu.step(1e-4)
+    assert fmu.get_many(names) != before
+    fmu.free()
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize("name", ["i[2]", "theta", "omega", "omega_ref", "T_ref_in"])
+def test_a_non_finite_input_is_an_error_naming_the_variable(controller_fmu, name, bad):
+    fmu = Fmu(controller_fmu)
+    with pytest.raises(FmuError) as error:
+        fmu.set({name: bad})
+    assert any(f"'{name}'" in m and "finite" in m for m in error.value.messages), error.value.messages
+    fmu.slave.freeInstance()
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("parameters, named", [
+    ({"method": 0}, "method"), ({"method": 5}, "method"), ({"n_alloc": 0}, "n_alloc"),
+    ({"theta_on": 0.2, "theta_off": 0.2}, "theta_off"), ({"theta_on": 0.3, "theta_off": 0.1}, "theta_off"),
+    ({"Ts": 0.0}, "Ts"), ({"Ts": -1e-4}, "Ts"), ({"i_max": 0.0}, "i_max"), ({"i_max": -1.0}, "i_max"),
+    ({"control_mode": 2}, "control_mode"), ({"speed_hysteresis": 1.5}, "speed_hysteresis"),
+    ({"T_ref_0": 20.0}, "T_ref_0"), ({"U_dc": 0.0}, "U_dc"), ({"duty_0[2]": 0.5, "method": 1}, "duty_0[2]"),
+])
+def test_invalid_parameters_are_rejected_at_initialization(controller_fmu, parameters, named):
+    with pytest.raises(FmuError) as error:
+        Fmu(controller_fmu, parameters)
+    text = "\n".join(error.value.messages)
+    assert "exitInitializationMode" in str(error.value)
+    assert f"parameter '{named}'" in text, text
+
+
+@pytest.mark.physics
+def test_a_step_other_than_Ts_is_rejected_with_a_clear_message(controller_fmu):
+    fmu = Fmu(controller_fmu, {"control_mode": 1})
+    fmu.step(1e-4)
+    fmu.step(1e-4 * (1 + 1e-9))          # rounding of a t0 + k*h clock is accepted
+    with pytest.raises(FmuError) as error:
+        fmu.step(2e-4)
+    text = "\n".join(error.value.messages)
+    assert "differs from the control period Ts" in text and "needs h = Ts" in text, text
+    fmu.slave.freeInstance()
+
+
+def drive(fmu: Fmu, steps: int, seed: float) -> list[list[float]]:
+    """A deterministic input sequence through a commutation; returns every output after each step."""
+    rows = []
+    for k in range(steps):
+        theta = math.radians(15.0 + 0.3 * k + seed)
+        fmu.set({"i[1]": 5.0 * math.exp(-0.02 * k), "i[2]": 0.1 * k, "i[3]": 0.0, "theta": theta,
+                 "omega": 41.9 + seed, "omega_ref": 45.0, "T_ref_in": 5.0})
+        fmu.step(1e-4)
+        rows.append(fmu.get_many(["duty[1]", "duty[2]", "duty[3]", "T_ref", "T_ref_phase[1]", "T_ref_phase[2]",
+                                  "T_est", "omega_lim"]) + [fmu.get("strategy"), fmu.get("alloc_index")])
+    return rows
+
+
+@pytest.mark.physics
+def test_two_instances_are_independent(controller_fmu):
+    alone_a = Fmu(controller_fmu, {"method": 4}, instance_name="a")
+    alone_b = Fmu(controller_fmu, {"method": 3, "control_mode": 1}, instance_name="b")
+    ref_a, ref_b = drive(alone_a, 40, 0.0), drive(alone_b, 40, 1.0)
+    alone_a.free()
+    alone_b.free()
+    a = Fmu(controller_fmu, {"method": 4}, instance_name="a2")
+    b = Fmu(controller_fmu, {"method": 3, "control_mode": 1}, instance_name="b2")
+    rows_a, rows_b = [], []
+    for _ in range(40):   # interleaved, one step each
+        rows_a += drive_one(a, len(rows_a), 0.0)
+        rows_b += drive_one(b, len(rows_b), 1.0)
+    a.free()
+    b.free()
+    assert rows_a == ref_a and rows_b == ref_b
+
+
+def drive_one(fmu: Fmu, k: int, seed: float) -> list[list[float]]:
+    theta = math.radians(15.0 + 0.3 * k + seed)
+    fmu.set({"i[1]": 5.0 * math.exp(-0.02 * k), "i[2]": 0.1 * k, "i[3]": 0.0, "theta": theta,
+             "omega": 41.9 + seed, "omega_ref": 45.0, "T_ref_in": 5.0})
+    fmu.step(1e-4)
+    return [fmu.get_many(["duty[1]", "duty[2]", "duty[3]", "T_ref", "T_ref_phase[1]", "T_ref_phase[2]",
+                          "T_est", "omega_lim"]) + [fmu.get("strategy"), fmu.get("alloc_index")]]
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("method", [1, 2, 3, 4])
+def test_fmu_state_restore_reproduces_outputs_bit_for_bit(controller_fmu, method):
+    fmu = Fmu(controller_fmu, {"method": method})   # speed mode: the PI integrator is state too
+    drive(fmu, 10, 0.0)
+    state = fmu.slave.getFMUstate()
+    blob = fmu.slave.serializeFMUstate(state)
+    t, steps = fmu.time, fmu.steps
+    first = [drive_one(fmu, 10 + k, 0.0)[0] for k in range(30)]
+    fmu.slave.setFMUstate(state)
+    fmu.time, fmu.steps = t, steps
+    second = [drive_one(fmu, 10 + k, 0.0)[0] for k in range(30)]
+    restored = fmu.slave.deSerializeFMUstate(blob)
+    fmu.slave.setFMUstate(restored)
+    fmu.time, fmu.steps = t, steps
+    third = [drive_one(fmu, 10 + k, 0.0)[0] for k in range(30)]
+    fmu.slave.freeFMUstate(state)
+    fmu.slave.freeFMUstate(restored)
+    fmu.free()
+    assert first == second == third
+    assert len({tuple(r) for r in first}) > 10     # the outputs did change along the way
