@@ -8,7 +8,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 FMU_INPUTS := $(shell find fmu_src modelDescription build_scripts tests/fmus -type f -not -name '*.pyc') \
-              docs/machine-data-format.md
+              docs/machine-data-format.md docs/plant.md docs/controller.md
 MODELS := SRMPlant DPTCController
 FMUS   := $(MODELS:%=dist/%.fmu)
 SANITIZED := $(MODELS:%=build/sanitize/%.fmu)

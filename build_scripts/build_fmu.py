@@ -32,12 +32,14 @@ class FmuRecipe:
     xml: Path                # its model description
     grid: str | None         # machine-data preset shipped in resources/, if any
     test_only: bool = False  # built into build/test_fmus/, not shipped in dist/
+    doc: str | None = None   # docs/<doc> shipped in documentation/
 
 
 RECIPES = {
-    "SRMPlant": FmuRecipe(ROOT / "fmu_src" / "plant", ROOT / "modelDescription" / "SRMPlant.xml", "fine"),
+    "SRMPlant": FmuRecipe(ROOT / "fmu_src" / "plant", ROOT / "modelDescription" / "SRMPlant.xml", "fine",
+                          doc="plant.md"),
     "DPTCController": FmuRecipe(ROOT / "fmu_src" / "controller", ROOT / "modelDescription" / "DPTCController.xml",
-                                "coarse"),
+                                "coarse", doc="controller.md"),
     # small FMUs the tests build to check the master against known answers and FMU swapping
     "Probe": FmuRecipe(ROOT / "tests" / "fmus" / "probe", ROOT / "tests" / "fmus" / "Probe.xml", None, True),
     "HysteresisController": FmuRecipe(ROOT / "tests" / "fmus" / "hysteresis",
@@ -118,6 +120,8 @@ def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path
         if data:
             z.write(data, "resources/machine_data.txt")
             z.write(ROOT / "docs" / "machine-data-format.md", "documentation/machine-data-format.md")
+        if recipe.doc:
+            z.write(ROOT / "docs" / recipe.doc, f"documentation/{recipe.doc}")
     return fmu
 
 

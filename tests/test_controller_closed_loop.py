@@ -101,8 +101,6 @@ def test_mean_torque_within_3_percent_of_the_reference_DITC(figures):
 
 
 @pytest.mark.physics
-@pytest.mark.xfail(strict=True, reason="the copper term lambda_i*sum(i^2) = 0.05 trades torque for current: the "
-                                       "optimum sits lambda_i/2*d(i^2)/dT ~ 0.2 N.m below T_ref")
 def test_mean_torque_within_3_percent_of_the_reference_FCS_MPTC(figures):
     assert figures["FCS-MPTC"].T_avg == pytest.approx(5.0, rel=0.03)
 
@@ -117,12 +115,19 @@ def test_ditc_bias_is_the_sampling_of_its_hysteresis(figures):
 
 @pytest.mark.physics
 def test_fcs_mptc_bias_is_its_copper_weight(figures):
+    """The copper term trades torque for current: the optimum sits about lambda_i/2*d(i^2)/dT below
+    T_ref. The spec's lambda_i = 0.05 puts FCS-MPTC 4.7 % below its reference; the default 0.01
+    (a revisited CHOICE, docs/controller.md) keeps it within 2 %, and 0 within 1 %."""
     bias = figures["FCS-MPTC"].T_avg / 5.0 - 1.0
+    heavy = closed_loop(2, controller={"lambda_i": 0.05})
     unweighted = closed_loop(2, controller={"lambda_i": 0.0})
-    print(f"\nFCS-MPTC mean torque error: {100 * bias:+.2f} % with lambda_i = 0.05, "
+    print(f"\nFCS-MPTC mean torque error: {100 * (heavy.T_avg / 5.0 - 1.0):+.2f} % with lambda_i = 0.05 "
+          f"(I_cu {heavy.I_cu:.3f} A), {100 * bias:+.2f} % with the default 0.01 (I_cu {figures['FCS-MPTC'].I_cu:.3f} A), "
           f"{100 * (unweighted.T_avg / 5.0 - 1.0):+.2f} % with lambda_i = 0 (I_cu {unweighted.I_cu:.3f} A)")
-    assert bias < -0.03
+    assert heavy.T_avg / 5.0 - 1.0 < -0.03
+    assert -0.03 < bias < 0.0
     assert unweighted.T_avg == pytest.approx(5.0, rel=0.01)
+    assert unweighted.I_cu > figures["FCS-MPTC"].I_cu > heavy.I_cu   # the weight buys copper loss with torque
 
 
 @pytest.mark.physics

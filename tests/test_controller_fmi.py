@@ -1,5 +1,5 @@
-"""DPTCController in the importers users have (fmpy's validator, fmu_manipulation_toolbox's checker,
-libcosim), and its robustness: non-finite inputs, invalid parameters, a wrong step size, two
+"""DPTCController in libcosim (fmpy's validator, fmutool and `fmpy compile` are in
+test_fmi_compliance.py for both FMUs), and its robustness: non-finite inputs, invalid parameters, a wrong step size, two
 independent instances, FMU state restore bit for bit, and a truthful ModelStructure."""
 from __future__ import annotations
 
@@ -23,22 +23,6 @@ COMMUTATION_INPUTS = {"i[1]": 5.0, "i[2]": 2.0, "i[3]": 0.0, "theta": math.radia
 @pytest.fixture(scope="module")
 def controller_fmu() -> Path:
     return fmu_path(MODEL)
-
-
-def test_fmpy_validation_reports_no_problem(controller_fmu):
-    from fmpy.validation import validate_fmu
-    assert validate_fmu(str(controller_fmu)) == []
-
-
-def test_fmutool_check_reports_no_problem(controller_fmu):
-    fmutool = Path(sys.executable).parent / "fmutool"
-    result = subprocess.run([str(fmutool), "-input", str(controller_fmu), "-check"], capture_output=True,
-                            text=True, timeout=120)
-    output = result.stdout + result.stderr
-    assert result.returncode == 0, output
-    assert "seems to be compliant with FMI-2.0" in output
-    assert "No semantic error" in output
-    assert "ERROR" not in output and "WARNING" not in output, output
 
 
 def test_libcosim_loads_and_steps_with_no_error_logged(controller_fmu):

@@ -15,9 +15,21 @@ import pytest
 from fmu_driver import Fmu, fmu_path
 
 HERE = Path(__file__).resolve().parent
-MODELS = ["SRMPlant"]
+MODELS = ["SRMPlant", "DPTCController"]
 # inputs that make each model do something while an importer steps it
 EXERCISE = {"SRMPlant": ["speed_mode=1", "omega_set=41.9", "duty[1]=0.3", "duty[2]=-0.5"]}
+# per model: parameters, and the inputs of step k (seeded), for the rebuild comparison
+REBUILD_PARAMETERS = {"SRMPlant": {"speed_mode": 1, "omega_set": 41.9, "pwm_mode": 1},
+                      "DPTCController": {"control_mode": 1}}
+REBUILD_OUTPUTS = {"SRMPlant": ["i[1]", "i[2]", "i[3]", "T_e_mean", "E_in", "W_field"],
+                   "DPTCController": ["duty[1]", "duty[2]", "duty[3]", "T_ref_phase[1]", "T_ref_phase[2]", "T_est"]}
+
+
+def rebuild_inputs(model: str, k: int, rng) -> dict:
+    if model == "SRMPlant":
+        return dict(zip(["duty[1]", "duty[2]", "duty[3]"], rng.uniform(-1, 1, 3)))
+    return {"i[1]": rng.uniform(0, 8), "i[2]": rng.uniform(0, 8), "i[3]": 0.0, "theta": 0.0042 * k,
+            "omega": 41.9, "T_ref_in": rng.uniform(2, 8)}
 
 
 @pytest.fixture(params=MODELS)
@@ -42,7 +54,8 @@ def test_fmutool_check_reports_no_problem(model):
     assert "ERROR" not in output and "WARNING" not in output, output
 
 
-def test_libcosim_loads_and_steps_with_no_error_logged(model):
+def test_libcosim_loads_and_steps_with_no_error_logged():
+    model = "SRMPlant"   # the controller's libcosim test is in test_controller_fmi.py
     result = subprocess.run([sys.executable, str(HERE / "libcosim_run.py"), str(fmu_path(model)), "0.01", "1e-4",
                              *EXERCISE[model]], capture_output=True, text=True, timeout=300,
                             env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
@@ -51,9 +64,8 @@ def test_libcosim_loads_and_steps_with_no_error_logged(model):
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report["ok"] and report["error_code"] == 0
     assert report["current_time"] == pytest.approx(0.01, abs=1e-12)
-    if model == "SRMPlant":
-        # 10 ms at 30 % duty from standstill: the phase carries current and did work
-        assert report["values"]["i[1]"] > 1.0 and report["values"]["E_in"] > 0.0
+    # 10 ms at 30 % duty from standstill: the phase carries current and did work
+    assert report["values"]["i[1]"] > 1.0 and report["values"]["E_in"] > 0.0
 
 
 def strip_binaries(src: Path, dst: Path) -> None:
@@ -75,13 +87,13 @@ def test_fmpy_compile_rebuilds_from_sources_with_the_same_outputs(model, tmp_pat
         assert f"binaries/linux64/{model}.so" in z.namelist()
     runs = []
     for path in (fmu_path(model), rebuilt):
-        fmu = Fmu(path, {"speed_mode": 1, "omega_set": 41.9, "pwm_mode": 1})
+        fmu = Fmu(path, REBUILD_PARAMETERS[model])
         rng = np.random.default_rng(7)
         rows = []
-        for _ in range(200):
-            fmu.set(dict(zip(["duty[1]", "duty[2]", "duty[3]"], rng.uniform(-1, 1, 3))))
+        for k in range(200):
+            fmu.set(rebuild_inputs(model, k, rng))
             fmu.step(1e-4)
-            rows.append(fmu.get_many(["i[1]", "i[2]", "i[3]", "T_e_mean", "E_in", "W_field"]))
+            rows.append(fmu.get_many(REBUILD_OUTPUTS[model]))
         fmu.free()
         runs.append(np.array(rows))
     identical = np.array_equal(runs[0], runs[1])

@@ -11,16 +11,22 @@ from .scenario import Scenario
 Row = tuple[str, float, str]
 
 
-def run() -> list[Row]:
-    scenario = Scenario(stop_time=1.0)
+def wall_time(stop_time: float, repeats: int = 3) -> float:
     best = float("inf")
-    for _ in range(3):
+    for _ in range(repeats):
         t0 = time.perf_counter()
-        run_drive(scenario, progress=False)
+        run_drive(Scenario(stop_time=stop_time), progress=False)
         best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def run() -> list[Row]:
+    one, two = wall_time(1.0), wall_time(2.0)
     t0 = time.perf_counter()
     run_all(progress=False)
     table = time.perf_counter() - t0
-    return [("default scenario (DPTC 400 rpm 5 N.m), wall time per simulated second", best, "s"),
-            ("  = faster than real time by", 1.0 / best, "x"),
+    return [("default scenario (DPTC 400 rpm 5 N.m), 1 s simulated, wall time incl. set-up", one, "s"),
+            ("  = faster than real time by", 1.0 / one, "x"),
+            ("  marginal wall time per further simulated second", two - one, "s"),
+            ("  = faster than real time by", 1.0 / (two - one), "x"),
             ("full table, 4 methods x 3 speeds, 12 electrical periods each", table, "s")]

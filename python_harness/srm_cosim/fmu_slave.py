@@ -15,6 +15,17 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 STATUS_NAMES = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 FMI2_WARNING = 1
+_UNPACKED: dict[tuple[str, int, int], str] = {}   # (path, size, mtime) -> folder, one unzip per process
+
+
+def unpacked(path: Path) -> str:
+    """Extracts an FMU once per process and file version (FMUs are read-only once unpacked)."""
+    stat = path.stat()
+    key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns)
+    folder = _UNPACKED.get(key)
+    if folder is None or not Path(folder, "modelDescription.xml").exists():
+        folder = _UNPACKED[key] = extract(str(path))
+    return folder
 
 
 class FmuCallError(RuntimeError):
@@ -60,7 +71,7 @@ class FmuSlave:
         if self.model_description.fmiVersion != "2.0" or self.model_description.coSimulation is None:
             raise ValueError(f"FMU '{path}' is not an FMI 2.0 Co-Simulation FMU")
         self.variables = {v.name: v for v in self.model_description.modelVariables}
-        self.unzipdir = extract(str(path))
+        self.unzipdir = unpacked(path)
         self.messages: list[str] = []
         self._logger = fmi2CallbackLoggerTYPE(self._log)
         self._callbacks = fmi2CallbackFunctions()

@@ -337,7 +337,11 @@ class Master:
                             if status > 1:
                                 slave._check("fmi2GetReal", status)
                     if int_gets:
-                        read_ints(k + 1)
+                        address = ibase + (k + 1) * irow_bytes if D == 1 else int_row(k + 1)
+                        for slave, comp, fn, vr, cnt, off in int_gets:
+                            status = fn(comp, vr, cnt, address + off)
+                            if status > 1:
+                                slave._check("fmi2GetInteger", status)
                     if D == 1 or (k + 1) % D == 0:
                         last_row = (k + 1) // D
                 bar.update(end - chunk)
