@@ -143,7 +143,7 @@
       <Real unit="N.m" start="0.3"/>
     </ScalarVariable>
     <ScalarVariable name="lambda_i" valueReference="25" causality="parameter" variability="fixed" initial="exact" description="FCS-MPTC weight of the squared phase currents, (N.m/A)^2">
-      <Real unit="N.m2/A2" start="0.01"/>
+      <Real unit="N.m2/A2" start="0.02"/>
     </ScalarVariable>
     <ScalarVariable name="lambda_sw" valueReference="26" causality="parameter" variability="fixed" initial="exact" description="FCS-MPTC weight of the switching effort sum |s - s_prev|">
       <Real unit="N.m2" start="0"/>

@@ -34,7 +34,7 @@ class Params:
     theta_off: float = math.radians(19.0)
     dT1: float = 0.1
     dT2: float = 0.3
-    lambda_i: float = 0.01
+    lambda_i: float = 0.02
     lambda_sw: float = 0.0
     n_alloc: int = 10
     i_max: float = 10.0

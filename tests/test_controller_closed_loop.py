@@ -116,13 +116,13 @@ def test_ditc_bias_is_the_sampling_of_its_hysteresis(figures):
 @pytest.mark.physics
 def test_fcs_mptc_bias_is_its_copper_weight(figures):
     """The copper term trades torque for current: the optimum sits about lambda_i/2*d(i^2)/dT below
-    T_ref. The spec's lambda_i = 0.05 puts FCS-MPTC 4.7 % below its reference; the default 0.01
-    (a revisited CHOICE, docs/controller.md) keeps it within 2 %, and 0 within 1 %."""
+    T_ref. The spec's lambda_i = 0.05 puts FCS-MPTC 4.7 % below its reference; the default 0.02
+    (a revisited CHOICE, docs/controller.md) keeps it within 3 %, and 0 within 1 %."""
     bias = figures["FCS-MPTC"].T_avg / 5.0 - 1.0
     heavy = closed_loop(2, controller={"lambda_i": 0.05})
     unweighted = closed_loop(2, controller={"lambda_i": 0.0})
     print(f"\nFCS-MPTC mean torque error: {100 * (heavy.T_avg / 5.0 - 1.0):+.2f} % with lambda_i = 0.05 "
-          f"(I_cu {heavy.I_cu:.3f} A), {100 * bias:+.2f} % with the default 0.01 (I_cu {figures['FCS-MPTC'].I_cu:.3f} A), "
+          f"(I_cu {heavy.I_cu:.3f} A), {100 * bias:+.2f} % with the default 0.02 (I_cu {figures['FCS-MPTC'].I_cu:.3f} A), "
           f"{100 * (unweighted.T_avg / 5.0 - 1.0):+.2f} % with lambda_i = 0 (I_cu {unweighted.I_cu:.3f} A)")
     assert heavy.T_avg / 5.0 - 1.0 < -0.03
     assert -0.03 < bias < 0.0

@@ -119,7 +119,8 @@ def cmd_run(args) -> int:
 def cmd_table(args) -> int:
     from .comparison import run_table
     run_table(args.output, plant=args.plant, controller=args.controller, speeds=args.speeds,
-              methods=args.methods, stop_periods=args.periods, progress=not args.quiet)
+              methods=args.methods, stop_periods=args.periods, progress=not args.quiet,
+              overrides=parse_sets(args.sets))
     return 0
 
 
@@ -160,6 +161,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--speeds", type=float, nargs="+", default=[200.0, 400.0, 800.0])
     t.add_argument("--methods", type=method_number, nargs="+", default=[1, 2, 3, 4])
     t.add_argument("--periods", type=int, default=12, help="electrical periods simulated per run")
+    t.add_argument("--set", dest="sets", action="append", default=[], metavar="FMU.VAR=VALUE",
+                   help="a parameter for every run, e.g. controller.theta_on=0")
     t.add_argument("--quiet", action="store_true")
     i = sub.add_parser("info", help="show an FMU's variables as the connection map sees them")
     i.add_argument("fmu", type=Path)

@@ -30,13 +30,16 @@ def stop_time(speed_rpm: float, periods: int) -> float:
 
 
 def run_all(*, plant: Path = DEFAULT_PLANT, controller: Path = DEFAULT_CONTROLLER, speeds=(200.0, 400.0, 800.0),
-            methods=(1, 2, 3, 4), stop_periods: int = 12, progress: bool = True) -> dict[tuple[int, float], DriveRun]:
+            methods=(1, 2, 3, 4), stop_periods: int = 12, progress: bool = True,
+            overrides: dict[str, dict] | None = None) -> dict[tuple[int, float], DriveRun]:
+    """Every (method, speed) at the paper's 5 N.m; overrides: extra parameters per FMU for every run."""
     runs = {}
     jobs = [(m, s) for s in speeds for m in methods]
     for method, speed in tqdm(jobs, desc="table", disable=not progress, leave=False):
         scenario = Scenario(method=method, speed=Profile.constant(speed), load=Profile.constant(LOAD),
                             stop_time=stop_time(speed, stop_periods))
-        runs[(method, speed)] = run_drive(scenario, plant=plant, controller=controller, progress=False)
+        runs[(method, speed)] = run_drive(scenario, plant=plant, controller=controller, progress=False,
+                                          overrides=overrides)
     return runs
 
 
