@@ -11,7 +11,7 @@ from .scenario import Scenario
 Row = tuple[str, float, str]
 
 
-def wall_time(stop_time: float, repeats: int = 3) -> float:
+def wall_time(stop_time: float, repeats: int = 5) -> float:
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -21,12 +21,14 @@ def wall_time(stop_time: float, repeats: int = 3) -> float:
 
 
 def run() -> list[Row]:
-    one, two = wall_time(1.0), wall_time(2.0)
+    setup, one, five = wall_time(0.01), wall_time(1.0), wall_time(5.0)
+    per_second = (five - setup) / 4.99
     t0 = time.perf_counter()
     run_all(progress=False)
     table = time.perf_counter() - t0
     return [("default scenario (DPTC 400 rpm 5 N.m), 1 s simulated, wall time incl. set-up", one, "s"),
             ("  = faster than real time by", 1.0 / one, "x"),
-            ("  marginal wall time per further simulated second", two - one, "s"),
-            ("  = faster than real time by", 1.0 / (two - one), "x"),
+            ("  of which set-up (instantiate, load tables, initialize; a 10 ms run)", setup, "s"),
+            ("  steady state, wall time per simulated second (5 s run less set-up)", per_second, "s"),
+            ("  = faster than real time by", 1.0 / per_second, "x"),
             ("full table, 4 methods x 3 speeds, 12 electrical periods each", table, "s")]

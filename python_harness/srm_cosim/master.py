@@ -221,6 +221,8 @@ class Master:
                 if not np.all(np.isfinite(table[:, j])):
                     raise ValueError(f"scenario input {name}.{s.variable}: values must be finite")
             change = np.flatnonzero(np.any(np.diff(table, axis=0) != 0.0, axis=1)) + 1
+            if len(change) == 0:
+                continue   # constant: already set as a start value at initialization
             slave = plans[index[name]].slave
             buf = slave.real_buffer([s.variable for s in signals])
             schedules.append((index[name], buf, table, set(change.tolist())))
