@@ -9,6 +9,7 @@ does not list exactly the outputs.
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import sys
 import xml.etree.ElementTree as ET
@@ -36,6 +37,7 @@ class Variable:
     variability: str
     start: str | None
     index: int  # 1-based position in ModelVariables
+    initial: str | None = None
 
     @property
     def c_name(self) -> str:
@@ -51,7 +53,9 @@ def read_variables(xml_path: Path) -> tuple[ET.Element, list[Variable]]:
         variables.append(Variable(
             name=sv.get("name"), vr=int(sv.get("valueReference")), type=type_el.tag,
             causality=sv.get("causality", "local"), variability=sv.get("variability", "continuous"),
-            start=type_el.get("start"), index=index))
+            start=type_el.get("start"), index=index,
+            initial=sv.get("initial") or ("exact" if type_el.get("start") is not None and
+                                          sv.get("causality") == "output" else None)))
     return root, variables
 
 
@@ -67,14 +71,28 @@ def check(xml_path: Path, root: ET.Element, variables: list[Variable]) -> None:
     for v in variables:
         if v.causality in ("parameter", "input") and v.start is None:
             raise ModelDescriptionError(f"{xml_path}: {v.causality} '{v.name}' needs a start value")
+    if root.find("ModelStructure") is None or root.find("ModelStructure/Outputs") is None:
+        raise ModelDescriptionError(f"{xml_path}: ModelStructure/Outputs is missing")
+    names = {}
+    for v in variables:
+        if v.c_name in names:
+            raise ModelDescriptionError(f"{xml_path}: '{v.name}' and '{names[v.c_name]}' map to the same C name "
+                                        f"'{v.c_name}'")
+        names[v.c_name] = v.name
+        if v.type == "Real" and v.start is not None and not math.isfinite(float(v.start)):
+            raise ModelDescriptionError(f"{xml_path}: start value of '{v.name}' must be finite, got {v.start}")
     expected = [v.index for v in variables if v.causality == "output"]
     listed = [int(u.get("index")) for u in root.find("ModelStructure/Outputs")]
     if listed != expected:
         raise ModelDescriptionError(
             f"{xml_path}: ModelStructure/Outputs must list the output indices {expected}, got {listed}")
-    initial = [int(u.get("index")) for u in root.find("ModelStructure/InitialUnknowns")]
-    expected_initial = [v.index for v in variables if v.causality == "output"
-                        and v.start is None]
+    initial_el = root.find("ModelStructure/InitialUnknowns")
+    initial = [int(u.get("index")) for u in initial_el] if initial_el is not None else []
+    # FMI 2.0 3.2.2: outputs with initial "approx" or "calculated" (the default without a start)
+    # and calculated parameters
+    expected_initial = [v.index for v in variables
+                        if (v.causality == "output" and v.initial != "exact")
+                        or v.causality == "calculatedParameter"]
     if initial != expected_initial:
         raise ModelDescriptionError(
             f"{xml_path}: ModelStructure/InitialUnknowns must list {expected_initial}, got {initial}")
@@ -132,7 +150,7 @@ def generate(xml_path: Path, out_dir: Path) -> None:
         raise ModelDescriptionError(f"{xml_path}: LogCategories must name at least one category")
     header.append(f"#define N_LOG_CATEGORIES {len(categories)}")
     header.append("enum {")
-    header += [f"    LOG_{name} = {k}," for k, name in enumerate(categories)]
+    header += [f"    LOG_{re.sub(r'[^A-Za-z0-9_]', '_', name)} = {k}," for k, name in enumerate(categories)]
     header.append("};")
     header.append("extern const char *const LOG_CATEGORY_NAMES[];")
     source.append("const char *const LOG_CATEGORY_NAMES[] = {" + ", ".join(map(c_string, categories)) + "};")

@@ -27,6 +27,7 @@
       <File name="fmi2_cs.c"/>
       <File name="fmu_util.c"/>
       <File name="machine_data.c"/>
+      <File name="md_fmu.c"/>
       <File name="controller_model.c"/>
       <File name="ctrl_estimation.c"/>
       <File name="ctrl_speed_pi.c"/>

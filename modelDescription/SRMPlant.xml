@@ -25,6 +25,7 @@
       <File name="fmi2_cs.c"/>
       <File name="fmu_util.c"/>
       <File name="machine_data.c"/>
+      <File name="md_fmu.c"/>
       <File name="plant_model.c"/>
       <File name="plant_ode.c"/>
       <File name="model_vars.c"/>

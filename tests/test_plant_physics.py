@@ -204,3 +204,30 @@ def test_step_statistics_are_exact_integrals_not_samples(plant_fmu):
     # means are integrals: equal to the integration error; extremes fall on PWM edges
     assert worst[0] < 1e-3 and worst[3] < 1e-2 and worst[4] < 1e-2
     assert worst[1] < 1e-3 and worst[2] < 1e-3
+
+
+def test_two_phases_reaching_zero_flux_in_one_substep_are_each_clamped_at_their_own_time(plant_fmu):
+    """Phase 1 holds more flux than phase 2, so under -U_dc phase 2 empties first and phase 1 a few
+    microseconds later, in the same communication step. Each clamp instant is located, the earliest
+    first: the run agrees with one whose substeps are 250x shorter to 1e-3 of the energy (measured
+    9e-5; bilinear tables have kinks every flux cell, so RK4 converges at second order here). Taking
+    the phases in index order instead of time order was off by 3 %."""
+    runs = {}
+    for substep in (2.5e-5, 1e-7):
+        plant = Fmu(plant_fmu, {"speed_mode": 1, "omega_set": 0.0, "theta_0": 0.3, "pwm_mode": 1,
+                                "max_substep": substep})
+        set_duties(plant, (1.0, 1.0, 0.0))
+        for _ in range(4):
+            plant.step(1e-4)
+        set_duties(plant, (1.0, 0.9, 0.0))
+        plant.step(1e-4)
+        set_duties(plant, (-1.0, -1.0, 0.0))
+        for _ in range(12):
+            plant.step(1e-4)
+        runs[substep] = np.array(plant.get_many(["E_in", "E_cu", "psi[1]", "psi[2]", "W_field"]))
+        assert plant.get("psi[1]") == 0.0 and plant.get("psi[2]") == 0.0
+        plant.free()
+    coarse, fine = runs[2.5e-5], runs[1e-7]
+    print(f"E_in {coarse[0]:.6f} J vs {fine[0]:.6f} J, E_cu {coarse[1]:.6f} J vs {fine[1]:.6f} J")
+    assert abs(coarse[0] - fine[0]) < 1e-3 * abs(fine[0])
+    assert abs(coarse[1] - fine[1]) < 1e-3 * abs(fine[1])

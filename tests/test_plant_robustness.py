@@ -49,7 +49,8 @@ def test_duty_outside_range_saturates_with_a_warning(plant_fmu):
 
 @pytest.mark.parametrize("name, value, expected", [
     ("R", -0.1, ">= 0"), ("J", 0.0, "> 0"), ("J", -1.0, "> 0"), ("U_dc", 0.0, "> 0"),
-    ("U_dc", -300.0, "> 0"), ("B", -1e-3, ">= 0"), ("max_substep", 0.0, "> 0"),
+    ("U_dc", -300.0, "> 0"), ("B", -1e-3, ">= 0"), ("max_substep", 0.0, "within 1e-9..1 s"),
+    ("max_substep", 1e-12, "within 1e-9..1 s"), ("T_pwm", 1e-25, "within 1e-6..1 s"), ("T_pwm", 0.0, "within 1e-6..1 s"),
     ("pwm_mode", 2, "0 (average) or 1 (carrier)"), ("speed_mode", -1, "0 (free) or 1 (held)")])
 def test_non_physical_parameters_are_rejected_at_initialization(plant_fmu, name, value, expected):
     with pytest.raises(FmuError) as err:
@@ -196,3 +197,80 @@ def test_foreign_or_truncated_state_blobs_are_rejected(plant_fmu):
             plant.slave.deSerializeFMUstate(bad)
         assert any("fmi2DeSerializeFMUstate" in m for m in plant.messages), label
     plant.free()
+
+
+def test_a_duplicate_header_record_is_rejected_with_its_line(plant_fmu, plant_dir, tmp_path):
+    good = (Path(plant_dir) / "resources" / "machine_data.txt").read_text().splitlines(keepends=True)
+    after_axis = next(k for k, line in enumerate(good) if line.startswith("axis x")) + 2
+    bad = "".join(good[:after_axis] + ["rotor_poles 6\n"] + good[after_axis:])
+    unzipdir = corrupted_copy(plant_fmu, tmp_path, bad)
+    with pytest.raises(FmuError) as err:
+        Fmu(plant_fmu, unzipdir=unzipdir)
+    assert any(f"machine_data.txt:{after_axis + 1}: 'rotor_poles' appears twice" in m for m in err.value.messages)
+
+
+def test_state_blobs_with_a_corrupt_payload_are_rejected(plant_fmu):
+    """A blob whose header is right but whose content is not (a call-sequence state that does not
+    exist, a parameter the FMU would refuse) is refused by fmi2SetFMUstate; the instance keeps going."""
+    import struct
+    from fmpy.fmi1 import FMICallException
+    odd_period = 1.2345678e-4
+    plant = Fmu(plant_fmu, {**HELD_400, "T_pwm": odd_period})
+    run_pattern(plant, pattern(5, 8))
+    blob = bytes(plant.slave.serializeFMUstate(plant.slave.getFMUstate()))
+    payload = 16 + len(plant.md.guid)
+    cases = {"call-sequence state 0": blob[:payload] + struct.pack("<i", 0) + blob[payload + 4:],
+             "T_pwm = 0": blob.replace(struct.pack("<d", odd_period), struct.pack("<d", 0.0))}
+    assert cases["T_pwm = 0"] != blob
+    expected = {"call-sequence state 0": "the state is corrupt", "T_pwm = 0": "'T_pwm' = 0 must be within"}
+    for label, bad in cases.items():
+        plant.messages.clear()
+        state = plant.slave.deSerializeFMUstate(bad)
+        with pytest.raises(FMICallException):
+            plant.slave.setFMUstate(state)
+        assert any(expected[label] in m for m in plant.messages), (label, plant.messages)
+        plant.step(1e-4)   # the instance was left as it was
+    plant.free()
+
+
+def test_a_state_is_not_restored_into_an_instance_with_other_machine_data(plant_fmu, plant_dir, tmp_path):
+    from fmpy.fmi1 import FMICallException
+    other = tmp_path / "other.txt"
+    text = (Path(plant_dir) / "resources" / "machine_data.txt").read_text()
+    other.write_text(text.replace("name ", "name other copy of ", 1))
+    a = Fmu(plant_fmu, {**HELD_400, "machine_data": str(other)}, instance_name="a")
+    run_pattern(a, pattern(5, 9))
+    blob = a.slave.serializeFMUstate(a.slave.getFMUstate())
+    b = Fmu(plant_fmu, HELD_400, instance_name="b")
+    state = b.slave.deSerializeFMUstate(blob)
+    with pytest.raises(FMICallException):
+        b.slave.setFMUstate(state)
+    assert any("saved with other machine data" in m for m in b.messages)
+    # restoring right after instantiation is allowed (FMI 2.0 4.2.4) when the tables match
+    c = Fmu(plant_fmu, instance_name="c", initialize=False)
+    own = a.slave.deSerializeFMUstate(blob)
+    with pytest.raises(FMICallException):
+        c.slave.setFMUstate(own)         # c has the shipped tables, a used other ones
+    fresh = Fmu(plant_fmu, initialize=False, instance_name="d")
+    snapshot = fresh.slave.getFMUstate()  # legal right after instantiation
+    fresh.slave.setFMUstate(snapshot)
+    for fmu in (a, b):
+        fmu.free()
+
+
+def test_a_diverging_state_is_an_error_not_a_crash(plant_fmu):
+    plant = Fmu(plant_fmu, {"speed_mode": 1, "omega_set": 0.0})
+    plant.set({"omega_set": 1e308})
+    with pytest.raises(FmuError) as err:
+        plant.step(3.0)
+    assert any("diverged" in m for m in err.value.messages), err.value.messages
+    plant.slave.freeInstance()
+
+
+def test_debug_logging_with_a_null_category_array_is_an_error(plant_fmu):
+    import ctypes
+    plant = Fmu(plant_fmu, initialize=False)
+    status = plant.slave.dll.fmi2SetDebugLogging(ctypes.c_void_p(plant.slave.component), 1, ctypes.c_size_t(2), None)
+    assert status == 3
+    assert any("the array is NULL" in m for m in plant.messages)
+    plant.slave.freeInstance()

@@ -147,6 +147,10 @@ fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t
 {
     FmuInstance *c = comp;
     if (!allowed(c, "fmi2SetDebugLogging", ANY_STATE)) return fmi2Error;
+    if (n > 0 && !categories) {
+        fmu_log(c, fmi2Error, error_category(), "fmi2SetDebugLogging: %zu categories announced, but the array is NULL", n);
+        return fmi2Error;
+    }
     c->logging_on = loggingOn ? 1 : 0;
     for (int k = 0; k < N_LOG_CATEGORIES; k++) c->category_on[k] = n == 0;
     for (size_t j = 0; j < n; j++) {
@@ -206,7 +210,7 @@ fmi2Status fmi2Terminate(fmi2Component comp)
     FmuInstance *c = comp;
     /* Some importers terminate after an error: tolerate it, the state stays "error". */
     if (c && c->s.phase == ST_ERROR) return fmi2OK;
-    if (!allowed(c, "fmi2Terminate", ST_STEP_COMPLETE | ST_INITIALIZATION)) return fmi2Error;
+    if (!allowed(c, "fmi2Terminate", ST_STEP_COMPLETE)) return fmi2Error;
     c->s.phase = ST_TERMINATED;
     return fmi2OK;
 }
@@ -241,7 +245,16 @@ static const VarInfo *var_info(VarType type, fmi2ValueReference vr, int *slot)
     }
 }
 
-static const char *TYPE_NAME[] = {"Real", "Integer", "Boolean", "String"};
+static const char *const TYPE_NAME[] = {"Real", "Integer", "Boolean", "String"};
+
+/* nvr > 0 with a NULL array is a caller error worth a message. */
+static int arrays_ok(FmuInstance *c, const char *function, size_t nvr, const void *vr, const void *value)
+{
+    if (nvr == 0 || (vr && value)) return 1;
+    fmu_log(c, fmi2Error, error_category(), "%s: %zu values announced, but the %s array is NULL", function, nvr,
+            vr ? "value" : "value reference");
+    return 0;
+}
 
 /* Resolves one value reference for reading or writing; logs and returns NULL if not allowed. */
 static const VarInfo *resolve(FmuInstance *c, const char *function, VarType type,
@@ -289,7 +302,7 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
 {
     FmuInstance *c = comp;
     if (!allowed(c, "fmi2GetReal", GET_MASK)) return fmi2Error;
-    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    if (!arrays_ok(c, "fmi2GetReal", nvr, vr, value)) return fmi2Error;
     refresh_initial_outputs(c);
     for (size_t k = 0; k < nvr; k++) {
         int slot;
@@ -303,7 +316,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
 {
     FmuInstance *c = comp;
     if (!allowed(c, "fmi2SetReal", SET_MASK)) return fmi2Error;
-    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    if (!arrays_ok(c, "fmi2SetReal", nvr, vr, value)) return fmi2Error;
     fmi2Status status = fmi2OK;
     for (size_t k = 0; k < nvr; k++) {
         int slot;
@@ -327,7 +340,7 @@ static fmi2Status get_ints(FmuInstance *c, const char *function, VarType type,
                            const fmi2ValueReference vr[], size_t nvr, int value[])
 {
     if (!allowed(c, function, GET_MASK)) return fmi2Error;
-    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    if (!arrays_ok(c, function, nvr, vr, value)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         int slot;
         if (!resolve(c, function, type, vr[k], 0, &slot)) return fail(c, fmi2Error);
@@ -340,7 +353,7 @@ static fmi2Status set_ints(FmuInstance *c, const char *function, VarType type,
                            const fmi2ValueReference vr[], size_t nvr, const int value[])
 {
     if (!allowed(c, function, SET_MASK)) return fmi2Error;
-    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    if (!arrays_ok(c, function, nvr, vr, value)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         int slot;
         if (!resolve(c, function, type, vr[k], 1, &slot)) return fail(c, fmi2Error);
@@ -374,7 +387,7 @@ fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size
 {
     FmuInstance *c = comp;
     if (!allowed(c, "fmi2GetString", GET_MASK)) return fmi2Error;
-    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    if (!arrays_ok(c, "fmi2GetString", nvr, vr, value)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         int slot;
         if (!resolve(c, "fmi2GetString", T_STRING, vr[k], 0, &slot)) return fail(c, fmi2Error);
@@ -387,7 +400,7 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
 {
     FmuInstance *c = comp;
     if (!allowed(c, "fmi2SetString", SET_MASK)) return fmi2Error;
-    if (nvr > 0 && (!vr || !value)) return fmi2Error;
+    if (!arrays_ok(c, "fmi2SetString", nvr, vr, value)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         int slot;
         if (!resolve(c, "fmi2SetString", T_STRING, vr[k], 1, &slot)) return fail(c, fmi2Error);
@@ -516,7 +529,7 @@ fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2S
 
 /* ---------------------------------------------------------------- FMU state */
 
-#define STATE_MASK (ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED)
+#define STATE_MASK ANY_STATE   /* FMI 2.0 4.2.4: from instantiated through error */
 
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state)
 {
@@ -537,7 +550,26 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state)
         fmu_log(c, fmi2Error, error_category(), "fmi2SetFMUstate: the state is NULL");
         return fmi2Error;
     }
-    memcpy(&c->s, state, sizeof c->s);
+    const FmuSnapshot *snap = state;
+    const int legal = ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED;
+    if ((snap->phase & legal) == 0 || (snap->phase & (snap->phase - 1)) != 0 || !isfinite(snap->time) ||
+        !isfinite(snap->start_time)) {
+        fmu_log(c, fmi2Error, error_category(), "fmi2SetFMUstate: the state is corrupt (call-sequence state %d, "
+                "time %g)", (int)snap->phase, snap->time);
+        return fmi2Error;
+    }
+    /* The model checks the restored values against this instance (parameters, loaded tables);
+     * if they do not fit, the instance is left as it was. */
+    FmuSnapshot *backup = malloc(sizeof *backup);
+    if (!backup) return fmi2Error;
+    memcpy(backup, &c->s, sizeof *backup);
+    memcpy(&c->s, snap, sizeof c->s);
+    if (model_check_snapshot(c) != fmi2OK) {
+        memcpy(&c->s, backup, sizeof c->s);
+        free(backup);
+        return fmi2Error;
+    }
+    free(backup);
     return fmi2OK;
 }
 

@@ -58,5 +58,6 @@ void model_initial_outputs(FmuInstance *c);            /* outputs from parameter
 fmi2Status model_exit_initialization(FmuInstance *c);  /* check parameters, load data, init state */
 fmi2Status model_do_step(FmuInstance *c, double t, double h);
 void model_free_resources(FmuInstance *c);             /* at reset and free: release model data */
+fmi2Status model_check_snapshot(FmuInstance *c);       /* a restored state (in c->s) fits this instance */
 
 #endif

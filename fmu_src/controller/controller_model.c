@@ -2,6 +2,7 @@
  * sample the inputs, update the speed PI, estimate at the planning instant, let the selected
  * method decide, and output the duties for the next period. */
 #include "fmi2_cs.h"
+#include "md_fmu.h"
 #include "fmu_util.h"
 
 #include <math.h>
@@ -49,77 +50,9 @@ static SpeedPi speed_pi_of(const FmuInstance *c)
 
 /* ---------------------------------------------------------------- machine data */
 
-static MachineData *load_data(FmuInstance *c, const char *path, const char *origin)
-{
-    char err[600];
-    MachineData *md = md_load(path, err, sizeof err);
-    if (!md) {
-        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: invalid machine data: %s", origin, err);
-        return NULL;
-    }
-    if (md->phases != CTRL_PHASES) {
-        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: %s describes %d phases, DPTCController handles %d",
-                origin, path, md->phases, CTRL_PHASES);
-        md_free(md);
-        return NULL;
-    }
-    return md;
-}
+fmi2Status model_instantiate(FmuInstance *c) { return md_fmu_load_shipped(c, CTRL_PHASES); }
 
-fmi2Status model_instantiate(FmuInstance *c)
-{
-    if (!c->resource_dir) return fmi2OK;  /* machine_data must then be given as a parameter */
-    char *path = fmu_path_join(c->resource_dir, MACHINE_DATA_RESOURCE);
-    if (!path) return fmi2Error;
-    c->res.shipped = load_data(c, path, "fmi2Instantiate");
-    free(path);
-    if (!c->res.shipped) return fmi2Error;
-    c->res.md = c->res.shipped;
-    return fmi2OK;
-}
-
-void model_free_resources(FmuInstance *c)
-{
-    md_free(c->res.shipped);
-    md_free(c->res.user);
-    c->res.shipped = c->res.user = NULL;
-    c->res.md = NULL;
-}
-
-/* The machine_data parameter: an absolute path or a file: URI; empty keeps the shipped file. */
-static int select_machine_data(FmuInstance *c)
-{
-    const char *given = c->str[VS_machine_data];
-    if (given && *given) {
-        char *path = NULL;
-        if (strncmp(given, "file:", 5) == 0) {
-            path = fmu_uri_to_path(given);
-            if (path) path[strlen(path) - 1] = '\0';   /* a file, not a directory */
-        } else if (given[0] == '/') {
-            path = fmu_strdup(given);
-        }
-        if (!path) {
-            fmu_log(c, fmi2Error, LOG_logStatusError,
-                    "fmi2ExitInitializationMode: parameter 'machine_data' = '%s' must be an absolute path "
-                    "or a file: URI", given);
-            return 0;
-        }
-        md_free(c->res.user);
-        c->res.user = load_data(c, path, "fmi2ExitInitializationMode");
-        free(path);
-        if (!c->res.user) return 0;
-        c->res.md = c->res.user;
-    } else {
-        c->res.md = c->res.shipped;
-    }
-    if (!c->res.md) {
-        fmu_log(c, fmi2Error, LOG_logStatusError,
-                "fmi2ExitInitializationMode: no machine data: the resources folder was not given at "
-                "instantiation and the parameter 'machine_data' is empty");
-        return 0;
-    }
-    return 1;
-}
+void model_free_resources(FmuInstance *c) { md_fmu_free(c); }
 
 /* ---------------------------------------------------------------- parameters */
 
@@ -218,8 +151,18 @@ void model_initial_outputs(FmuInstance *c)
 
 fmi2Status model_exit_initialization(FmuInstance *c)
 {
-    if (!check_parameters(c) || !select_machine_data(c) || !check_angles(c)) return fmi2Error;
+    if (!check_parameters(c) || !md_fmu_select(c, c->str[VS_machine_data], CTRL_PHASES) || !check_angles(c))
+        return fmi2Error;
     initial_state_and_outputs(c);
+    c->s.model.machine_checksum = c->res.md->checksum;
+    return fmi2OK;
+}
+
+fmi2Status model_check_snapshot(FmuInstance *c)
+{
+    if (c->s.phase == ST_INSTANTIATED) return fmi2OK;
+    if (!check_parameters(c) || !md_fmu_matches(c, c->s.model.machine_checksum) || !check_angles(c))
+        return fmi2Error;
     return fmi2OK;
 }
 

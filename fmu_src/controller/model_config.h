@@ -9,6 +9,7 @@ typedef struct {
     double integrator;   /* PI integrator, N.m (preloaded with T_ref_0) */
     double duty_prev[3]; /* the duties in effect during the coming period (the last ones output) */
     int fallback;        /* DPTC speed-limit hysteresis: 1 while PWM-DITC is in effect */
+    unsigned long long machine_checksum;   /* the tables in use (0 before initialization) */
 } ModelState;
 
 /* Loaded once, not part of a snapshot. */
@@ -17,7 +18,5 @@ typedef struct {
     MachineData *user;      /* from the machine_data parameter, if set */
     const MachineData *md;  /* the one in use */
 } ModelResources;
-
-#define MACHINE_DATA_RESOURCE "machine_data.txt"
 
 #endif

@@ -152,7 +152,7 @@ static int parse(Parser *p, MachineData *md)
         {"psi_xT", "Wb", "x", "T", &md->psi_xT, 0},   {"i_xT", "A", "x", "T", &md->i_xT, 0}};
     const int n_axes = (int)(sizeof axes / sizeof axes[0]);
     const int n_tables = (int)(sizeof tables / sizeof tables[0]);
-    int have_name = 0, ended = 0;
+    int have_name = 0, ended = 0, seen_phases = 0, seen_stator = 0, seen_rotor = 0;
     while ((s = next_line(p)) != NULL) {
         char key[32] = "", name[32] = "", unit[32] = "";
         int a = 0, b = 0, consumed = 0;
@@ -161,12 +161,17 @@ static int parse(Parser *p, MachineData *md)
         const char *rest = s + consumed;
         while (isspace((unsigned char)*rest)) rest++;
         if (strcmp(key, "name") == 0) {
+            if (have_name) return fault(p, "'name' appears twice");
             if (!*rest) return fault(p, "'name' needs the machine's name");
             snprintf(md->name, sizeof md->name, "%s", rest);
             have_name = 1;
         } else if (strcmp(key, "phases") == 0 || strcmp(key, "stator_poles") == 0 ||
                    strcmp(key, "rotor_poles") == 0) {
             char extra;
+            int *seen = key[0] == 'p' ? &seen_phases : key[0] == 's' ? &seen_stator : &seen_rotor;
+            if (*seen) return fault(p, "'%s' appears twice", key);
+            if (md->ax_x.v) return fault(p, "'%s' must come before the axes", key);
+            *seen = 1;
             if (sscanf(rest, "%d %c", &a, &extra) != 1 || a < 1)
                 return fault(p, "'%s' needs one positive integer", key);
             if (key[0] == 'p') md->phases = a;
@@ -249,6 +254,9 @@ MachineData *md_load(const char *path, char *err, size_t err_len)
         snprintf(err, err_len, "%s:0: not a text file (NUL byte)", path);
         return NULL;
     }
+    unsigned long long hash = 1469598103934665603ull;
+    for (long k = 0; k < size; k++) hash = (hash ^ (unsigned char)p.text[k]) * 1099511628211ull;
+    md->checksum = hash ? hash : 1;
     p.cursor = p.text;
     int rc = parse(&p, md);
     free(p.text);

@@ -28,6 +28,7 @@ typedef struct {
     double half_pitch;  /* S [rad], aligned position */
     double stroke;      /* 2*pi/(phases*rotor_poles) [rad] */
     double inv_period;  /* 1/(2S) */
+    unsigned long long checksum; /* FNV-1a of the file's bytes: which tables an FMU state was made with */
     MdAxis ax_x, ax_i, ax_psi, ax_T;
     MdTable psi_xi, T_xi, Wc_xi;           /* over (x, i)   */
     MdTable i_xpsi, T_xpsi, Wf_xpsi;       /* over (x, psi) */
@@ -60,12 +61,12 @@ static inline int md_cell(const MdAxis *a, double v, double *frac)
 {
     if (a->uniform) {
         double u = (v - a->v[0]) * a->inv_step;
-        int k = u <= 0.0 ? 0 : u >= a->n - 2 ? a->n - 2 : (int)u;
+        int k = !(u > 0.0) ? 0 : u >= a->n - 2 ? a->n - 2 : (int)u;   /* NaN -> 0, never out of range */
         *frac = u - k;
         return k;
     }
     int lo = 0, hi = a->n - 1;
-    while (hi - lo > 1) {
+    while (hi - lo > 1) {   /* NaN compares false: stays in the first cell */
         int mid = (lo + hi) / 2;
         if (a->v[mid] <= v) lo = mid; else hi = mid;
     }

@@ -9,6 +9,7 @@
 typedef struct {
     PlantState plant;
     double W_field_0;   /* field energy at start, for the energy balance */
+    unsigned long long machine_checksum;   /* the tables in use (0 before initialization) */
 } ModelState;
 
 /* Loaded once, not part of a snapshot. */
@@ -17,7 +18,5 @@ typedef struct {
     MachineData *user;      /* from the machine_data parameter, if set */
     const MachineData *md;  /* the one in use */
 } ModelResources;
-
-#define MACHINE_DATA_RESOURCE "machine_data.txt"
 
 #endif

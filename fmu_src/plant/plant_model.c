@@ -3,6 +3,7 @@
  * integrator (plant_ode.c). */
 #include "fmi2_cs.h"
 #include "fmu_util.h"
+#include "md_fmu.h"
 #include "plant_ode.h"
 
 #include <math.h>
@@ -30,42 +31,9 @@ static PlantParams params_of(const FmuInstance *c)
     return p;
 }
 
-static MachineData *load_data(FmuInstance *c, const char *path, const char *origin)
-{
-    char err[600];
-    MachineData *md = md_load(path, err, sizeof err);
-    if (!md) {
-        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: invalid machine data: %s", origin, err);
-        return NULL;
-    }
-    if (md->phases != PLANT_PHASES) {
-        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: %s describes %d phases, SRMPlant has %d", origin, path,
-                md->phases, PLANT_PHASES);
-        md_free(md);
-        return NULL;
-    }
-    return md;
-}
+fmi2Status model_instantiate(FmuInstance *c) { return md_fmu_load_shipped(c, PLANT_PHASES); }
 
-fmi2Status model_instantiate(FmuInstance *c)
-{
-    if (!c->resource_dir) return fmi2OK;  /* machine_data must then be given as a parameter */
-    char *path = fmu_path_join(c->resource_dir, MACHINE_DATA_RESOURCE);
-    if (!path) return fmi2Error;
-    c->res.shipped = load_data(c, path, "fmi2Instantiate");
-    free(path);
-    if (!c->res.shipped) return fmi2Error;
-    c->res.md = c->res.shipped;
-    return fmi2OK;
-}
-
-void model_free_resources(FmuInstance *c)
-{
-    md_free(c->res.shipped);
-    md_free(c->res.user);
-    c->res.shipped = c->res.user = NULL;
-    c->res.md = NULL;
-}
+void model_free_resources(FmuInstance *c) { md_fmu_free(c); }
 
 fmi2Status model_filter_real(FmuInstance *c, int slot, double *value)
 {
@@ -129,67 +97,34 @@ void model_initial_outputs(FmuInstance *c)
     write_outputs(c, NULL, 0.0);
 }
 
-static int check_parameters(FmuInstance *c)
+/* Physical parameter ranges; the carrier and the substep are bounded so that a step's work
+ * stays finite (1 MHz carrier at most, 1 ns substeps at least). */
+static int check_parameters(FmuInstance *c, const char *function)
 {
+    const double *r = c->s.r;
     struct { int slot; int ok; const char *expected; } checks[] = {
-        {V_U_dc, c->s.r[V_U_dc] > 0.0, "> 0"},
-        {V_R, c->s.r[V_R] >= 0.0, ">= 0"},
-        {V_J, c->s.r[V_J] > 0.0, "> 0"},
-        {V_B, c->s.r[V_B] >= 0.0, ">= 0"},
-        {V_T_pwm, c->s.r[V_T_pwm] > 0.0, "> 0"},
-        {V_max_substep, c->s.r[V_max_substep] > 0.0, "> 0"},
+        {V_U_dc, r[V_U_dc] > 0.0, "> 0"},
+        {V_R, r[V_R] >= 0.0, ">= 0"},
+        {V_J, r[V_J] > 0.0, "> 0"},
+        {V_B, r[V_B] >= 0.0, ">= 0"},
+        {V_T_pwm, r[V_T_pwm] >= 1e-6 && r[V_T_pwm] <= 1.0, "within 1e-6..1 s"},
+        {V_max_substep, r[V_max_substep] >= 1e-9 && r[V_max_substep] <= 1.0, "within 1e-9..1 s"},
+        {V_theta_0, isfinite(r[V_theta_0]) && fabs(r[V_theta_0]) < 1e6, "finite, |theta_0| < 1e6 rad"},
     };
     for (size_t k = 0; k < sizeof checks / sizeof checks[0]; k++) {
         if (checks[k].ok) continue;
-        fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2ExitInitializationMode: parameter '%s' = %g must be %s",
+        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: parameter '%s' = %g must be %s", function,
                 REAL_VARS[checks[k].slot].name, c->s.r[checks[k].slot], checks[k].expected);
         return 0;
     }
     if (c->s.i[VI_pwm_mode] != 0 && c->s.i[VI_pwm_mode] != 1) {
-        fmu_log(c, fmi2Error, LOG_logStatusError,
-                "fmi2ExitInitializationMode: parameter 'pwm_mode' = %d must be 0 (average) or 1 (carrier)",
-                c->s.i[VI_pwm_mode]);
+        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: parameter 'pwm_mode' = %d must be 0 (average) or 1 (carrier)",
+                function, c->s.i[VI_pwm_mode]);
         return 0;
     }
     if (c->s.i[VI_speed_mode] != 0 && c->s.i[VI_speed_mode] != 1) {
-        fmu_log(c, fmi2Error, LOG_logStatusError,
-                "fmi2ExitInitializationMode: parameter 'speed_mode' = %d must be 0 (free) or 1 (held)",
-                c->s.i[VI_speed_mode]);
-        return 0;
-    }
-    return 1;
-}
-
-/* The machine_data parameter: an absolute path or a file: URI; empty keeps the shipped file. */
-static int select_machine_data(FmuInstance *c)
-{
-    const char *given = c->str[VS_machine_data];
-    if (given && *given) {
-        char *path = NULL;
-        if (strncmp(given, "file:", 5) == 0) {
-            path = fmu_uri_to_path(given);
-            if (path) path[strlen(path) - 1] = '\0';   /* a file, not a directory */
-        } else if (given[0] == '/') {
-            path = fmu_strdup(given);
-        }
-        if (!path) {
-            fmu_log(c, fmi2Error, LOG_logStatusError,
-                    "fmi2ExitInitializationMode: parameter 'machine_data' = '%s' must be an absolute path "
-                    "or a file: URI", given);
-            return 0;
-        }
-        md_free(c->res.user);
-        c->res.user = load_data(c, path, "fmi2ExitInitializationMode");
-        free(path);
-        if (!c->res.user) return 0;
-        c->res.md = c->res.user;
-    } else {
-        c->res.md = c->res.shipped;
-    }
-    if (!c->res.md) {
-        fmu_log(c, fmi2Error, LOG_logStatusError,
-                "fmi2ExitInitializationMode: no machine data: the resources folder was not given at "
-                "instantiation and the parameter 'machine_data' is empty");
+        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: parameter 'speed_mode' = %d must be 0 (free) or 1 (held)",
+                function, c->s.i[VI_speed_mode]);
         return 0;
     }
     return 1;
@@ -197,11 +132,22 @@ static int select_machine_data(FmuInstance *c)
 
 fmi2Status model_exit_initialization(FmuInstance *c)
 {
-    if (!check_parameters(c) || !select_machine_data(c)) return fmi2Error;
+    if (!check_parameters(c, "fmi2ExitInitializationMode") ||
+        !md_fmu_select(c, c->str[VS_machine_data], PLANT_PHASES))
+        return fmi2Error;
     initial_state(c);
     PlantParams p = params_of(c);
     c->s.model.W_field_0 = plant_field_energy(&p, &c->s.model.plant);
+    c->s.model.machine_checksum = c->res.md->checksum;
     write_outputs(c, NULL, 0.0);
+    return fmi2OK;
+}
+
+fmi2Status model_check_snapshot(FmuInstance *c)
+{
+    if (c->s.phase == ST_INSTANTIATED) return fmi2OK;
+    if (!check_parameters(c, "fmi2SetFMUstate") || !md_fmu_matches(c, c->s.model.machine_checksum))
+        return fmi2Error;
     return fmi2OK;
 }
 
@@ -251,14 +197,19 @@ static fmi2Status integrate_step(FmuInstance *c, double t, double h, StepAccumul
     PlantState *s = &c->s.model.plant;
     if (p.held_speed) s->omega = c->s.r[V_omega_set];
     double v[PLANT_PHASES];
+    const double T_pwm = c->s.r[V_T_pwm];
     if (c->s.i[VI_pwm_mode] == 0) {
         for (int q = 0; q < PLANT_PHASES; q++) v[q] = c->s.r[V_DUTY[q]] * c->s.r[V_U_dc];
-        plant_integrate(&p, s, v, h, acc);
+        double done = 0.0;   /* in pieces of at most 4 carrier periods, like carrier mode */
+        while (done < h) {
+            double chunk = h - done > 4.0 * T_pwm ? 4.0 * T_pwm : h - done;
+            plant_integrate(&p, s, v, chunk, acc);
+            done = (chunk == h - done) ? h : done + chunk;
+        }
         return fmi2OK;
     }
     /* Carrier mode: integrate piecewise between edges; a long step is done carrier period by
      * carrier period so the edge buffer stays bounded. */
-    const double T_pwm = c->s.r[V_T_pwm];
     double done = 0.0;
     while (done < h) {
         double chunk = h - done > 4.0 * T_pwm ? 4.0 * T_pwm : h - done;

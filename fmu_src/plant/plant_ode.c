@@ -62,12 +62,10 @@ static double rk4(const OdeContext *ctx, const double y0[N_Y], double h, double 
     return T0;
 }
 
-/* First phase whose flux went negative over the step, or -1. */
-static int crossing_phase(const OdeContext *ctx, const double y1[N_Y])
+/* Does phase k cross zero flux over this step (not clamped, not driven positive, negative at the end)? */
+static int crosses(const OdeContext *ctx, const double y1[N_Y], int k)
 {
-    for (int k = 0; k < PLANT_PHASES; k++)
-        if (!ctx->clamped[k] && ctx->v[k] <= 0.0 && y1[Y_PSI + k] < 0.0) return k;
-    return -1;
+    return !ctx->clamped[k] && ctx->v[k] <= 0.0 && y1[Y_PSI + k] < 0.0;
 }
 
 /* Step length tau in (0, h] at which the RK4 map puts psi_k at zero (Illinois regula falsi). */
@@ -94,6 +92,25 @@ static double locate_zero_flux(const OdeContext *ctx, const double y0[N_Y], doub
         }
     }
     return b;
+}
+
+/* The phase that reaches zero flux first within the step of length h, and when (tau in (0, h]);
+ * -1 if none does. Each crossing phase is located, so the earliest wins whatever its index. */
+static int first_zero_flux(const OdeContext *ctx, const double y0[N_Y], const double y1[N_Y], double h,
+                           double *tau)
+{
+    int first = -1;
+    for (int k = 0; k < PLANT_PHASES; k++) {
+        if (!crosses(ctx, y1, k)) continue;
+        double t = locate_zero_flux(ctx, y0, h, k);
+        if (!(t > 0.0)) t = h * 1e-12;   /* keep time moving forward */
+        if (t > h) t = h;
+        if (first < 0 || t < *tau) {
+            first = k;
+            *tau = t;
+        }
+    }
+    return first;
 }
 
 static void pack(const PlantState *s, double y[N_Y])
@@ -132,18 +149,18 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
     OdeContext ctx = {p, v_cmd, s->clamped};
     update_clamps(s, v_cmd);
     pack(s, y);
-    int n = (int)ceil(dt / p->max_substep - 1e-9);
-    if (n < 1) n = 1;
+    double n = ceil(dt / p->max_substep - 1e-9);   /* a double: no overflow for any dt */
+    if (n < 1.0) n = 1.0;
     /* Substep ends are fractions of dt, so the interval ends exactly at dt. */
     double done = 0.0;
-    for (int j = 1; j <= n; j++) {
+    for (double j = 1.0; j <= n; j += 1.0) {
         double target = (j == n) ? dt : dt * j / n;
         while (done < target) {
             double h = target - done;
             note_torque(acc, rk4(&ctx, y, h, y1));
-            int k = crossing_phase(&ctx, y1);
+            double tau = h;
+            int k = first_zero_flux(&ctx, y, y1, h, &tau);
             if (k >= 0) {
-                double tau = locate_zero_flux(&ctx, y, h, k);
                 rk4(&ctx, y, tau, y1);
                 for (int q = 0; q < PLANT_PHASES; q++)
                     if (!s->clamped[q]) acc->int_v[q] += v_cmd[q] * tau;

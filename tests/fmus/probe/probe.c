@@ -5,6 +5,7 @@
 fmi2Status model_instantiate(FmuInstance *c) { (void)c; return fmi2OK; }
 fmi2Status model_filter_real(FmuInstance *c, int slot, double *value) { (void)c; (void)slot; (void)value; return fmi2OK; }
 void model_free_resources(FmuInstance *c) { (void)c; }
+fmi2Status model_check_snapshot(FmuInstance *c) { (void)c; return fmi2OK; }
 
 void model_initial_outputs(FmuInstance *c)
 {
