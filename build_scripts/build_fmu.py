@@ -8,7 +8,6 @@ sources with strict warnings, and packs the FMI 2.0 archive.
 from __future__ import annotations
 
 import argparse
-import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET

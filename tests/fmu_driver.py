@@ -134,3 +134,22 @@ def copy_unpacked(path: Path, target: Path) -> Path:
 
 def c_string_array(items: list[str]):
     return (ctypes.c_char_p * len(items))(*[s.encode() for s in items])
+
+
+def run_in_libcosim(path: Path, stop_time: float, step: float, settings: list[str]) -> dict:
+    """Runs one FMU in libcosim in a subprocess (tests/libcosim_run.py: libcosim crashes the
+    process when an FMU fails to instantiate) and checks that it ran to stop_time with nothing
+    logged as an error. Returns the report with the last output values."""
+    import json
+    import subprocess
+    import sys
+    script = Path(__file__).resolve().parent / "libcosim_run.py"
+    result = subprocess.run([sys.executable, str(script), str(path), str(stop_time), str(step), *settings],
+                            capture_output=True, text=True, timeout=300,
+                            env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert result.returncode == 0, result.stderr
+    assert "error" not in result.stderr.lower(), result.stderr
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    assert report["ok"] and report["error_code"] == 0
+    assert abs(report["current_time"] - stop_time) < 1e-12
+    return report

@@ -3,18 +3,13 @@ test_fmi_compliance.py for both FMUs), and its robustness: non-finite inputs, in
 independent instances, FMU state restore bit for bit, and a truthful ModelStructure."""
 from __future__ import annotations
 
-import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from fmu_driver import Fmu, FmuError, fmu_path
+from fmu_driver import Fmu, FmuError, fmu_path, run_in_libcosim
 
-HERE = Path(__file__).resolve().parent
 MODEL = "DPTCController"
 COMMUTATION_INPUTS = {"i[1]": 5.0, "i[2]": 2.0, "i[3]": 0.0, "theta": math.radians(18.0), "omega": 41.9,
                       "T_ref_in": 5.0}
@@ -26,17 +21,8 @@ def controller_fmu() -> Path:
 
 
 def test_libcosim_loads_and_steps_with_no_error_logged(controller_fmu):
-    # tests/libcosim_run.py runs one FMU in a subprocess (libcosim crashes the process on failure)
     args = [f"{k}={v}" for k, v in COMMUTATION_INPUTS.items()] + ["control_mode=1"]
-    result = subprocess.run([sys.executable, str(HERE / "libcosim_run.py"), str(controller_fmu), "0.01", "1e-4",
-                             *args], capture_output=True, text=True, timeout=300,
-                            env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
-    assert result.returncode == 0, result.stderr
-    assert "error" not in result.stderr.lower(), result.stderr
-    report = json.loads(result.stdout.strip().splitlines()[-1])
-    assert report["ok"] and report["error_code"] == 0
-    assert report["current_time"] == pytest.approx(0.01, abs=1e-12)
-    values = report["values"]
+    values = run_in_libcosim(controller_fmu, 0.01, 1e-4, args)["values"]
     # it really controlled: T_ref taken from T_ref_in, a commutation with flux on phase 1
     assert values["T_ref"] == 5.0 and values["T_est"] > 1.0
     assert -1.0 <= values["duty[2]"] <= 1.0 and values["omega_lim"] < 1e4

@@ -2,8 +2,6 @@
 libcosim (OSP), and a rebuild from sources/ with `fmpy compile`."""
 from __future__ import annotations
 
-import json
-import os
 import subprocess
 import sys
 import zipfile
@@ -12,9 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmu_driver import Fmu, fmu_path
+from fmu_driver import Fmu, fmu_path, run_in_libcosim
 
-HERE = Path(__file__).resolve().parent
 MODELS = ["SRMPlant", "DPTCController"]
 # inputs that make each model do something while an importer steps it
 EXERCISE = {"SRMPlant": ["speed_mode=1", "omega_set=41.9", "duty[1]=0.3", "duty[2]=-0.5"]}
@@ -55,15 +52,8 @@ def test_fmutool_check_reports_no_problem(model):
 
 
 def test_libcosim_loads_and_steps_with_no_error_logged():
-    model = "SRMPlant"   # the controller's libcosim test is in test_controller_fmi.py
-    result = subprocess.run([sys.executable, str(HERE / "libcosim_run.py"), str(fmu_path(model)), "0.01", "1e-4",
-                             *EXERCISE[model]], capture_output=True, text=True, timeout=300,
-                            env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
-    assert result.returncode == 0, result.stderr
-    assert "error" not in result.stderr.lower(), result.stderr
-    report = json.loads(result.stdout.strip().splitlines()[-1])
-    assert report["ok"] and report["error_code"] == 0
-    assert report["current_time"] == pytest.approx(0.01, abs=1e-12)
+    # the controller's libcosim test is in test_controller_fmi.py
+    report = run_in_libcosim(fmu_path("SRMPlant"), 0.01, 1e-4, EXERCISE["SRMPlant"])
     # 10 ms at 30 % duty from standstill: the phase carries current and did work
     assert report["values"]["i[1]"] > 1.0 and report["values"]["E_in"] > 0.0
 

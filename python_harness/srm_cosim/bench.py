@@ -41,11 +41,29 @@ def plant_step_cost(steps: int = 50000) -> list[Row]:
         result = subprocess.run([str(driver), str(library), resources, str(steps)], capture_output=True, text=True,
                                 check=True)
         median, p10, p90, conducting = map(float, result.stdout.split())
+        rows = [("plant doStep, 100 us, carrier PWM, 400 rpm (median)", median, "us"),
+                ("plant doStep 10th / 90th percentile", p10, f"us / {p90:.3f} us"),
+                ("mean number of phases conducting in that run", conducting, "phases")]
+        instructions = callgrind_per_step(driver, library, resources, work)
+        if instructions is not None:
+            rows.append(("plant doStep, instructions per step (callgrind, deterministic)", instructions, "instr"))
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    return [("plant doStep, 100 us, carrier PWM, 400 rpm (median)", median, "us"),
-            ("plant doStep 10th / 90th percentile", p10, f"us / {p90:.3f} us"),
-            ("mean number of phases conducting in that run", conducting, "phases")]
+    return rows
+
+
+def callgrind_per_step(driver: Path, library: Path, resources: str, work: Path, steps: int = 3000) -> float | None:
+    """Instructions inside fmi2DoStep per step, counted by valgrind's callgrind (repeatable where
+    wall time on a shared machine is not). None when valgrind is not installed."""
+    if shutil.which("valgrind") is None:
+        return None
+    out = work / "callgrind.out"
+    subprocess.run(["valgrind", "--tool=callgrind", "--toggle-collect=fmi2DoStep", f"--callgrind-out-file={out}",
+                    str(driver), str(library), resources, str(steps)], capture_output=True, check=True)
+    for line in out.read_text().splitlines():
+        if line.startswith(("summary:", "totals:")):
+            return int(line.split()[1]) / (steps + 2000)   # the driver also runs 2000 warm-up steps
+    return None
 
 
 def optional_rows(module: str) -> list[Row]:
