@@ -86,7 +86,7 @@ def test_a_user_controller_fmu_drives_the_plant_through_a_map():
 
 
 def _toml(path: Path) -> dict:
-    import tomllib
+    from srm_cosim.connections import tomllib   # tomli on Python 3.10
     return tomllib.loads(path.read_text())
 
 

@@ -9,7 +9,9 @@ import sys
 import time
 from pathlib import Path
 
-from .connections import map_from_dict
+import warnings
+
+from .connections import UnitMismatchWarning, map_from_dict
 from .fmu_slave import FmuSlave
 from .master import Master
 
@@ -26,6 +28,8 @@ def ensure_probe() -> Path:
 
 
 def probe_map():
+    # the probes connect a time (unit s) to a unitless input: the unit warning is expected here
+    warnings.filterwarnings("ignore", category=UnitMismatchWarning)
     return map_from_dict({"fmus": {"controller": {"path": str(ensure_probe())}, "plant": {"path": str(PROBE)}},
                           "connections": {"plant.clock": "controller.u", "controller.y": "plant.u"}})
 
