@@ -92,8 +92,12 @@ def summarize(scenario: Scenario, result: Result, decimation: int = 1) -> DriveR
 def format_figures(run: DriveRun) -> str:
     f = run.figures
     s = run.scenario
-    head = (f"{run.label} at {s.speed.initial():g} rpm, load {s.load.initial():g} N.m, {s.pwm} PWM, "
-            f"{run.result.coupling} coupling")
+    speed = f"{s.speed.initial():g} rpm" if s.speed.is_constant else \
+        f"speed {s.speed.values[0]:g}..{s.speed.values[-1]:g} rpm (profile)"
+    load = f"{s.load.initial():g} N.m" if s.load.is_constant else \
+        f"{s.load.values[0]:g}..{s.load.values[-1]:g} N.m (profile)"
+    held = ", held speed" if s.speed_mode == "held" else ""
+    head = f"{run.label} at {speed}, load {load}, {s.pwm} PWM, {run.result.coupling} coupling{held}"
     if f is None:
         return head + ": too short for figures of merit (needs 4 electrical periods after settling)"
     lines = [head,
