@@ -7,11 +7,10 @@ from __future__ import annotations
 import ctypes
 import os
 import shutil
-import tempfile
 from pathlib import Path
 from typing import Iterable
 
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -28,14 +27,7 @@ def fmu_path(model: str) -> Path:
     return path
 
 
-_extracted: dict[Path, str] = {}
-
-
-def unpacked(path: Path) -> str:
-    """Extracts an FMU once per test session."""
-    if path not in _extracted:
-        _extracted[path] = extract(str(path), unzipdir=tempfile.mkdtemp(prefix=f"{path.stem}_"))
-    return _extracted[path]
+from srm_cosim.fmu_slave import unpacked  # noqa: E402  (one extraction cache for tests and harness)
 
 
 class FmuError(RuntimeError):

@@ -4,20 +4,15 @@ independent instances, FMU state restore bit for bit, and a truthful ModelStruct
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
 
-from fmu_driver import Fmu, FmuError, fmu_path, run_in_libcosim
+from fmu_driver import Fmu, FmuError, run_in_libcosim
 
 MODEL = "DPTCController"
 COMMUTATION_INPUTS = {"i[1]": 5.0, "i[2]": 2.0, "i[3]": 0.0, "theta": math.radians(18.0), "omega": 41.9,
                       "T_ref_in": 5.0}
 
-
-@pytest.fixture(scope="module")
-def controller_fmu() -> Path:
-    return fmu_path(MODEL)
 
 
 def test_libcosim_loads_and_steps_with_no_error_logged(controller_fmu):

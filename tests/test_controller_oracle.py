@@ -8,27 +8,16 @@ from __future__ import annotations
 import math
 import random
 from collections import Counter
-from pathlib import Path
 
 import pytest
 
 from controller_oracle import (DITC, DPTC, FCS_MPTC, PWM_DITC, FmuController, Inputs, Memory, Oracle, Params)
-from fmu_driver import fmu_path, unpacked
-from srm_cosim.machine_data import load
 
 TRIALS = 1000          # per method; each trial is two control periods
 TOLERANCE = 1e-9
 NAMES = {DITC: "DITC", FCS_MPTC: "FCS-MPTC", PWM_DITC: "PWM-DITC", DPTC: "DPTC"}
 
 
-@pytest.fixture(scope="module")
-def controller_fmu() -> Path:
-    return fmu_path("DPTCController")
-
-
-@pytest.fixture(scope="module")
-def controller_tables(controller_fmu):
-    return load(Path(unpacked(controller_fmu)) / "resources" / "machine_data.txt")
 
 
 def random_inputs(rng: random.Random, speed_mode: bool) -> Inputs:

@@ -5,26 +5,16 @@ from __future__ import annotations
 
 import math
 import random
-from pathlib import Path
 
 import pytest
 
 from controller_oracle import DPTC, FCS_MPTC, PWM_DITC, FmuController, Inputs, Oracle, Params
-from fmu_driver import Fmu, fmu_path, unpacked
-from srm_cosim.machine_data import load
+from fmu_driver import Fmu
 from test_controller_oracle import commutation_inputs, random_inputs
 
 STATES = 1000
 
 
-@pytest.fixture(scope="module")
-def controller_fmu() -> Path:
-    return fmu_path("DPTCController")
-
-
-@pytest.fixture(scope="module")
-def tables(controller_fmu):
-    return load(Path(unpacked(controller_fmu)) / "resources" / "machine_data.txt")
 
 
 def states(seed: int, n: int = STATES):
@@ -44,8 +34,8 @@ def commutation_of(oracle: Oracle, u: Inputs, duty_prev):
 
 
 @pytest.mark.physics
-def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(tables, controller_fmu):
-    oracle = Oracle(tables, Params(control_mode=1))
+def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(controller_tables, controller_fmu):
+    oracle = Oracle(controller_tables, Params(control_mode=1))
     fmu = FmuController(controller_fmu)
     checked = reachable = 0
     worst_sum = worst_bound = 0.0
@@ -81,11 +71,11 @@ def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(tables, controller_
 
 @pytest.mark.physics
 @pytest.mark.parametrize("method", [FCS_MPTC, DPTC], ids=["FCS-MPTC", "DPTC"])
-def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, tables, controller_fmu):
+def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, controller_tables, controller_fmu):
     """The candidates do not depend on i_max, only their cost does: for each state i_max is put
     between the smallest and the largest predicted peak current of its candidates, so the limit
     always binds, and the FMU must then pick a candidate below it."""
-    oracle = Oracle(tables, Params(method=method, control_mode=1))
+    oracle = Oracle(controller_tables, Params(method=method, control_mode=1))
     fmu = FmuController(controller_fmu)
     binding = 0
     try:
@@ -126,8 +116,8 @@ def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, 
 
 
 @pytest.mark.physics
-def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(tables, controller_fmu):
-    oracle = Oracle(tables, Params(control_mode=1, n_alloc=1))
+def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(controller_tables, controller_fmu):
+    oracle = Oracle(controller_tables, Params(control_mode=1, n_alloc=1))
     dptc, pwm = FmuController(controller_fmu, "dptc"), FmuController(controller_fmu, "pwm")
     fast = slow = 0
     worst = 0.0
@@ -160,9 +150,9 @@ def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(tables, control
 
 
 @pytest.mark.physics
-def test_fcs_mptc_returns_the_brute_force_argmin(tables, controller_fmu):
+def test_fcs_mptc_returns_the_brute_force_argmin(controller_tables, controller_fmu):
     params = Params(method=FCS_MPTC, control_mode=1, lambda_sw=0.3)
-    oracle = Oracle(tables, params)
+    oracle = Oracle(controller_tables, params)
     fmu = FmuController(controller_fmu)
     chosen_states = set()
     try:
