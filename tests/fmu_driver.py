@@ -27,7 +27,7 @@ def fmu_path(model: str) -> Path:
     return path
 
 
-from srm_cosim.fmu_slave import unpacked  # noqa: E402  (one extraction cache for tests and harness)
+from srm_cosim.fmu import unpacked  # noqa: E402  (one extraction cache for tests and harness)
 
 
 class FmuError(RuntimeError):

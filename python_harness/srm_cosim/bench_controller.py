@@ -18,100 +18,81 @@ commutation). Every method then replays the same sampled inputs, so all do the s
 from __future__ import annotations
 
 import ctypes
-import math
 import shutil
 import statistics
 import subprocess
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 
-ROOT = Path(__file__).resolve().parents[2]
+from .fmu import Fmu
+from .geometry import Geometry
+from .locations import ROOT, fmu_path
+from .units import rpm_to_rad_per_s
+
 Row = tuple[str, float, str]
 TS = 1e-4
-RPM = 9.549296585513721
+SPEED_RPM = 400.0
 INPUTS = ("i[1]", "i[2]", "i[3]", "theta", "omega", "T_ref_in")
 CONFIGS = [("DPTC n_alloc=10", {"method": 4, "n_alloc": 10}), ("DPTC n_alloc=40", {"method": 4, "n_alloc": 40}),
            ("FCS-MPTC", {"method": 2}), ("DITC", {"method": 1}), ("PWM-DITC", {"method": 3})]
 
 
-def record_trajectory(plant_fmu: Path, controller_fmu: Path, work: Path, periods: int = 4) -> list[tuple]:
+def record_trajectory(plant_fmu: Path, controller_fmu: Path, periods: int = 4) -> list[tuple[Any, ...]]:
     """Sampled controller inputs (i1..i3, theta, omega, T_ref_in) and whether DPTC commutated."""
-    omega = 400.0 / RPM
-    n_settle, n = 600, int(round(periods * math.radians(45.0) / omega / TS))
-    plant = _slave(plant_fmu, work / "plant", {"speed_mode": 1, "pwm_mode": 1, "omega_set": omega})
-    ctrl = _slave(controller_fmu, work / "ctrl", {"method": 4, "control_mode": 1, "T_ref_in": 5.0})
-    p_vr = [plant.vr[n] for n in ("i[1]", "i[2]", "i[3]", "theta", "omega")]
-    c_in = [ctrl.vr[n] for n in ("i[1]", "i[2]", "i[3]", "theta", "omega")]
-    duty_c, duty_p = [ctrl.vr[f"duty[{k}]"] for k in (1, 2, 3)], [plant.vr[f"duty[{k}]"] for k in (1, 2, 3)]
+    geometry = Geometry.of_fmu(plant_fmu)
+    if geometry is None:
+        raise ValueError(f"{plant_fmu} ships no machine data")
+    omega = rpm_to_rad_per_s(SPEED_RPM)
+    n_settle, n = 600, int(round(periods * geometry.electrical_period / omega / TS))
+    sampled = ("i[1]", "i[2]", "i[3]", "theta", "omega")
+    duties = [f"duty[{k}]" for k in (1, 2, 3)]
     rows = []
-    for k in range(n_settle + n):
-        y, d = plant.getReal(p_vr), ctrl.getReal(duty_c)
-        ctrl.setReal(c_in, y)
-        plant.setReal(duty_p, d)
-        ctrl.doStep(k * TS, TS)
-        plant.doStep(k * TS, TS)
-        if k >= n_settle:
-            rows.append((*y, 5.0, ctrl.getInteger([ctrl.vr["alloc_index"]])[0] >= 0))
-    for s in (plant, ctrl):
-        s.terminate()
-        s.freeInstance()
+    with Fmu(plant_fmu, "plant") as plant, Fmu(controller_fmu, "controller") as ctrl:
+        plant.initialize({"speed_mode": 1, "pwm_mode": 1, "omega_set": omega})
+        ctrl.initialize({"method": 4, "control_mode": 1, "T_ref_in": 5.0})
+        for k in range(n_settle + n):
+            y, d = plant.get_reals(sampled), ctrl.get_reals(duties)
+            ctrl.set_reals(sampled, y)
+            plant.set_reals(duties, d)
+            ctrl.do_step(TS, k * TS)
+            plant.do_step(TS, k * TS)
+            if k >= n_settle:
+                rows.append((*y, 5.0, ctrl.get_integers(["alloc_index"])[0] >= 0))
     return rows
 
 
-def _slave(fmu: Path, unzipdir: Path, values: dict) -> FMU2Slave:
-    extract(str(fmu), unzipdir=str(unzipdir))
-    md = read_model_description(str(unzipdir))
-    s = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipdir), modelIdentifier=md.coSimulation.modelIdentifier,
-                  instanceName=fmu.stem)
-    s.vr = {v.name: v.valueReference for v in md.modelVariables}
-    types = {v.name: v.type for v in md.modelVariables}
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    for name, value in values.items():
-        if types[name] == "Integer":
-            s.setInteger([s.vr[name]], [int(value)])
-        else:
-            s.setReal([s.vr[name]], [float(value)])
-    s.exitInitializationMode()
-    return s
-
-
-def time_method(controller_fmu: Path, work: Path, params: dict, trajectory: list[tuple]) -> tuple[float, float, float]:
+def time_method(controller_fmu: Path, params: dict[str, int], trajectory: list[tuple[Any, ...]]
+                ) -> tuple[float, float, float]:
     """Median fmi2DoStep wall time [us] over the trajectory and over its commutation periods, and
     the median of an empty FMI call timed the same way."""
-    s = _slave(controller_fmu, work / "timed", {"control_mode": 1, **params})
-    lib, comp = s.dll, s.component
-    n_in = len(INPUTS)
-    vr = (ctypes.c_uint * n_in)(*[s.vr[n] for n in INPUTS])
-    val = (ctypes.c_double * n_in)()
-    do_step, set_real, get_status = lib.fmi2DoStep, lib.fmi2SetReal, lib.fmi2GetStatus
-    status = ctypes.c_int()
-    cost, empty, comm = [], [], []
-    clock = time.perf_counter_ns
-    for rep in range(4):
-        for k, row in enumerate(trajectory):
-            val[:] = row[:n_in]
-            if set_real(comp, vr, n_in, val) != 0:
-                raise RuntimeError("fmi2SetReal failed")
-            t = (rep * len(trajectory) + k) * TS
-            a = clock()
-            rc = do_step(comp, ctypes.c_double(t), ctypes.c_double(TS), 1)
-            b = clock()
-            get_status(comp, 0, ctypes.byref(status))
-            c = clock()
-            if rc != 0:
-                raise RuntimeError("fmi2DoStep failed")
-            cost.append(b - a)
-            empty.append(c - b)
-            if row[6]:
-                comm.append(b - a)
-    s.terminate()
-    s.freeInstance()
+    with Fmu(controller_fmu, "timed") as s:
+        s.initialize({"control_mode": 1, **params})
+        comp, n_in = s.component, len(INPUTS)
+        vr = (ctypes.c_uint * n_in)(*s.refs(INPUTS))
+        val = (ctypes.c_double * n_in)()
+        do_step, set_real, get_status = s.c_do_step, s.c_set_real, s.fmpy.dll.fmi2GetStatus
+        status = ctypes.c_int()
+        cost, empty, comm = [], [], []
+        clock = time.perf_counter_ns
+        for rep in range(4):
+            for k, row in enumerate(trajectory):
+                val[:] = row[:n_in]
+                s.check("fmi2SetReal", set_real(comp, vr, n_in, val))
+                t = (rep * len(trajectory) + k) * TS
+                a = clock()
+                rc = do_step(comp, t, TS, 1)
+                b = clock()
+                get_status(comp, 0, ctypes.byref(status))
+                c = clock()
+                s.check("fmi2DoStep", rc, t)
+                cost.append(b - a)
+                empty.append(c - b)
+                if row[6]:
+                    comm.append(b - a)
     return statistics.median(cost) / 1e3, statistics.median(comm) / 1e3, statistics.median(empty) / 1e3
 
 
@@ -187,15 +168,15 @@ def count_instructions(controller_fmu: Path, work: Path, trajectory: list[tuple]
 
 
 def run() -> list[Row]:
-    plant_fmu, controller_fmu = ROOT / "dist" / "SRMPlant.fmu", ROOT / "dist" / "DPTCController.fmu"
+    plant_fmu, controller_fmu = fmu_path("SRMPlant"), fmu_path("DPTCController")
     work = Path(tempfile.mkdtemp(prefix="srm_bench_controller_"))
     rows: list[Row] = []
     try:
-        trajectory = record_trajectory(plant_fmu, controller_fmu, work)
+        trajectory = record_trajectory(plant_fmu, controller_fmu)
         commutation = [r for r in trajectory if r[6]]
         floor = None
         for label, params in CONFIGS:
-            median, median_comm, empty = time_method(controller_fmu, work, params, trajectory)
+            median, median_comm, empty = time_method(controller_fmu, params, trajectory)
             floor = empty if floor is None else min(floor, empty)
             rows.append((f"controller doStep, {label}, 400 rpm: median all / commutation (ctypes)", median,
                          f"us / {median_comm:.3f} us"))

@@ -7,16 +7,16 @@ import ctypes
 import subprocess
 import sys
 import time
+import warnings
+from collections.abc import Callable
 from pathlib import Path
 
-import warnings
-
-from .connections import UnitMismatchWarning, map_from_dict
-from .fmu_slave import FmuSlave
+from .connections import ConnectionMap, UnitMismatchWarning, map_from_dict
+from .fmu import Fmu
+from .locations import ROOT, test_fmu_path
 from .master import Master
 
-ROOT = Path(__file__).resolve().parents[2]
-PROBE = ROOT / "build" / "test_fmus" / "Probe.fmu"
+PROBE = test_fmu_path("Probe")
 Row = tuple[str, float, str]
 
 
@@ -27,7 +27,7 @@ def ensure_probe() -> Path:
     return PROBE
 
 
-def probe_map():
+def probe_map() -> ConnectionMap:
     # the probes connect a time (unit s) to a unitless input: the unit warning is expected here
     warnings.filterwarnings("ignore", category=UnitMismatchWarning)
     return map_from_dict({"fmus": {"controller": {"path": str(ensure_probe())}, "plant": {"path": str(PROBE)}},
@@ -44,31 +44,29 @@ def master_cost(steps: int) -> float:
 def floor_cost(steps: int) -> float:
     """The same FMI calls as one Jacobi step of the master (2 x SetReal, DoStep, GetReal), from a
     plain Python loop over preallocated ctypes buffers: the floor any Python master pays."""
-    a, b = FmuSlave(ensure_probe(), "a"), FmuSlave(PROBE, "b")
-    for s in (a, b):
-        s.initialize(0.0, {})
-    vr_u, vr_out = (ctypes.c_uint * 1)(0), (ctypes.c_uint * 1)(2)
-    va, vb = (ctypes.c_double * 1)(), (ctypes.c_double * 1)()
-    ca, cb = a.component, b.component
-    get_a, set_a, step_a = a._get_real, a._set_real, a._do_step
-    get_b, set_b, step_b = b._get_real, b._set_real, b._do_step
-    h = 1e-4
-    t0 = time.perf_counter()
-    for k in range(steps):
-        t = k * h
-        set_a(ca, vr_u, 1, vb)
-        set_b(cb, vr_u, 1, va)
-        step_a(ca, t, h, 1)
-        step_b(cb, t, h, 1)
-        get_a(ca, vr_out, 1, va)
-        get_b(cb, vr_out, 1, vb)
-    cost = (time.perf_counter() - t0) / steps
-    a.close()
-    b.close()
-    return cost
+    with Fmu(ensure_probe(), "a") as a, Fmu(PROBE, "b") as b:
+        a.initialize()
+        b.initialize()
+        vr_u, vr_out = (ctypes.c_uint * 1)(*a.refs(["u"])), (ctypes.c_uint * 1)(*a.refs(["clock"]))
+        slots = (ctypes.c_double * 2)()  # passed as plain addresses, as the master passes its rows
+        va, vb = ctypes.addressof(slots), ctypes.addressof(slots) + ctypes.sizeof(ctypes.c_double)
+        ca, cb = a.component, b.component
+        get_a, set_a, step_a = a.c_get_real, a.c_set_real, a.c_do_step
+        get_b, set_b, step_b = b.c_get_real, b.c_set_real, b.c_do_step
+        h = 1e-4
+        t0 = time.perf_counter()
+        for k in range(steps):
+            t = k * h
+            set_a(ca, vr_u, 1, vb)
+            set_b(cb, vr_u, 1, va)
+            step_a(ca, t, h, 1)
+            step_b(cb, t, h, 1)
+            get_a(ca, vr_out, 1, va)
+            get_b(cb, vr_out, 1, vb)
+        return (time.perf_counter() - t0) / steps
 
 
-def best_of(fn, steps: int, repeats: int = 5) -> float:
+def best_of(fn: Callable[[int], float], steps: int, repeats: int = 5) -> float:
     return min(fn(steps) for _ in range(repeats))
 
 

@@ -12,9 +12,10 @@ import warnings
 from pathlib import Path
 
 from .connections import MapError, UnitMismatchWarning, load_map
-from .fmu_slave import FmuCallError
+from .fmu import FmuCallError
+from .geometry import GeometryError
 from .master import SimulationError
-from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHODS, Profile, ProfileError, Scenario
+from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHODS, Profile, ProfileError, Scenario, default_map
 
 
 def parse_value(text: str):
@@ -72,22 +73,22 @@ def add_run_parser(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def default_stop_time(speed_rpm: float) -> float:
-    period = 45.0 / (max(abs(speed_rpm), 50.0) * 6.0)   # one electrical period [s]
-    return round(max(0.2, 12 * period), 4)
+def cmd_run(args: argparse.Namespace) -> int:
+    from .drive import format_figures, machine_geometry, plot_run, run_drive, run_length
 
-
-def cmd_run(args) -> int:
-    from .drive import format_figures, run_drive
-    from .plots import plot_drive
-    from .metrics import steady_window
     speed = Profile.parse(args.speed, "--speed")
     load = Profile.parse(args.load, "--load")
-    stop = args.stop_time or default_stop_time(speed.initial())
+    cmap = load_map(args.connections) if args.connections else None
+    stop = args.stop_time
+    if not stop:
+        geometry = machine_geometry(cmap or default_map(args.plant, args.controller))
+        if geometry is None:
+            raise MapError("--stop-time: none of the FMUs ships machine data to derive the run length from; "
+                           "give --stop-time in seconds")
+        stop = run_length(speed.initial(), geometry, args.step)
     scenario = Scenario(method=args.method, speed=speed, load=load, stop_time=stop, step_size=args.step,
                         speed_mode=args.speed_mode, control_mode=args.control_mode, pwm=args.pwm,
                         start_at_operating_point=not args.no_operating_point)
-    cmap = load_map(args.connections) if args.connections else None
     try:
         run = run_drive(scenario, plant=args.plant, controller=args.controller, cmap=cmap, coupling=args.coupling,
                         overrides=parse_sets(args.sets), decimation=args.decimation,
@@ -99,23 +100,14 @@ def cmd_run(args) -> int:
         return 1
     print(format_figures(run))
     written = run.result.write_csv(args.output)
-    if args.plot and "plant" in run.result.signals:
-        signals = run.result.of("plant")
-        try:
-            w = steady_window(signals["theta"])
-            per = int(round(45.0 / (max(speed.initial(), 50.0) * 6.0) / (args.step * args.decimation)))
-            window = slice(w.start, min(w.stop, w.start + 2 * per))
-        except ValueError:
-            window = None
-        T_ref = run.result.signals.get("controller", {}).get("T_ref")
-        written.append(plot_drive(signals, args.output / "drive.png", window=window,
-                                  title=format_figures(run).splitlines()[0],
-                                  T_ref=float(T_ref[-1]) if T_ref is not None else None))
+    figure = plot_run(run, args.output / "drive.png") if args.plot else None
+    if figure is not None:
+        written.append(figure)
     print("wrote " + ", ".join(map(str, written)))
     return 0
 
 
-def cmd_table(args) -> int:
+def cmd_table(args: argparse.Namespace) -> int:
     from .comparison import run_table
     run_table(args.output, plant=args.plant, controller=args.controller, speeds=args.speeds,
               methods=args.methods, stop_periods=args.periods, progress=not args.quiet,
@@ -123,7 +115,7 @@ def cmd_table(args) -> int:
     return 0
 
 
-def cmd_info(args) -> int:
+def cmd_info(args: argparse.Namespace) -> int:
     from fmpy import read_model_description
     if not Path(args.fmu).is_file():
         raise FileNotFoundError(f"FMU '{args.fmu}' does not exist")
@@ -174,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = lambda message, category, *a, **k: f"srm-cosim: warning: {message}\n"
     try:
         return {"run": cmd_run, "table": cmd_table, "info": cmd_info}[args.command](args)
-    except (MapError, ProfileError, FileNotFoundError, FmuCallError, ValueError) as exc:
+    except (MapError, ProfileError, GeometryError, FileNotFoundError, FmuCallError, ValueError) as exc:
         print(f"srm-cosim: {exc}", file=sys.stderr)
         return 2
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -14,6 +16,7 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from .drive import DriveRun, run_drive  # noqa: E402
+from .geometry import Geometry, GeometryError, default_stop_time, plot_window  # noqa: E402
 from .metrics import steady_window  # noqa: E402
 from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHOD_NAMES, Profile, Scenario  # noqa: E402
 
@@ -24,47 +27,66 @@ PAPER_I_CU = {3: {200: 4.6230, 400: 4.8113, 800: 5.2329}, 4: {200: 4.2109, 400: 
 LOAD = 5.0
 
 
-def stop_time(speed_rpm: float, periods: int) -> float:
-    period = 45.0 / (speed_rpm * 6.0)
-    return round(max(0.2, periods * period) / 1e-4) * 1e-4
+def plant_geometry(plant: Path) -> Geometry:
+    if not plant.is_file():
+        raise FileNotFoundError(f"FMU '{plant}' does not exist")
+    geometry = Geometry.of_fmu(plant)
+    if geometry is None:
+        raise GeometryError(f"--plant {plant}: the table needs a plant FMU that ships its machine data "
+                            "(resources/machine_data.txt)")
+    return geometry
 
 
-def run_all(*, plant: Path = DEFAULT_PLANT, controller: Path = DEFAULT_CONTROLLER, speeds=(200.0, 400.0, 800.0),
-            methods=(1, 2, 3, 4), stop_periods: int = 12, progress: bool = True,
-            overrides: dict[str, dict] | None = None) -> dict[tuple[int, float], DriveRun]:
+def run_all(*, plant: Path = DEFAULT_PLANT, controller: Path = DEFAULT_CONTROLLER,
+            speeds: Sequence[float] = (200.0, 400.0, 800.0), methods: Sequence[int] = (1, 2, 3, 4),
+            stop_periods: int = 12, progress: bool = True,
+            overrides: dict[str, dict[str, Any]] | None = None) -> dict[tuple[int, float], DriveRun]:
     """Every (method, speed) at the paper's 5 N.m; overrides: extra parameters per FMU for every run."""
+    geometry = plant_geometry(plant)
     runs = {}
     jobs = [(m, s) for s in speeds for m in methods]
     for method, speed in tqdm(jobs, desc="table", disable=not progress, leave=False):
         scenario = Scenario(method=method, speed=Profile.constant(speed), load=Profile.constant(LOAD),
-                            stop_time=stop_time(speed, stop_periods))
+                            stop_time=default_stop_time(geometry.period_time(speed), stop_periods))
         runs[(method, speed)] = run_drive(scenario, plant=plant, controller=controller, progress=False,
                                           overrides=overrides)
     return runs
 
 
-def table_rows(runs: dict[tuple[int, float], DriveRun]) -> list[dict]:
+def table_rows(runs: dict[tuple[int, float], DriveRun]) -> list[dict[str, Any]]:
     rows = []
     for (method, speed), run in sorted(runs.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         f = run.figures
+        if f is None:
+            raise ValueError(f"{METHOD_NAMES[method]} at {speed:g} rpm: the run is too short for figures of merit")
         rows.append({
             "method": METHOD_NAMES[method], "speed_rpm": speed, "T_avg": f.T_avg, "K_pk": f.K_pk, "K_rms": f.K_rms,
             "I_cu": f.I_cu, "i_peak": f.i_peak, "speed_error_rpm": f.speed_error,
-            "T_min": None, "switching_kHz": None if run.switching_hz is None else run.switching_hz / 1e3,
+            "T_min": _lowest_torque(run),
+            "switching_kHz": None if run.switching_hz is None else run.switching_hz / 1e3,
             "fallback_share": run.fallback_share,
             "paper_K_pk": PAPER_K_PK.get(method, {}).get(int(speed)),
             "paper_I_cu": PAPER_I_CU.get(method, {}).get(int(speed)),
         })
-        w = steady_window(run.result.of("plant")["theta"])
-        rows[-1]["T_min"] = float(np.min(run.result.of("plant")["T_e_min"][w]))
     return rows
 
 
-def fmt(value, spec: str) -> str:
+def _period(run: DriveRun) -> float:
+    if run.geometry is None:
+        raise GeometryError("the table's FMUs ship no machine data: the electrical period is unknown")
+    return run.geometry.electrical_period
+
+
+def _lowest_torque(run: DriveRun) -> float:
+    plant = run.result.of("plant")
+    return float(np.min(plant["T_e_min"][steady_window(plant["theta"], _period(run))]))
+
+
+def fmt(value: float | None, spec: str) -> str:
     return "" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
 
 
-def markdown(rows: list[dict]) -> str:
+def markdown(rows: list[dict[str, Any]]) -> str:
     lines = ["| speed [rpm] | method | T_avg [N.m] | K_pk [%] | paper K_pk | K_rms [%] | I_cu [A] | paper I_cu | "
              "peak i [A] | T_e min [N.m] | switching [kHz] |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -80,12 +102,12 @@ def plot_speed(runs: dict[tuple[int, float], DriveRun], speed: float, path: Path
     methods = sorted(m for (m, s) in runs if s == speed)
     fig, axes = plt.subplots(len(methods), 2, figsize=(11, 2.3 * len(methods)), sharex="col",
                              constrained_layout=True, squeeze=False)
-    per = int(round(45.0 / (speed * 6.0) / 1e-4))
     limits = [math.inf, -math.inf]
     for row, method in enumerate(methods):
-        sig = runs[(method, speed)].result.of("plant")
-        w = steady_window(sig["theta"])
-        window = slice(w.start, min(w.stop, w.start + 2 * per))
+        run = runs[(method, speed)]
+        sig = run.result.of("plant")
+        period = _period(run)
+        window = plot_window(sig["theta"], steady_window(sig["theta"], period), period)
         t = (sig["time"][window] - sig["time"][window][0]) * 1e3
         for p in (1, 2, 3):
             axes[row, 0].plot(t, sig[f"i[{p}]"][window], lw=0.9)
@@ -108,7 +130,7 @@ def plot_speed(runs: dict[tuple[int, float], DriveRun], speed: float, path: Path
     return path
 
 
-def run_table(output: Path, **kwargs) -> list[dict]:
+def run_table(output: Path, **kwargs: Any) -> list[dict[str, Any]]:
     runs = run_all(**kwargs)
     rows = table_rows(runs)
     output.mkdir(parents=True, exist_ok=True)

@@ -1,35 +1,59 @@
 """Runs one scenario of the drive through the master and computes its figures of merit:
 the function behind `srm-cosim run`, importable for scripted sweeps."""
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .connections import ConnectionMap
-from .master import Master, Result
-from .metrics import Figures, figures_of_merit, switching_frequency
-from .scenario import METHOD_NAMES, RPM, Scenario, default_map
+from .fmu import model_description
+from .geometry import Geometry, default_stop_time, plot_window
+from .master import InputSignal, Master
+from .metrics import Figures, figures_of_merit, steady_window, switching_frequency
+from .results import Result
+from .scenario import METHOD_NAMES, Scenario, default_map
+from .units import rpm_to_rad_per_s
+
+SLOWEST_RPM_FOR_RUN_LENGTH = 50.0  # below this the default run length stops growing
 
 
 @dataclass
 class DriveRun:
     scenario: Scenario
     result: Result
+    geometry: Geometry | None
     figures: Figures | None
     switching_hz: float | None
-    fallback_share: float | None   # share of periods DPTC spent in its PWM-DITC fallback
+    fallback_share: float | None  # share of periods DPTC spent in its PWM-DITC fallback
 
     @property
     def label(self) -> str:
         return METHOD_NAMES.get(self.scenario.method, str(self.scenario.method))
 
 
+def machine_geometry(cmap: ConnectionMap) -> Geometry | None:
+    """The geometry of the first machine data shipped by the map's FMUs, the plant's first."""
+    names = sorted(cmap.fmus, key=lambda name: name != "plant")
+    for name in names:
+        path = cmap.fmus[name].path
+        geometry = Geometry.of_fmu(path) if path.is_file() else None
+        if geometry is not None:
+            return geometry
+    return None
+
+
+def run_length(speed_rpm: float, geometry: Geometry, step: float = 1e-4) -> float:
+    """The default stop time of a run at a speed: 12 electrical periods, at least 0.2 s."""
+    return default_stop_time(geometry.period_time(max(abs(speed_rpm), SLOWEST_RPM_FOR_RUN_LENGTH)), step=step)
+
+
 def run_drive(scenario: Scenario, *, plant: Path | None = None, controller: Path | None = None,
               cmap: ConnectionMap | None = None, coupling: str | None = None,
-              overrides: dict[str, dict] | None = None, decimation: int = 1,
+              overrides: dict[str, dict[str, Any]] | None = None, decimation: int = 1,
               progress: bool | None = None) -> DriveRun:
     """Couples plant and controller (the default map, or cmap) and runs the scenario.
 
@@ -51,17 +75,17 @@ def run_drive(scenario: Scenario, *, plant: Path | None = None, controller: Path
     master = Master(cmap, coupling=coupling, step_size=scenario.step_size, inputs=inputs,
                     overrides=params, decimation=decimation, progress=progress)
     result = master.run(scenario.stop_time)
-    return summarize(scenario, result, decimation)
+    return summarize(scenario, result, machine_geometry(cmap), decimation)
 
 
-def _applicable(cmap: ConnectionMap, inputs, params):
-    from fmpy import read_model_description
+def _applicable(cmap: ConnectionMap, inputs: list[InputSignal], params: dict[str, dict[str, Any]]
+                ) -> tuple[list[InputSignal], dict[str, dict[str, Any]]]:
     kept_inputs, kept_params = [], {}
     fed = {(c.target_fmu, c.target) for c in cmap.connections}
     for name, spec in cmap.fmus.items():
         if not spec.path.is_file():
             continue  # the master reports the missing FMU
-        variables = {v.name: v for v in read_model_description(str(spec.path)).modelVariables}
+        variables = {v.name: v for v in model_description(spec.path).modelVariables}
         for signal in inputs:
             var = variables.get(signal.variable)
             if (signal.fmu == name and var is not None and var.causality == "input"
@@ -72,12 +96,14 @@ def _applicable(cmap: ConnectionMap, inputs, params):
     return kept_inputs, kept_params
 
 
-def summarize(scenario: Scenario, result: Result, decimation: int = 1) -> DriveRun:
-    omega_ref = scenario.speed.sample(np.array([scenario.stop_time]))[0] * RPM
-    try:
-        figures = figures_of_merit(result.of("plant"), omega_ref=omega_ref) if decimation == 1 else None
-    except (ValueError, KeyError):
-        figures = None   # too short, or no FMU named plant with our outputs
+def summarize(scenario: Scenario, result: Result, geometry: Geometry | None, decimation: int = 1) -> DriveRun:
+    omega_ref = rpm_to_rad_per_s(float(scenario.speed.sample(np.array([scenario.stop_time]))[0]))
+    figures = None
+    if geometry is not None and decimation == 1:
+        try:
+            figures = figures_of_merit(result.of("plant"), geometry.electrical_period, omega_ref=omega_ref)
+        except (ValueError, KeyError):
+            figures = None  # too short, or no FMU named plant with our outputs
     switching = fallback = None
     if "controller" in result.signals and "duty[1]" in result.signals["controller"]:
         duties = np.column_stack([result.signals["controller"][f"duty[{p}]"] for p in (1, 2, 3)])
@@ -86,18 +112,23 @@ def summarize(scenario: Scenario, result: Result, decimation: int = 1) -> DriveR
         strategy = result.signals["controller"].get("strategy")
         if strategy is not None and scenario.method == 4:
             fallback = float(np.mean(strategy[len(strategy) // 3:] == 3))
-    return DriveRun(scenario, result, figures, switching, fallback)
+    return DriveRun(scenario, result, geometry, figures, switching, fallback)
 
 
-def format_figures(run: DriveRun) -> str:
-    f = run.figures
+def run_title(run: DriveRun) -> str:
+    """One line naming the run: method, speed, load, PWM, coupling."""
     s = run.scenario
     speed = f"{s.speed.initial():g} rpm" if s.speed.is_constant else \
         f"speed {s.speed.values[0]:g}..{s.speed.values[-1]:g} rpm (profile)"
     load = f"{s.load.initial():g} N.m" if s.load.is_constant else \
         f"{s.load.values[0]:g}..{s.load.values[-1]:g} N.m (profile)"
     held = ", held speed" if s.speed_mode == "held" else ""
-    head = f"{run.label} at {speed}, load {load}, {s.pwm} PWM, {run.result.coupling} coupling{held}"
+    return f"{run.label} at {speed}, load {load}, {s.pwm} PWM, {run.result.coupling} coupling{held}"
+
+
+def format_figures(run: DriveRun) -> str:
+    f = run.figures
+    head = run_title(run)
     if f is None:
         return head + ": too short for figures of merit (needs 4 electrical periods after settling)"
     lines = [head,
@@ -111,5 +142,21 @@ def format_figures(run: DriveRun) -> str:
     return "\n".join(lines)
 
 
-def is_finite_result(run: DriveRun) -> bool:
-    return run.figures is not None and all(math.isfinite(v) for v in (run.figures.T_avg, run.figures.K_pk))
+def plot_run(run: DriveRun, path: Path) -> Path | None:
+    """The drive figure of a run (plots.plot_drive) over two electrical periods of its steady
+    window, or None when the run recorded no plant signals to plot."""
+    from .plots import plot_drive  # matplotlib is imported only when a figure is drawn
+
+    if "plant" not in run.result.signals:
+        return None
+    signals = run.result.of("plant")
+    window = None
+    if run.geometry is not None:
+        period = run.geometry.electrical_period
+        try:
+            window = plot_window(signals["theta"], steady_window(signals["theta"], period), period)
+        except ValueError:
+            window = None  # too short for a steady window: the whole run
+    T_ref = run.result.signals.get("controller", {}).get("T_ref")
+    return plot_drive(signals, path, window=window, title=run_title(run),
+                      T_ref=float(T_ref[-1]) if T_ref is not None else None)

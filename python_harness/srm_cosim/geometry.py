@@ -81,7 +81,10 @@ def default_stop_time(period_time: float, periods: int = 12, minimum: float = 0.
 
 
 def plot_window(theta: np.ndarray, steady: slice, period: float, periods: int = 2) -> slice:
-    """The first `periods` electrical periods (of `period` rad) of the steady window, by angle."""
+    """The first `periods` electrical periods (of `period` rad) of the steady window, by angle.
+
+    theta holds the angle at the END of each step, as in metrics.steady_window."""
     start = steady.start
-    end = int(np.searchsorted(theta, theta[start] + periods * period, side="right"))
+    begin = theta[start - 1] if start > 0 else theta[0] - (theta[1] - theta[0])
+    end = int(np.searchsorted(theta, begin + periods * period + 1e-12, side="right"))
     return slice(start, max(start + 1, min(steady.stop, end)))

@@ -1,13 +1,15 @@
 """Figures of merit of a torque-controlled SRM drive (torque-control.md, the paper's (32)-(34)),
-computed from the plant's exact per-step statistics over whole electrical periods."""
+computed from the plant's exact per-step statistics over whole electrical periods (of `period`
+rad mech, the machine's rotor pole pitch: geometry.Geometry.electrical_period)."""
+
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-ELECTRICAL_PERIOD = 2 * math.pi / 8   # rad mech: one rotor pole pitch of the 12/8 machine
+from .units import rad_per_s_to_rpm
 
 
 @dataclass(frozen=True)
@@ -21,12 +23,8 @@ class Figures:
     periods: int          # whole electrical periods in the window
     window: float         # s
 
-    def as_dict(self) -> dict[str, float]:
-        return asdict(self)
 
-
-def steady_window(theta: np.ndarray, settle_fraction: float = 0.3, min_periods: int = 4,
-                  period: float = ELECTRICAL_PERIOD) -> slice:
+def steady_window(theta: np.ndarray, period: float, settle_fraction: float = 0.3, min_periods: int = 4) -> slice:
     """Steps [a, b) covering whole electrical periods after the first settle_fraction of the run.
 
     theta holds the rotor angle at the END of each step; a step belongs to the window when it
@@ -46,11 +44,11 @@ def steady_window(theta: np.ndarray, settle_fraction: float = 0.3, min_periods: 
     return slice(a, b)
 
 
-def figures_of_merit(signals: dict[str, np.ndarray], *, omega_ref: float | None = None,
+def figures_of_merit(signals: dict[str, np.ndarray], period: float, *, omega_ref: float | None = None,
                      settle_fraction: float = 0.3, min_periods: int = 4) -> Figures:
     """signals: per-step arrays 'theta', 'omega', 'T_e_mean', 'T_e_min', 'T_e_max', 'T_e_sq_mean',
     'i_sq_mean' and 'i[1]'..'i[3]' (the plant's outputs), 'time'."""
-    w = steady_window(np.asarray(signals["theta"]), settle_fraction, min_periods)
+    w = steady_window(np.asarray(signals["theta"]), period, settle_fraction, min_periods)
     T_mean = np.asarray(signals["T_e_mean"])[w]
     T_avg = float(T_mean.mean())
     if abs(T_avg) < 1e-9:
@@ -62,9 +60,9 @@ def figures_of_merit(signals: dict[str, np.ndarray], *, omega_ref: float | None 
     currents = np.stack([np.asarray(signals[f"i[{p}]"])[w] for p in (1, 2, 3)])
     omega = np.asarray(signals["omega"])[w]
     time = np.asarray(signals["time"])
-    speed_error = float((omega.mean() - omega_ref) * 30 / math.pi) if omega_ref is not None else float("nan")
+    speed_error = rad_per_s_to_rpm(float(omega.mean() - omega_ref)) if omega_ref is not None else float("nan")
     theta = np.asarray(signals["theta"])
-    periods = int(round((theta[w.stop - 1] - theta[max(w.start - 1, 0)]) / ELECTRICAL_PERIOD))
+    periods = int(round((theta[w.stop - 1] - theta[max(w.start - 1, 0)]) / period))
     return Figures(
         T_avg=T_avg,
         K_pk=(T_max - T_min) / abs(T_avg) * 100.0,

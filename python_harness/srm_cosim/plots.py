@@ -2,7 +2,6 @@
 torque, and speed, over a short window of the steady state. Headless (Agg), PNG."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import matplotlib
@@ -10,6 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from .units import rad_per_s_array_to_rpm  # noqa: E402
 
 
 def plot_drive(signals: dict[str, np.ndarray], path: str | Path, *, title: str, window: slice | None = None,
@@ -35,7 +36,7 @@ def plot_drive(signals: dict[str, np.ndarray], path: str | Path, *, title: str, 
         axes[1].axhline(T_ref, color="tab:red", ls="--", lw=0.8, label="T_ref")
     axes[1].set_ylabel("torque [N.m]")
     axes[1].legend(loc="lower right", ncols=4, fontsize=7, framealpha=0.9)
-    axes[2].plot(t, np.asarray(signals["omega"])[w] * 30 / math.pi, color="k")
+    axes[2].plot(t, rad_per_s_array_to_rpm(np.asarray(signals["omega"])[w]), color="k")
     axes[2].set_ylabel("speed [rpm]")
     axes[2].set_xlabel("time [ms]")
     fig.suptitle(title)

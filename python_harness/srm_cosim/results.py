@@ -1,11 +1,38 @@
-"""Recorded signals: numpy arrays in memory, CSV on disk in the FMPy / FMI cross-check layout
-(time first, then the variables, names quoted as in the model description)."""
+"""Recorded signals: the Result of a run (numpy arrays per FMU), and CSV on disk in the FMPy /
+FMI cross-check layout (time first, then the variables, names quoted as in the model
+description)."""
+
 from __future__ import annotations
 
 import csv
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+
+@dataclass
+class Result:
+    """What a run recorded: the time of each kept point and, per FMU, its signals there."""
+
+    time: np.ndarray
+    signals: dict[str, dict[str, np.ndarray]]
+    coupling: str
+    step_size: float
+    failure: str | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        fmu, var = key.split(".", 1)
+        return self.signals[fmu][var]
+
+    def of(self, fmu: str) -> dict[str, np.ndarray]:
+        """One FMU's signals with `time`, in the layout the metrics and plots take."""
+        return {"time": self.time, **self.signals[fmu]}
+
+    def write_csv(self, out_dir: str | Path, prefix: str = "") -> list[Path]:
+        """One CSV per FMU, FMPy layout: time first, names as in its model description."""
+        return [write_csv(Path(out_dir) / f"{prefix}{fmu}.csv", self.of(fmu)) for fmu in self.signals]
 
 
 class Recorder:
@@ -25,7 +52,7 @@ class Recorder:
         self.rows += 1
 
     def array(self) -> np.ndarray:
-        return self._data[:self.rows]
+        return self._data[: self.rows]
 
     def signals(self) -> dict[str, np.ndarray]:
         data = self.array()
@@ -44,13 +71,3 @@ def write_csv(path: str | Path, signals: dict[str, np.ndarray]) -> Path:
         for row in columns:
             f.write(",".join(repr(float(v)) for v in row) + "\n")
     return path
-
-
-def read_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Reads a CSV written by write_csv (or FMPy) into named arrays."""
-    with Path(path).open(newline="") as f:
-        reader = csv.reader(f)
-        names = next(reader)
-        rows = [[float(v) for v in row] for row in reader]
-    data = np.array(rows).reshape(len(rows), len(names))
-    return {name: data[:, k] for k, name in enumerate(names)}

@@ -3,21 +3,20 @@ load as constants, steps or a CSV profile), and the start at that operating poin
 from __future__ import annotations
 
 import csv
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .connections import ConnectionMap, Connection, FmuSpec
+from .connections import Connection, ConnectionMap, FmuSpec
+from .locations import fmu_path
 from .master import InputSignal
+from .units import RAD_PER_S_PER_RPM, rpm_to_rad_per_s
 
-ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_PLANT = ROOT / "dist" / "SRMPlant.fmu"
-DEFAULT_CONTROLLER = ROOT / "dist" / "DPTCController.fmu"
+DEFAULT_PLANT = fmu_path("SRMPlant")
+DEFAULT_CONTROLLER = fmu_path("DPTCController")
 METHODS = {"ditc": 1, "fcs-mptc": 2, "pwm-ditc": 3, "dptc": 4}
 METHOD_NAMES = {v: k.upper() for k, v in METHODS.items()}
-RPM = math.pi / 30
 
 
 class ProfileError(ValueError):
@@ -113,14 +112,14 @@ class Scenario:
     def controller_parameters(self) -> dict:
         params = {"method": self.method, "control_mode": 0 if self.control_mode == "speed" else 1}
         if self.start_at_operating_point:
-            omega = self.speed.initial() * RPM
+            omega = rpm_to_rad_per_s(self.speed.initial())
             params["T_ref_0"] = self.load.initial() + self.friction * omega
         return params
 
     def plant_parameters(self) -> dict:
         params = {"pwm_mode": 1 if self.pwm == "carrier" else 0, "speed_mode": 1 if self.speed_mode == "held" else 0}
         if self.start_at_operating_point:
-            params["omega_0"] = self.speed.initial() * RPM
+            params["omega_0"] = rpm_to_rad_per_s(self.speed.initial())
         return params
 
     def inputs(self, plant: str = "plant", controller: str = "controller") -> list[InputSignal]:
@@ -131,7 +130,7 @@ class Scenario:
         def signal(profile: Profile, scale: float = 1.0):
             return profile.initial() * scale if profile.is_constant else profile.sample(t) * scale
 
-        omega_ref = signal(self.speed, RPM)
+        omega_ref = signal(self.speed, RAD_PER_S_PER_RPM)
         load = signal(self.load)
         signals = [InputSignal(controller, "omega_ref", omega_ref),
                    InputSignal(controller, "T_ref_in", load if self.control_mode == "torque" else 0.0),

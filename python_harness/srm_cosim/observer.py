@@ -1,0 +1,59 @@
+"""The observer: the recording matrices the FMUs write their outputs into (zero copy), one row per
+recorded communication point, every `decimation`-th point; and the signals read back out.
+
+The rows double as the coupling buffers: an FMU's inputs are read from the row of the point they
+belong to. With decimation, a point that is not kept goes to one of two scratch rows (alternating,
+so the rows of t_k and t_k+1 never coincide); Integer outputs are never inputs and need one."""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from .system import SystemStructure
+
+DOUBLE = ctypes.sizeof(ctypes.c_double)
+INT32 = ctypes.sizeof(ctypes.c_int32)
+
+
+class Observer:
+    """Parameters: the system's row layout, the number of steps, record every n-th point."""
+
+    def __init__(self, structure: SystemStructure, steps: int, decimation: int = 1):
+        if decimation < 1:
+            raise ValueError(f"decimation must be >= 1, got {decimation}")
+        self.structure = structure
+        self.decimation = decimation
+        self.rows = steps // decimation + 1
+        self.real = np.zeros((self.rows + 2, max(structure.width, 1)))
+        self.integer = np.zeros((self.rows + 1, max(structure.int_width, 1)), dtype=np.int32)
+        self._real_row = self.real.shape[1] * DOUBLE
+        self._int_row = self.integer.shape[1] * INT32
+
+    def addresses(self, k0: int, k1: int) -> tuple[list[int], list[int]]:
+        """The Real and Integer row addresses of the points k0..k1 (both included)."""
+        k = np.arange(k0, k1 + 1)
+        d = self.decimation
+        kept = k % d == 0
+        real_row = np.where(kept, k // d, self.rows + k % 2)
+        int_row = np.where(kept, k // d, self.rows)
+        real = self.real.ctypes.data + real_row * self._real_row
+        integer = self.integer.ctypes.data + int_row * self._int_row
+        return real.tolist(), integer.tolist()
+
+    def recorded_rows(self, completed: int) -> int:
+        """How many rows hold data when the points 0..completed have been computed."""
+        return completed // self.decimation + 1
+
+    def signals(self, completed: int) -> dict[str, dict[str, np.ndarray]]:
+        """Per FMU, its recorded outputs at the kept points up to `completed` (copies)."""
+        n = self.recorded_rows(completed)
+        real, integer = self.real[:n], self.integer[:n]
+        return {
+            m.name: {
+                **{name: real[:, column].copy() for name, column in m.recorded},
+                **{name: integer[:, column].astype(float) for name, column in m.int_recorded},
+            }
+            for m in self.structure.members
+        }
