@@ -80,7 +80,7 @@ def time_method(controller_fmu: Path, params: dict[str, int], trajectory: list[t
         clock = time.perf_counter_ns
         for rep in range(4):
             for k, row in enumerate(trajectory):
-                val[:] = row[:n_in]
+                val[:] = list(row[:n_in])
                 s.check("fmi2SetReal", set_real(comp, vr, n_in, val))
                 t = (rep * len(trajectory) + k) * TS
                 a = clock()
@@ -174,10 +174,10 @@ def run() -> list[Row]:
     try:
         trajectory = record_trajectory(plant_fmu, controller_fmu)
         commutation = [r for r in trajectory if r[6]]
-        floor = None
+        floor = float("inf")
         for label, params in CONFIGS:
             median, median_comm, empty = time_method(controller_fmu, params, trajectory)
-            floor = empty if floor is None else min(floor, empty)
+            floor = min(floor, empty)
             rows.append((f"controller doStep, {label}, 400 rpm: median all / commutation (ctypes)", median,
                          f"us / {median_comm:.3f} us"))
         rows.append(("controller: an empty FMI call timed the same way (median)", floor, "us"))

@@ -10,6 +10,7 @@ import argparse
 import sys
 import warnings
 from pathlib import Path
+from typing import Any
 
 from .connections import MapError, UnitMismatchWarning, load_map
 from .fmu import FmuCallError
@@ -18,7 +19,7 @@ from .master import SimulationError
 from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHODS, Profile, ProfileError, Scenario, default_map
 
 
-def parse_value(text: str):
+def parse_value(text: str) -> int | float | bool | str:
     for cast in (int, float):
         try:
             return cast(text)
@@ -29,9 +30,9 @@ def parse_value(text: str):
     return text
 
 
-def parse_sets(items: list[str]) -> dict[str, dict]:
+def parse_sets(items: list[str]) -> dict[str, dict[str, Any]]:
     """--set FMU.var=value, repeatable."""
-    out: dict[str, dict] = {}
+    out: dict[str, dict[str, Any]] = {}
     for item in items:
         if "=" not in item or "." not in item.split("=", 1)[0]:
             raise MapError(f"--set {item}: expected <fmu>.<variable>=<value>")
@@ -50,7 +51,7 @@ def method_number(text: str) -> int:
     raise argparse.ArgumentTypeError(f"unknown method '{text}': expected one of {', '.join(METHODS)} or 1..4")
 
 
-def add_run_parser(sub) -> None:
+def add_run_parser(sub: Any) -> None:
     p = sub.add_parser("run", help="co-simulate one scenario and print its figures of merit")
     p.add_argument("--method", type=method_number, default=4, help="ditc, fcs-mptc, pwm-ditc or dptc (default)")
     p.add_argument("--speed", default="400", help="speed reference [rpm]: a number, steps t:v,... or a CSV")

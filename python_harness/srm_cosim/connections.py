@@ -18,15 +18,19 @@ before anything runs: each fault is one MapError naming the map entry.
 from __future__ import annotations
 
 import json
+import sys
 import warnings
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-try:
+from fmpy.model_description import ModelDescription, ScalarVariable
+
+if sys.version_info >= (3, 11):
     import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
+else:  # Python 3.10
+    import tomli as tomllib
 
 COUPLINGS = ("jacobi", "gauss-seidel")
 
@@ -127,21 +131,21 @@ def load_map(path: str | Path) -> ConnectionMap:
     return map_from_dict(data, base_dir=path.parent, origin=str(path))
 
 
-def _unit(var) -> str | None:
+def _unit(var: ScalarVariable) -> str | None:
     if var.unit:
         return var.unit
     return var.declaredType.unit if var.declaredType is not None else None
 
 
-def validate(cmap: ConnectionMap, descriptions: dict[str, Any], driven: set[tuple[str, str]] = frozenset()
-             ) -> list[str]:
+def validate(cmap: ConnectionMap, descriptions: Mapping[str, ModelDescription],
+             driven: Collection[tuple[str, str]] = frozenset()) -> list[str]:
     """Checks the map against the model descriptions (fmpy ModelDescription per FMU name).
 
     driven: (fmu, input) pairs a scenario sets during the run. Raises MapError at the first fault;
     returns the warnings (unit mismatches), also issued as UnitMismatchWarning."""
     variables = {name: {v.name: v for v in md.modelVariables} for name, md in descriptions.items()}
 
-    def lookup(fmu: str, var: str, label: str):
+    def lookup(fmu: str, var: str, label: str) -> ScalarVariable:
         if fmu not in variables:
             raise MapError(f"{label}: no FMU named '{fmu}' in the map (FMUs: {', '.join(sorted(variables))})")
         if var not in variables[fmu]:
@@ -186,8 +190,8 @@ def validate(cmap: ConnectionMap, descriptions: dict[str, Any], driven: set[tupl
         for var in variables[name].values():
             if var.causality != "input":
                 continue
-            key = (name, var.name)
-            if key not in fed and var.name not in spec.inputs and key not in driven:
+            port = (name, var.name)
+            if port not in fed and var.name not in spec.inputs and port not in driven:
                 raise MapError(f"fmus.{name}: input '{var.name}' is not connected, has no value in "
                                f"[fmus.{name}.inputs] and is not driven by the scenario")
     if cmap.order is not None:

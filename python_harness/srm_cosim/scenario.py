@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -109,15 +110,15 @@ class Scenario:
     start_at_operating_point: bool = True
     friction: float = 0.005           # the plant's B, for the integrator preload
 
-    def controller_parameters(self) -> dict:
-        params = {"method": self.method, "control_mode": 0 if self.control_mode == "speed" else 1}
+    def controller_parameters(self) -> dict[str, Any]:
+        params: dict[str, Any] = {"method": self.method, "control_mode": 0 if self.control_mode == "speed" else 1}
         if self.start_at_operating_point:
             omega = rpm_to_rad_per_s(self.speed.initial())
             params["T_ref_0"] = self.load.initial() + self.friction * omega
         return params
 
-    def plant_parameters(self) -> dict:
-        params = {"pwm_mode": 1 if self.pwm == "carrier" else 0, "speed_mode": 1 if self.speed_mode == "held" else 0}
+    def plant_parameters(self) -> dict[str, Any]:
+        params: dict[str, Any] = {"pwm_mode": 1 if self.pwm == "carrier" else 0, "speed_mode": 1 if self.speed_mode == "held" else 0}
         if self.start_at_operating_point:
             params["omega_0"] = rpm_to_rad_per_s(self.speed.initial())
         return params
@@ -127,7 +128,7 @@ class Scenario:
         n = int(round(self.stop_time / self.step_size))
         t = np.arange(n) * self.step_size
 
-        def signal(profile: Profile, scale: float = 1.0):
+        def signal(profile: Profile, scale: float = 1.0) -> float | np.ndarray:
             return profile.initial() * scale if profile.is_constant else profile.sample(t) * scale
 
         omega_ref = signal(self.speed, RAD_PER_S_PER_RPM)
