@@ -137,26 +137,25 @@ def _unit(var: ScalarVariable) -> str | None:
     return var.declaredType.unit if var.declaredType is not None else None
 
 
-def validate(cmap: ConnectionMap, descriptions: Mapping[str, ModelDescription],
-             driven: Collection[tuple[str, str]] = frozenset()) -> list[str]:
-    """Checks the map against the model descriptions (fmpy ModelDescription per FMU name).
+Variables = Mapping[str, Mapping[str, ScalarVariable]]
 
-    driven: (fmu, input) pairs a scenario sets during the run. Raises MapError at the first fault;
-    returns the warnings (unit mismatches), also issued as UnitMismatchWarning."""
-    variables = {name: {v.name: v for v in md.modelVariables} for name, md in descriptions.items()}
 
-    def lookup(fmu: str, var: str, label: str) -> ScalarVariable:
-        if fmu not in variables:
-            raise MapError(f"{label}: no FMU named '{fmu}' in the map (FMUs: {', '.join(sorted(variables))})")
-        if var not in variables[fmu]:
-            raise MapError(f"{label}: {fmu} has no variable '{var}'")
-        return variables[fmu][var]
+def _lookup(variables: Variables, fmu: str, var: str, label: str) -> ScalarVariable:
+    if fmu not in variables:
+        raise MapError(f"{label}: no FMU named '{fmu}' in the map (FMUs: {', '.join(sorted(variables))})")
+    if var not in variables[fmu]:
+        raise MapError(f"{label}: {fmu} has no variable '{var}'")
+    return variables[fmu][var]
 
+
+def _check_connections(cmap: ConnectionMap, variables: Variables) -> tuple[dict[tuple[str, str], str], list[str]]:
+    """Each connection joins a Real output to a Real input of another FMU, each input fed once.
+    Returns who feeds each connected input, and the unit-mismatch notes."""
     notes: list[str] = []
     fed: dict[tuple[str, str], str] = {}
     for c in cmap.connections:
-        src = lookup(c.source_fmu, c.source, f"connections: {c.label}")
-        dst = lookup(c.target_fmu, c.target, f"connections: {c.label}")
+        src = _lookup(variables, c.source_fmu, c.source, f"connections: {c.label}")
+        dst = _lookup(variables, c.target_fmu, c.target, f"connections: {c.label}")
         if src.causality != "output":
             raise MapError(f"connections: {c.label}: '{c.source}' of {c.source_fmu} has causality "
                            f"'{src.causality}'; the left side must be an output")
@@ -174,27 +173,42 @@ def validate(cmap: ConnectionMap, descriptions: Mapping[str, ModelDescription],
         fed[(c.target_fmu, c.target)] = f'"{c.source_fmu}.{c.source}"'
         su, du = _unit(src), _unit(dst)
         if su != du:
-            note = f"connections: {c.label}: unit mismatch, '{su or 'none'}' to '{du or 'none'}'"
-            notes.append(note)
-            warnings.warn(note, UnitMismatchWarning, stacklevel=2)
+            notes.append(f"connections: {c.label}: unit mismatch, '{su or 'none'}' to '{du or 'none'}'")
+    return fed, notes
+
+
+def _check_fmu_entries(cmap: ConnectionMap, variables: Variables, fed: Mapping[tuple[str, str], str],
+                       driven: Collection[tuple[str, str]]) -> None:
+    """Map parameters are parameters, map inputs are unconnected inputs, and every input of every
+    FMU gets a value from somewhere."""
     for name, spec in cmap.fmus.items():
         for key, section in (("parameters", spec.parameters), ("inputs", spec.inputs)):
+            wanted = "parameter" if key == "parameters" else "input"
             for var_name in section:
-                var = lookup(name, var_name, f"fmus.{name}.{key}")
-                wanted = ("parameter",) if key == "parameters" else ("input",)
-                if var.causality not in wanted:
+                var = _lookup(variables, name, var_name, f"fmus.{name}.{key}")
+                if var.causality != wanted:
                     raise MapError(f"fmus.{name}.{key}: '{var_name}' has causality '{var.causality}', "
-                                   f"expected {wanted[0]}")
+                                   f"expected {wanted}")
                 if key == "inputs" and (name, var_name) in fed:
                     raise MapError(f"fmus.{name}.inputs: '{var_name}' is also connected from {fed[(name, var_name)]}")
         for var in variables[name].values():
-            if var.causality != "input":
-                continue
             port = (name, var.name)
-            if port not in fed and var.name not in spec.inputs and port not in driven:
+            if var.causality == "input" and port not in fed and var.name not in spec.inputs and port not in driven:
                 raise MapError(f"fmus.{name}: input '{var.name}' is not connected, has no value in "
                                f"[fmus.{name}.inputs] and is not driven by the scenario")
-    if cmap.order is not None:
-        if sorted(cmap.order) != sorted(cmap.fmus):
-            raise MapError(f"coupling.order: must list every FMU once: {sorted(cmap.fmus)}, got {cmap.order}")
+
+
+def validate(cmap: ConnectionMap, descriptions: Mapping[str, ModelDescription],
+             driven: Collection[tuple[str, str]] = frozenset()) -> list[str]:
+    """Checks the map against the model descriptions (fmpy ModelDescription per FMU name).
+
+    driven: (fmu, input) pairs a scenario sets during the run. Raises MapError at the first fault;
+    returns the warnings (unit mismatches), also issued as UnitMismatchWarning."""
+    variables = {name: {v.name: v for v in md.modelVariables} for name, md in descriptions.items()}
+    fed, notes = _check_connections(cmap, variables)
+    for note in notes:
+        warnings.warn(note, UnitMismatchWarning, stacklevel=2)
+    _check_fmu_entries(cmap, variables, fed, driven)
+    if cmap.order is not None and sorted(cmap.order) != sorted(cmap.fmus):
+        raise MapError(f"coupling.order: must list every FMU once: {sorted(cmap.fmus)}, got {cmap.order}")
     return notes
