@@ -11,9 +11,55 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define ANY_STATE (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
 #define SNAPSHOT_MAGIC 0x53524D53u   /* "SRMS" */
-#define SNAPSHOT_VERSION 1u
+#define SNAPSHOT_VERSION 1u          /* bump when FmuSnapshot's layout changes */
+
+/* ---------------------------------------------------------------- call-sequence masks */
+
+/* The call-sequence states in which each fmi2 function may be called (FMI 2.0 section 4.2.4, the
+ * Co-Simulation state machine); BEGIN_FUNCTION(f) below takes the name and MASK_f from one token.
+ * Functions that only read or answer "not supported" are legal in every state. */
+#define ANY_STATE (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
+#define SET_MASK (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE)
+
+#define MASK_fmi2SetDebugLogging ANY_STATE
+#define MASK_fmi2SetupExperiment ST_INSTANTIATED
+#define MASK_fmi2EnterInitializationMode ST_INSTANTIATED
+#define MASK_fmi2ExitInitializationMode ST_INITIALIZATION
+#define MASK_fmi2Terminate (ST_STEP_COMPLETE | ST_ERROR)   /* after an error: tolerated, see there */
+#define MASK_fmi2Reset ANY_STATE
+#define MASK_fmi2GetReal ANY_STATE
+#define MASK_fmi2GetInteger ANY_STATE
+#define MASK_fmi2GetBoolean ANY_STATE
+#define MASK_fmi2GetString ANY_STATE
+#define MASK_fmi2SetReal SET_MASK      /* which variable may be set when: resolve() */
+#define MASK_fmi2SetInteger SET_MASK
+#define MASK_fmi2SetBoolean SET_MASK
+#define MASK_fmi2SetString SET_MASK
+#define MASK_fmi2DoStep ST_STEP_COMPLETE
+#define MASK_fmi2CancelStep ANY_STATE
+#define MASK_fmi2SetRealInputDerivatives ANY_STATE
+#define MASK_fmi2GetRealOutputDerivatives ANY_STATE
+#define MASK_fmi2GetDirectionalDerivative ANY_STATE
+#define MASK_fmi2GetStatus ANY_STATE
+#define MASK_fmi2GetRealStatus ANY_STATE
+#define MASK_fmi2GetIntegerStatus ANY_STATE
+#define MASK_fmi2GetBooleanStatus ANY_STATE
+#define MASK_fmi2GetStringStatus ANY_STATE
+#define MASK_fmi2GetFMUstate ANY_STATE
+#define MASK_fmi2SetFMUstate ANY_STATE
+#define MASK_fmi2FreeFMUstate ANY_STATE
+#define MASK_fmi2SerializedFMUstateSize ANY_STATE
+#define MASK_fmi2SerializeFMUstate ANY_STATE
+#define MASK_fmi2DeSerializeFMUstate ANY_STATE
+
+/* Opens every fmi2 function that takes an instance (parameter `comp`): declares `c` and
+ * `function` (the name, for messages) and rejects a NULL instance or a call in a state outside
+ * MASK_<name>, with a message. */
+#define BEGIN_FUNCTION(name)                          \
+    FmuInstance *const c = comp;                      \
+    static const char function[] = #name;             \
+    if (!allowed(c, function, MASK_##name)) return fmi2Error
 
 /* ---------------------------------------------------------------- logging and call sequence */
 
@@ -46,21 +92,52 @@ static int error_category(void)
 static int allowed(FmuInstance *c, const char *function, int mask)
 {
     if (!c) return 0;
-    if (c->s.phase & mask) return 1;
+    if (c->s.call_state & mask) return 1;
     fmu_log(c, fmi2Error, error_category(), "%s: illegal call sequence (the FMU is in state %s)",
             function,
-            c->s.phase == ST_INSTANTIATED ? "instantiated" :
-            c->s.phase == ST_INITIALIZATION ? "initialization mode" :
-            c->s.phase == ST_STEP_COMPLETE ? "step complete" :
-            c->s.phase == ST_TERMINATED ? "terminated" : "error");
+            c->s.call_state == ST_INSTANTIATED ? "instantiated" :
+            c->s.call_state == ST_INITIALIZATION ? "initialization mode" :
+            c->s.call_state == ST_STEP_COMPLETE ? "step complete" :
+            c->s.call_state == ST_TERMINATED ? "terminated" : "error");
     return 0;
 }
 
 static fmi2Status fail(FmuInstance *c, fmi2Status status)
 {
-    if (status == fmi2Error || status == fmi2Fatal) c->s.phase = ST_ERROR;
+    if (status == fmi2Error || status == fmi2Fatal) c->s.call_state = ST_ERROR;
     return status;
 }
+
+/* ---------------------------------------------------------------- default model hooks */
+
+/* The optional hooks (fmi2_cs.h) of a model whose model_config.h does not claim them. */
+#ifndef MODEL_HAS_INSTANTIATE
+fmi2Status model_instantiate(FmuInstance *c)
+{
+    (void)c;
+    return fmi2OK;
+}
+#endif
+
+#ifndef MODEL_HAS_FILTER_REAL
+fmi2Status model_filter_real(FmuInstance *c, int slot, double *value)
+{
+    (void)c; (void)slot; (void)value;
+    return fmi2OK;
+}
+#endif
+
+#ifndef MODEL_HAS_FREE_RESOURCES
+void model_free_resources(FmuInstance *c) { (void)c; }
+#endif
+
+#ifndef MODEL_HAS_CHECK_SNAPSHOT
+fmi2Status model_check_snapshot(FmuInstance *c)
+{
+    (void)c;
+    return fmi2OK;
+}
+#endif
 
 /* ---------------------------------------------------------------- instantiation */
 
@@ -75,7 +152,7 @@ static void apply_start_values(FmuInstance *c)
     }
     c->s.time = 0.0;
     c->s.start_time = 0.0;
-    c->s.phase = ST_INSTANTIATED;
+    c->s.call_state = ST_INSTANTIATED;
 }
 
 static void free_instance(FmuInstance *c)
@@ -145,10 +222,9 @@ void fmi2FreeInstance(fmi2Component comp) { free_instance((FmuInstance *)comp); 
 fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t n,
                                const fmi2String categories[])
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2SetDebugLogging", ANY_STATE)) return fmi2Error;
+    BEGIN_FUNCTION(fmi2SetDebugLogging);
     if (n > 0 && !categories) {
-        fmu_log(c, fmi2Error, error_category(), "fmi2SetDebugLogging: %zu categories announced, but the array is NULL", n);
+        fmu_log(c, fmi2Error, error_category(), "%s: %zu categories announced, but the array is NULL", function, n);
         return fmi2Error;
     }
     c->logging_on = loggingOn ? 1 : 0;
@@ -162,7 +238,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t
             }
         }
         if (!found) {
-            fmu_log(c, fmi2Error, error_category(), "fmi2SetDebugLogging: unknown log category '%s'",
+            fmu_log(c, fmi2Error, error_category(), "%s: unknown log category '%s'", function,
                     categories[j] ? categories[j] : "(null)");
             return fmi2Error;
         }
@@ -173,12 +249,11 @@ fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t
 fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
-    FmuInstance *c = comp;
+    BEGIN_FUNCTION(fmi2SetupExperiment);
     (void)toleranceDefined; (void)tolerance;
-    if (!allowed(c, "fmi2SetupExperiment", ST_INSTANTIATED)) return fmi2Error;
     if (!isfinite(startTime) || (stopTimeDefined && !(stopTime >= startTime))) {
         fmu_log(c, fmi2Error, error_category(),
-                "fmi2SetupExperiment: startTime must be finite and stopTime >= startTime (got %g, %g)",
+                "%s: startTime must be finite and stopTime >= startTime (got %g, %g)", function,
                 startTime, stopTime);
         return fail(c, fmi2Error);
     }
@@ -189,36 +264,32 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component comp)
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2EnterInitializationMode", ST_INSTANTIATED)) return fmi2Error;
-    c->s.phase = ST_INITIALIZATION;
+    BEGIN_FUNCTION(fmi2EnterInitializationMode);
+    c->s.call_state = ST_INITIALIZATION;
     return fmi2OK;
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2ExitInitializationMode", ST_INITIALIZATION)) return fmi2Error;
+    BEGIN_FUNCTION(fmi2ExitInitializationMode);
     fmi2Status status = model_exit_initialization(c);
     if (status > fmi2Warning) return fail(c, status);
-    c->s.phase = ST_STEP_COMPLETE;
+    c->s.call_state = ST_STEP_COMPLETE;
     return status;
 }
 
 fmi2Status fmi2Terminate(fmi2Component comp)
 {
-    FmuInstance *c = comp;
+    BEGIN_FUNCTION(fmi2Terminate);
     /* Some importers terminate after an error: tolerate it, the state stays "error". */
-    if (c && c->s.phase == ST_ERROR) return fmi2OK;
-    if (!allowed(c, "fmi2Terminate", ST_STEP_COMPLETE)) return fmi2Error;
-    c->s.phase = ST_TERMINATED;
+    if (c->s.call_state == ST_ERROR) return fmi2OK;
+    c->s.call_state = ST_TERMINATED;
     return fmi2OK;
 }
 
 fmi2Status fmi2Reset(fmi2Component comp)
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2Reset", ANY_STATE)) return fmi2Error;
+    BEGIN_FUNCTION(fmi2Reset);
     model_free_resources(c);
     memset(&c->s.model, 0, sizeof c->s.model);
     memset(&c->res, 0, sizeof c->res);
@@ -273,8 +344,8 @@ static const VarInfo *resolve(FmuInstance *c, const char *function, VarType type
         ok = 1;
         break;
     case CAUS_PARAMETER:
-        ok = (c->s.phase & (ST_INSTANTIATED | ST_INITIALIZATION)) ||
-             (v->variability == VAR_TUNABLE && c->s.phase == ST_STEP_COMPLETE);
+        ok = (c->s.call_state & (ST_INSTANTIATED | ST_INITIALIZATION)) ||
+             (v->variability == VAR_TUNABLE && c->s.call_state == ST_STEP_COMPLETE);
         break;
     default:
         ok = 0;
@@ -284,29 +355,25 @@ static const VarInfo *resolve(FmuInstance *c, const char *function, VarType type
                 "%s: variable '%s' cannot be set now (causality %s, variability %s, FMU %s)", function,
                 v->name, v->causality == CAUS_OUTPUT ? "output" : v->causality == CAUS_PARAMETER ? "parameter" : "local",
                 v->variability == VAR_TUNABLE ? "tunable" : v->variability == VAR_FIXED ? "fixed" : "other",
-                c->s.phase == ST_STEP_COMPLETE ? "initialized" : "not in a settable state");
+                c->s.call_state == ST_STEP_COMPLETE ? "initialized" : "not in a settable state");
         return NULL;
     }
     return v;
 }
 
-#define SET_MASK (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE)
-#define GET_MASK (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
-
 static void refresh_initial_outputs(FmuInstance *c)
 {
-    if (c->s.phase == ST_INITIALIZATION || c->s.phase == ST_INSTANTIATED) model_initial_outputs(c);
+    if (c->s.call_state == ST_INITIALIZATION || c->s.call_state == ST_INSTANTIATED) model_initial_outputs(c);
 }
 
 fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2GetReal", GET_MASK)) return fmi2Error;
-    if (!arrays_ok(c, "fmi2GetReal", nvr, vr, value)) return fmi2Error;
+    BEGIN_FUNCTION(fmi2GetReal);
+    if (!arrays_ok(c, function, nvr, vr, value)) return fmi2Error;
     refresh_initial_outputs(c);
     for (size_t k = 0; k < nvr; k++) {
         int slot;
-        if (!resolve(c, "fmi2GetReal", T_REAL, vr[k], 0, &slot)) return fail(c, fmi2Error);
+        if (!resolve(c, function, T_REAL, vr[k], 0, &slot)) return fail(c, fmi2Error);
         value[k] = c->s.r[slot];
     }
     return fmi2OK;
@@ -314,16 +381,15 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2SetReal", SET_MASK)) return fmi2Error;
-    if (!arrays_ok(c, "fmi2SetReal", nvr, vr, value)) return fmi2Error;
+    BEGIN_FUNCTION(fmi2SetReal);
+    if (!arrays_ok(c, function, nvr, vr, value)) return fmi2Error;
     fmi2Status status = fmi2OK;
     for (size_t k = 0; k < nvr; k++) {
         int slot;
-        const VarInfo *v = resolve(c, "fmi2SetReal", T_REAL, vr[k], 1, &slot);
+        const VarInfo *v = resolve(c, function, T_REAL, vr[k], 1, &slot);
         if (!v) return fail(c, fmi2Error);
         if (!isfinite(value[k])) {
-            fmu_log(c, fmi2Error, error_category(), "fmi2SetReal: '%s' must be a finite number, got %g",
+            fmu_log(c, fmi2Error, error_category(), "%s: '%s' must be a finite number, got %g", function,
                     v->name, value[k]);
             return fail(c, fmi2Error);
         }
@@ -336,10 +402,10 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     return status;
 }
 
+/* Integer and Boolean access share one path; the caller has checked the call sequence. */
 static fmi2Status get_ints(FmuInstance *c, const char *function, VarType type,
                            const fmi2ValueReference vr[], size_t nvr, int value[])
 {
-    if (!allowed(c, function, GET_MASK)) return fmi2Error;
     if (!arrays_ok(c, function, nvr, vr, value)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         int slot;
@@ -352,7 +418,6 @@ static fmi2Status get_ints(FmuInstance *c, const char *function, VarType type,
 static fmi2Status set_ints(FmuInstance *c, const char *function, VarType type,
                            const fmi2ValueReference vr[], size_t nvr, const int value[])
 {
-    if (!allowed(c, function, SET_MASK)) return fmi2Error;
     if (!arrays_ok(c, function, nvr, vr, value)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         int slot;
@@ -365,32 +430,35 @@ static fmi2Status set_ints(FmuInstance *c, const char *function, VarType type,
 
 fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
-    return get_ints(comp, "fmi2GetInteger", T_INTEGER, vr, nvr, value);
+    BEGIN_FUNCTION(fmi2GetInteger);
+    return get_ints(c, function, T_INTEGER, vr, nvr, value);
 }
 
 fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
 {
-    return set_ints(comp, "fmi2SetInteger", T_INTEGER, vr, nvr, value);
+    BEGIN_FUNCTION(fmi2SetInteger);
+    return set_ints(c, function, T_INTEGER, vr, nvr, value);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
-    return get_ints(comp, "fmi2GetBoolean", T_BOOLEAN, vr, nvr, value);
+    BEGIN_FUNCTION(fmi2GetBoolean);
+    return get_ints(c, function, T_BOOLEAN, vr, nvr, value);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
 {
-    return set_ints(comp, "fmi2SetBoolean", T_BOOLEAN, vr, nvr, value);
+    BEGIN_FUNCTION(fmi2SetBoolean);
+    return set_ints(c, function, T_BOOLEAN, vr, nvr, value);
 }
 
 fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2GetString", GET_MASK)) return fmi2Error;
-    if (!arrays_ok(c, "fmi2GetString", nvr, vr, value)) return fmi2Error;
+    BEGIN_FUNCTION(fmi2GetString);
+    if (!arrays_ok(c, function, nvr, vr, value)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         int slot;
-        if (!resolve(c, "fmi2GetString", T_STRING, vr[k], 0, &slot)) return fail(c, fmi2Error);
+        if (!resolve(c, function, T_STRING, vr[k], 0, &slot)) return fail(c, fmi2Error);
         value[k] = c->str[slot] ? c->str[slot] : "";
     }
     return fmi2OK;
@@ -398,12 +466,11 @@ fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size
 
 fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2SetString", SET_MASK)) return fmi2Error;
-    if (!arrays_ok(c, "fmi2SetString", nvr, vr, value)) return fmi2Error;
+    BEGIN_FUNCTION(fmi2SetString);
+    if (!arrays_ok(c, function, nvr, vr, value)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         int slot;
-        if (!resolve(c, "fmi2SetString", T_STRING, vr[k], 1, &slot)) return fail(c, fmi2Error);
+        if (!resolve(c, function, T_STRING, vr[k], 1, &slot)) return fail(c, fmi2Error);
         char *copy = fmu_strdup(value[k] ? value[k] : "");
         if (!copy) return fail(c, fmi2Error);
         free(c->str[slot]);
@@ -417,14 +484,13 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
 fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
-    FmuInstance *c = comp;
+    BEGIN_FUNCTION(fmi2DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
-    if (!allowed(c, "fmi2DoStep", ST_STEP_COMPLETE)) return fmi2Error;
     double t = currentCommunicationPoint, h = communicationStepSize;
     if (!isfinite(t) || !isfinite(h) || !(h > 0.0)) {
         fmu_log(c, fmi2Error, error_category(),
-                "fmi2DoStep: the communication point must be finite and the step size positive (t=%g, h=%g)",
-                t, h);
+                "%s: the communication point must be finite and the step size positive (t=%g, h=%g)",
+                function, t, h);
         return fail(c, fmi2Error);
     }
     /* The master's time and ours may differ by rounding only: the tolerance scales with the
@@ -432,7 +498,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
     double tol = 1e-6 * h + 16.0 * 2.220446049250313e-16 * fabs(c->s.time);
     if (fabs(t - c->s.time) > tol) {
         fmu_log(c, fmi2Error, error_category(),
-                "fmi2DoStep: communication point %.17g does not match the FMU time %.17g", t, c->s.time);
+                "%s: communication point %.17g does not match the FMU time %.17g", function, t, c->s.time);
         return fail(c, fmi2Error);
     }
     fmi2Status status = model_do_step(c, t, h);
@@ -443,31 +509,26 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
 
 fmi2Status fmi2CancelStep(fmi2Component comp)
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2CancelStep", ANY_STATE)) return fmi2Error;
-    fmu_log(c, fmi2Error, error_category(), "fmi2CancelStep: steps complete synchronously");
+    BEGIN_FUNCTION(fmi2CancelStep);
+    fmu_log(c, fmi2Error, error_category(), "%s: steps complete synchronously", function);
     return fmi2Error;
 }
 
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                                        const fmi2Integer order[], const fmi2Real value[])
 {
-    FmuInstance *c = comp;
+    BEGIN_FUNCTION(fmi2SetRealInputDerivatives);
     (void)vr; (void)nvr; (void)order; (void)value;
-    if (!allowed(c, "fmi2SetRealInputDerivatives", ANY_STATE)) return fmi2Error;
-    fmu_log(c, fmi2Error, error_category(),
-            "fmi2SetRealInputDerivatives: not supported (canInterpolateInputs is false)");
+    fmu_log(c, fmi2Error, error_category(), "%s: not supported (canInterpolateInputs is false)", function);
     return fmi2Error;
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[])
 {
-    FmuInstance *c = comp;
+    BEGIN_FUNCTION(fmi2GetRealOutputDerivatives);
     (void)vr; (void)nvr; (void)order; (void)value;
-    if (!allowed(c, "fmi2GetRealOutputDerivatives", ANY_STATE)) return fmi2Error;
-    fmu_log(c, fmi2Error, error_category(),
-            "fmi2GetRealOutputDerivatives: not supported (maxOutputDerivativeOrder is 0)");
+    fmu_log(c, fmi2Error, error_category(), "%s: not supported (maxOutputDerivativeOrder is 0)", function);
     return fmi2Error;
 }
 
@@ -475,19 +536,18 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
                                         const fmi2ValueReference known[], size_t nk,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[])
 {
-    FmuInstance *c = comp;
+    BEGIN_FUNCTION(fmi2GetDirectionalDerivative);
     (void)unknown; (void)nu; (void)known; (void)nk; (void)dvKnown; (void)dvUnknown;
-    if (!allowed(c, "fmi2GetDirectionalDerivative", ANY_STATE)) return fmi2Error;
-    fmu_log(c, fmi2Error, error_category(), "fmi2GetDirectionalDerivative: not supported");
+    fmu_log(c, fmi2Error, error_category(), "%s: not supported", function);
     return fmi2Error;
 }
 
 fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *value)
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2GetStatus", ANY_STATE) || !value) return fmi2Error;
+    BEGIN_FUNCTION(fmi2GetStatus);
+    if (!value) return fmi2Error;
     if (s == fmi2DoStepStatus) {
-        *value = c->s.phase == ST_ERROR ? fmi2Error : fmi2OK;
+        *value = c->s.call_state == ST_ERROR ? fmi2Error : fmi2OK;
         return fmi2OK;
     }
     return fmi2Discard;
@@ -495,8 +555,8 @@ fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status 
 
 fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *value)
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2GetRealStatus", ANY_STATE) || !value) return fmi2Error;
+    BEGIN_FUNCTION(fmi2GetRealStatus);
+    if (!value) return fmi2Error;
     if (s == fmi2LastSuccessfulTime) {
         *value = c->s.time;
         return fmi2OK;
@@ -506,14 +566,15 @@ fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Rea
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *value)
 {
+    BEGIN_FUNCTION(fmi2GetIntegerStatus);
     (void)s; (void)value;
-    return allowed(comp, "fmi2GetIntegerStatus", ANY_STATE) ? fmi2Discard : fmi2Error;
+    return fmi2Discard;
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *value)
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2GetBooleanStatus", ANY_STATE) || !value) return fmi2Error;
+    BEGIN_FUNCTION(fmi2GetBooleanStatus);
+    if (!value) return fmi2Error;
     if (s == fmi2Terminated) {
         *value = fmi2False;
         return fmi2OK;
@@ -523,18 +584,17 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2
 
 fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *value)
 {
+    BEGIN_FUNCTION(fmi2GetStringStatus);
     (void)s; (void)value;
-    return allowed(comp, "fmi2GetStringStatus", ANY_STATE) ? fmi2Discard : fmi2Error;
+    return fmi2Discard;
 }
 
 /* ---------------------------------------------------------------- FMU state */
 
-#define STATE_MASK ANY_STATE   /* FMI 2.0 4.2.4: from instantiated through error */
-
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state)
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2GetFMUstate", STATE_MASK) || !state) return fmi2Error;
+    BEGIN_FUNCTION(fmi2GetFMUstate);
+    if (!state) return fmi2Error;
     FmuSnapshot *snap = *state ? (FmuSnapshot *)*state : malloc(sizeof *snap);
     if (!snap) return fmi2Error;
     memcpy(snap, &c->s, sizeof *snap);
@@ -544,18 +604,17 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state)
 
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state)
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2SetFMUstate", STATE_MASK)) return fmi2Error;
+    BEGIN_FUNCTION(fmi2SetFMUstate);
     if (!state) {
-        fmu_log(c, fmi2Error, error_category(), "fmi2SetFMUstate: the state is NULL");
+        fmu_log(c, fmi2Error, error_category(), "%s: the state is NULL", function);
         return fmi2Error;
     }
     const FmuSnapshot *snap = state;
     const int legal = ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED;
-    if ((snap->phase & legal) == 0 || (snap->phase & (snap->phase - 1)) != 0 || !isfinite(snap->time) ||
+    if ((snap->call_state & legal) == 0 || (snap->call_state & (snap->call_state - 1)) != 0 || !isfinite(snap->time) ||
         !isfinite(snap->start_time)) {
-        fmu_log(c, fmi2Error, error_category(), "fmi2SetFMUstate: the state is corrupt (call-sequence state %d, "
-                "time %g)", (int)snap->phase, snap->time);
+        fmu_log(c, fmi2Error, error_category(), "%s: the state is corrupt (call-sequence state %d, time %g)",
+                function, (int)snap->call_state, snap->time);
         return fmi2Error;
     }
     /* The model checks the restored values against this instance (parameters, loaded tables);
@@ -575,8 +634,8 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state)
 
 fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *state)
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2FreeFMUstate", ANY_STATE) || !state) return fmi2Error;
+    BEGIN_FUNCTION(fmi2FreeFMUstate);
+    if (!state) return fmi2Error;
     free(*state);
     *state = NULL;
     return fmi2OK;
@@ -597,19 +656,18 @@ static size_t serialized_size(void)
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate state, size_t *size)
 {
-    FmuInstance *c = comp;
+    BEGIN_FUNCTION(fmi2SerializedFMUstateSize);
     (void)state;
-    if (!allowed(c, "fmi2SerializedFMUstateSize", ANY_STATE) || !size) return fmi2Error;
+    if (!size) return fmi2Error;
     *size = serialized_size();
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2SerializeFMUstate", ANY_STATE)) return fmi2Error;
+    BEGIN_FUNCTION(fmi2SerializeFMUstate);
     if (!state || !bytes || size < serialized_size()) {
-        fmu_log(c, fmi2Error, error_category(), "fmi2SerializeFMUstate: buffer of %zu bytes, %zu needed",
+        fmu_log(c, fmi2Error, error_category(), "%s: buffer of %zu bytes, %zu needed", function,
                 size, serialized_size());
         return fmi2Error;
     }
@@ -624,8 +682,8 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate state, fmi2Byt
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *state)
 {
-    FmuInstance *c = comp;
-    if (!allowed(c, "fmi2DeSerializeFMUstate", ANY_STATE) || !state) return fmi2Error;
+    BEGIN_FUNCTION(fmi2DeSerializeFMUstate);
+    if (!state) return fmi2Error;
     SnapshotHeader h;
     const char *why = NULL;
     if (!serializedState || size < sizeof h) {
@@ -641,7 +699,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
             why = "truncated or of another size";
     }
     if (why) {
-        fmu_log(c, fmi2Error, error_category(), "fmi2DeSerializeFMUstate: the %zu-byte state is %s", size, why);
+        fmu_log(c, fmi2Error, error_category(), "%s: the %zu-byte state is %s", function, size, why);
         return fmi2Error;
     }
     FmuSnapshot *snap = *state ? (FmuSnapshot *)*state : malloc(sizeof *snap);

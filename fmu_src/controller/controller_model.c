@@ -138,12 +138,6 @@ static void initial_state_and_outputs(FmuInstance *c)
     c->s.i[VI_alloc_index] = -1;
 }
 
-fmi2Status model_filter_real(FmuInstance *c, int slot, double *value)
-{
-    (void)c; (void)slot; (void)value;
-    return fmi2OK;
-}
-
 void model_initial_outputs(FmuInstance *c)
 {
     initial_state_and_outputs(c);
@@ -160,7 +154,7 @@ fmi2Status model_exit_initialization(FmuInstance *c)
 
 fmi2Status model_check_snapshot(FmuInstance *c)
 {
-    if (c->s.phase == ST_INSTANTIATED) return fmi2OK;
+    if (c->s.call_state == ST_INSTANTIATED) return fmi2OK;
     if (!check_parameters(c) || !md_fmu_matches(c, c->s.model.machine_checksum) || !check_angles(c))
         return fmi2Error;
     return fmi2OK;

@@ -4,6 +4,12 @@
 
 #include "machine_data.h"
 
+/* The optional hooks of the shared FMI layer this model implements (fmi2_cs.h); its inputs are
+ * taken as they come (the default model_filter_real). */
+#define MODEL_HAS_INSTANTIATE 1      /* loads the shipped machine data */
+#define MODEL_HAS_FREE_RESOURCES 1
+#define MODEL_HAS_CHECK_SNAPSHOT 1   /* parameters and machine data of a restored state */
+
 /* Plain data, part of every FMU state snapshot: all of the controller's memory. */
 typedef struct {
     double integrator;   /* PI integrator, N.m (preloaded with T_ref_0) */

@@ -145,7 +145,7 @@ fmi2Status model_exit_initialization(FmuInstance *c)
 
 fmi2Status model_check_snapshot(FmuInstance *c)
 {
-    if (c->s.phase == ST_INSTANTIATED) return fmi2OK;
+    if (c->s.call_state == ST_INSTANTIATED) return fmi2OK;
     if (!check_parameters(c, "fmi2SetFMUstate") || !md_fmu_matches(c, c->s.model.machine_checksum))
         return fmi2Error;
     return fmi2OK;

@@ -8,11 +8,6 @@
 static const int V_CURRENT[3] = {V_phase_current_1, V_phase_current_2, V_phase_current_3};
 static const int V_GATE[3] = {V_gate_1, V_gate_2, V_gate_3};
 
-fmi2Status model_instantiate(FmuInstance *c) { (void)c; return fmi2OK; }
-fmi2Status model_filter_real(FmuInstance *c, int slot, double *value) { (void)c; (void)slot; (void)value; return fmi2OK; }
-void model_free_resources(FmuInstance *c) { (void)c; }
-fmi2Status model_check_snapshot(FmuInstance *c) { (void)c; return fmi2OK; }
-
 void model_initial_outputs(FmuInstance *c)
 {
     for (int p = 0; p < 3; p++) c->s.r[V_GATE[p]] = -1.0;

@@ -1,4 +1,5 @@
-/* HysteresisController (test FMU): the hysteresis memory is its only state. */
+/* HysteresisController (test FMU): the hysteresis memory is its only state; none of the optional
+ * hooks of the shared FMI layer (the defaults of fmi2_cs.c apply). */
 #ifndef MODEL_CONFIG_H
 #define MODEL_CONFIG_H
 

@@ -1,4 +1,5 @@
-/* Probe (test FMU): no state beyond its variables. */
+/* Probe (test FMU): no state beyond its variables, and none of the optional hooks of the shared
+ * FMI layer (the defaults of fmi2_cs.c apply). */
 #ifndef MODEL_CONFIG_H
 #define MODEL_CONFIG_H
 

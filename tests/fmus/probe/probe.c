@@ -2,11 +2,6 @@
  * communication point it was given. A step at or after fail_at fails (for the master's failure tests). */
 #include "fmi2_cs.h"
 
-fmi2Status model_instantiate(FmuInstance *c) { (void)c; return fmi2OK; }
-fmi2Status model_filter_real(FmuInstance *c, int slot, double *value) { (void)c; (void)slot; (void)value; return fmi2OK; }
-void model_free_resources(FmuInstance *c) { (void)c; }
-fmi2Status model_check_snapshot(FmuInstance *c) { (void)c; return fmi2OK; }
-
 void model_initial_outputs(FmuInstance *c)
 {
     c->s.r[V_y] = c->s.r[V_u];
