@@ -19,7 +19,7 @@ static const int V_I[CTRL_PHASES] = {V_i_1, V_i_2, V_i_3};
 static const int V_DUTY[CTRL_PHASES] = {V_duty_1, V_duty_2, V_duty_3};
 static const int V_DUTY_0[CTRL_PHASES] = {V_duty_0_1, V_duty_0_2, V_duty_0_3};
 static const int V_T_PHASE_REF[CTRL_PHASES] = {V_T_ref_phase_1, V_T_ref_phase_2, V_T_ref_phase_3};
-static const MethodFn METHODS[] = {method_ditc, method_fcs_mptc, method_pwm_ditc, method_dptc};
+static const MethodFn METHODS[] = {method_ditc, method_fcs_mptc, method_pwm_ditc};   /* by method - 1 */
 
 static CtrlParams params_of(const FmuInstance *c)
 {
@@ -194,7 +194,8 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
     const int method = c->s.i[VI_method];
     const int was_fallback = m->fallback;
     MethodDecision d;
-    METHODS[method - 1](&cp, &m->fallback, &d);
+    if (method == METHOD_DPTC) method_dptc(&cp, &m->fallback, &d);
+    else METHODS[method - 1](&cp, &d);
     if (m->fallback != was_fallback)
         fmu_log(c, fmi2OK, LOG_logEvents, "t = %.9g s: DPTC %s (omega = %.6g rad/s, omega_lim = %.6g rad/s)", t,
                 m->fallback ? "falls back to PWM-DITC" : "resumes", cp.omega, cp.omega_lim);

@@ -1,6 +1,6 @@
 /* DPTCController: the types every part of the controller shares. One control period is a pipeline:
  * speed PI -> estimation at the planning instant (ctrl_estimation) -> phase roles -> one method
- * (method_*.c, all behind the MethodFn interface below) -> duties. */
+ * (method_*.c, behind the MethodFn interface below; DPTC's own entry adds its fallback flag) -> duties. */
 #ifndef CTRL_TYPES_H
 #define CTRL_TYPES_H
 
@@ -66,8 +66,8 @@ typedef struct {
     int alloc_index;                 /* DPTC candidate index, -1 otherwise */
 } MethodDecision;
 
-/* The one interface of every torque-control method. `fallback` is the DPTC speed-limit state
- * (ModelState), read and written by DPTC only. */
-typedef void (*MethodFn)(const ControlPeriod *cp, int *fallback, MethodDecision *out);
+/* The interface of a torque-control method that decides from the ControlPeriod alone (DITC,
+ * FCS-MPTC, PWM-DITC); DPTC, which also keeps its fallback flag, has its own entry (methods.h). */
+typedef void (*MethodFn)(const ControlPeriod *cp, MethodDecision *out);
 
 #endif

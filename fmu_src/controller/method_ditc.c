@@ -8,9 +8,8 @@
 #include "ctrl_estimation.h"
 #include "ctrl_phase_roles.h"
 
-void method_ditc(const ControlPeriod *cp, int *fallback, MethodDecision *out)
+void method_ditc(const ControlPeriod *cp, MethodDecision *out)
 {
-    (void)fallback;
     const CtrlParams *p = cp->p;
     const PhaseRoles *r = &cp->roles;
     /* The torque at the base instant: with delay compensation the torque when the new states

@@ -46,7 +46,7 @@ void method_dptc(const ControlPeriod *cp, int *fallback, MethodDecision *out)
     const CtrlParams *p = cp->p;
     *fallback = speed_limit_fallback(*fallback, cp->omega, cp->omega_lim, p->speed_hysteresis);
     if (*fallback) {
-        method_pwm_ditc(cp, fallback, out);
+        method_pwm_ditc(cp, out);
         return;
     }
     out->strategy = METHOD_DPTC;

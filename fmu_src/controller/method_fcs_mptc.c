@@ -12,9 +12,8 @@
 
 #define N_STATES 3
 
-void method_fcs_mptc(const ControlPeriod *cp, int *fallback, MethodDecision *out)
+void method_fcs_mptc(const ControlPeriod *cp, MethodDecision *out)
 {
-    (void)fallback;
     const CtrlParams *p = cp->p;
     const int in = cp->roles.incoming, o = cp->roles.outgoing, third = cp->roles.third;
     static const double STATE[N_STATES] = {-1.0, 0.0, 1.0};

@@ -7,9 +7,8 @@
 #include "ctrl_estimation.h"
 #include "ctrl_phase_roles.h"
 
-void method_pwm_ditc(const ControlPeriod *cp, int *fallback, MethodDecision *out)
+void method_pwm_ditc(const ControlPeriod *cp, MethodDecision *out)
 {
-    (void)fallback;
     out->strategy = METHOD_PWM_DITC;
     out->alloc_index = -1;
     const PhaseState *in = &cp->ph[cp->roles.incoming], *o = &cp->ph[cp->roles.outgoing];
