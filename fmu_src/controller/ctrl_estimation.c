@@ -8,11 +8,7 @@
 
 double est_phase_position(const MachineData *md, double theta, int p)
 {
-    const double period = 2.0 * md->half_pitch;
-    double x = fmod(theta - p * md->stroke, period);
-    if (x < 0.0) x += period;
-    if (x >= period) x -= period;   /* fmod of a tiny negative value rounds up to period */
-    return x;
+    return md_wrap_position(md, theta - p * md->stroke);
 }
 
 void est_phase_states(const CtrlParams *p, const double i[CTRL_PHASES], double theta, double omega,

@@ -6,10 +6,9 @@
 PhaseRoles roles_at(const CtrlParams *p, double theta, double omega)
 {
     const MachineData *md = p->md;
-    const double period = 2.0 * md->half_pitch;   /* = 3 strokes for a three-phase machine */
+    /* one rotor pole pitch = 3 strokes for a three-phase machine */
     double theta_base = p->delay_compensation ? theta + omega * p->Ts : theta;
-    double r = fmod(theta_base - p->theta_on, period);
-    if (r < 0.0) r += period;
+    double r = md_wrap_position(md, theta_base - p->theta_on);
     int sector = (int)floor(r / md->stroke);
     if (sector < 0) sector = 0;
     if (sector > CTRL_PHASES - 1) sector = CTRL_PHASES - 1;

@@ -39,14 +39,24 @@ typedef struct {
 MachineData *md_load(const char *path, char *err, size_t err_len);
 void md_free(MachineData *md);
 
+/* Wraps a mechanical angle (any real, rad) into [0, 2S), one rotor pole pitch: the one angle
+ * wrap of both FMUs. floor rather than fmod: the product period * n rounds (within an ulp of x)
+ * where fmod is exact, but floor costs a third of fmod, and the result is then kept in range. */
+static inline double md_wrap_position(const MachineData *md, double x)
+{
+    const double period = 2.0 * md->half_pitch;
+    x -= period * floor(x * md->inv_period);
+    if (x < 0.0) x += period;          /* rounding at the period boundaries */
+    if (x >= period) x -= period;
+    return x;
+}
+
 /* Folds a mechanical phase position (any real, rad) into [0, S]; returns +1 on the motoring
  * half (0..S) and -1 on the generating half (S..2S), the sign the torque takes. */
 static inline double md_fold_position(const MachineData *md, double x, int *torque_sign)
 {
     const double S = md->half_pitch, period = 2.0 * S;
-    x -= period * floor(x * md->inv_period);
-    if (x < 0.0) x += period;          /* rounding at the period boundaries */
-    if (x >= period) x -= period;
+    x = md_wrap_position(md, x);
     if (x <= S) {
         *torque_sign = 1;
         return x;
