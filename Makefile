@@ -7,13 +7,33 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
-FMU_INPUTS := $(shell find fmu_src modelDescription build_scripts tests/fmus -type f -not -name '*.pyc') \
-              docs/machine-data-format.md docs/plant.md docs/controller.md
+# The C compiler of the FMUs and the bench drivers: $(CC) from the command line or the
+# environment, else gcc (make's own default, cc, is not what the project is tested with).
+ifeq ($(origin CC),default)
+CC := gcc
+endif
+export CC
 MODELS := SRMPlant DPTCController
 FMUS   := $(MODELS:%=dist/%.fmu)
 SANITIZED := $(MODELS:%=build/sanitize/%.fmu)
 TEST_FMUS := build/test_fmus/Probe.fmu build/test_fmus/HysteresisController.fmu
-ASAN_RUNTIME = $(shell gcc -print-file-name=libasan.so)
+ASAN_RUNTIME = $(shell $(CC) -print-file-name=libasan.so)
+
+# What each FMU is built from: the build scripts, the shared C folders it compiles, its own
+# folder and model description, the docs it ships and, for the FMUs that ship machine data,
+# the code that writes it (the generator and the project modules it imports, as build_fmu.py
+# finds them; build_fmu.py also keeps a content hash of them next to the data).
+BUILD_SCRIPTS := $(wildcard build_scripts/*.py)
+COMMON_C      := $(wildcard fmu_src/common/*)
+MACHINE_C     := $(wildcard fmu_src/machine/*)
+DATA_WRITERS  := $(shell $(PYTHON) build_scripts/build_fmu.py --list-data-writers)
+MACHINE_DOCS  := docs/machine-data-format.md
+SRMPlant_INPUTS := $(COMMON_C) $(MACHINE_C) $(wildcard fmu_src/plant/*) modelDescription/SRMPlant.xml \
+                   docs/plant.md $(MACHINE_DOCS) $(DATA_WRITERS)
+DPTCController_INPUTS := $(COMMON_C) $(MACHINE_C) $(wildcard fmu_src/controller/*) \
+                   modelDescription/DPTCController.xml docs/controller.md $(MACHINE_DOCS) $(DATA_WRITERS)
+Probe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/probe/*) tests/fmus/Probe.xml
+HysteresisController_INPUTS := $(COMMON_C) $(wildcard tests/fmus/hysteresis/*) tests/fmus/HysteresisController.xml
 
 .PHONY: all venv fmus sanitize run test test-sanitize bench table clean
 all: fmus
@@ -25,11 +45,13 @@ $(STAMP): pyproject.toml
 	touch $@
 venv: $(STAMP)
 
-dist/%.fmu: $(STAMP) $(FMU_INPUTS)
+# $$*_INPUTS: each FMU's own list above, expanded once the pattern's stem is known
+.SECONDEXPANSION:
+dist/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 	$(PY) build_scripts/build_fmu.py $*
-build/sanitize/%.fmu: $(STAMP) $(FMU_INPUTS)
+build/sanitize/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 	$(PY) build_scripts/build_fmu.py $* --sanitize
-build/test_fmus/%.fmu: $(STAMP) $(FMU_INPUTS)
+build/test_fmus/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 	$(PY) build_scripts/build_fmu.py $*
 
 fmus: $(FMUS)

@@ -1,15 +1,25 @@
 #!/usr/bin/env python3
 """Builds an FMU of the project: generates its variable table and machine data, compiles the C
-sources with strict warnings, and packs the FMI 2.0 archive.
+sources with strict warnings, and packs the FMI 2.0 archive. The build is reproducible: the same
+tree gives byte-identical FMUs, whatever the build directory or checkout path.
 
     python build_scripts/build_fmu.py SRMPlant                 -> dist/SRMPlant.fmu
     python build_scripts/build_fmu.py SRMPlant --sanitize      -> build/sanitize/SRMPlant.fmu
+    python build_scripts/build_fmu.py --list-data-writers      (the files machine data depends on)
+
+The C compiler is $CC (default gcc); SOURCE_DATE_EPOCH, if set, dates the archive entries.
 """
 from __future__ import annotations
 
 import argparse
+import hashlib
+import modulefinder
+import os
+import shlex
+import shutil
 import subprocess
 import sys
+import time
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass
@@ -19,10 +29,15 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gen_model_vars  # noqa: E402
 
-CFLAGS = ["-std=c99", "-O2", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra", "-Wpedantic",
-          "-Werror", "-Wshadow", "-Wstrict-prototypes"]
+# The project's strict warnings, for the FMUs and the bench drivers alike (srm_cosim.bench).
+WARNINGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wshadow", "-Wstrict-prototypes"]
+CFLAGS = ["-O2", "-fPIC", "-fvisibility=hidden", *WARNINGS]
 SANITIZE_FLAGS = ["-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
                   "-fno-sanitize-recover=all"]
+GENERATOR = ROOT / "build_scripts" / "gen_machine_data.py"
+# zip stores local time from 1980 on; a fixed stamp keeps rebuilt archives byte-identical
+ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
+ZIP_LEVEL = 9
 
 
 @dataclass(frozen=True)
@@ -32,6 +47,7 @@ class FmuRecipe:
     grid: str | None         # machine-data preset shipped in resources/, if any
     test_only: bool = False  # built into build/test_fmus/, not shipped in dist/
     doc: str | None = None   # docs/<doc> shipped in documentation/
+    shared: tuple[str, ...] = ("common", "machine")  # folders of fmu_src/ it compiles
 
 
 RECIPES = {
@@ -40,11 +56,17 @@ RECIPES = {
     "DPTCController": FmuRecipe(ROOT / "fmu_src" / "controller", ROOT / "modelDescription" / "DPTCController.xml",
                                 "coarse", doc="controller.md"),
     # small FMUs the tests build to check the master against known answers and FMU swapping
-    "Probe": FmuRecipe(ROOT / "tests" / "fmus" / "probe", ROOT / "tests" / "fmus" / "Probe.xml", None, True),
+    "Probe": FmuRecipe(ROOT / "tests" / "fmus" / "probe", ROOT / "tests" / "fmus" / "Probe.xml", None, True,
+                       shared=("common",)),
     "HysteresisController": FmuRecipe(ROOT / "tests" / "fmus" / "hysteresis",
-                                      ROOT / "tests" / "fmus" / "HysteresisController.xml", None, True),
+                                      ROOT / "tests" / "fmus" / "HysteresisController.xml", None, True,
+                                      shared=("common",)),
 }
-SHARED_DIRS = ["common", "machine"]
+
+
+def c_compiler() -> list[str]:
+    """$CC split into words (it may carry a wrapper such as ccache), gcc if unset."""
+    return shlex.split(os.environ.get("CC", "")) or ["gcc"]
 
 
 def fmi_headers() -> Path:
@@ -56,8 +78,8 @@ def fmi_headers() -> Path:
     return path
 
 
-def run(cmd: list[str]) -> None:
-    result = subprocess.run(cmd, capture_output=True, text=True)
+def run(cmd: list[str], cwd: Path | None = None) -> None:
+    result = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd)
     if result.returncode != 0:
         sys.stderr.write(result.stdout + result.stderr)
         raise SystemExit(f"build_fmu: command failed: {' '.join(cmd)}")
@@ -76,13 +98,111 @@ def locate(name: str, dirs: list[Path]) -> Path:
     return found[0]
 
 
+# ----------------------------------------------------------------------------------------------
+# Machine data
+
+
+def data_writers() -> list[Path]:
+    """The generator and every project module it imports: the code that writes machine data.
+
+    Found by static import analysis restricted to the project's folders, so a module the
+    generator starts to import is covered without a list to keep up to date.
+    """
+    finder = modulefinder.ModuleFinder(path=[str(ROOT / "build_scripts"), str(ROOT / "python_harness")])
+    finder.run_script(str(GENERATOR))
+    return sorted({Path(m.__file__).resolve() for m in finder.modules.values() if m.__file__})
+
+
+def data_digest(writers: list[Path], arguments: list[str]) -> str:
+    """SHA-256 over the generator's code (paths and contents) and its arguments."""
+    digest = hashlib.sha256()
+    for path in writers:
+        digest.update(path.relative_to(ROOT).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    digest.update("\0".join(arguments).encode())
+    return digest.hexdigest()
+
+
 def machine_data(grid: str, build_dir: Path) -> Path:
+    """build_dir/data/machine_data_<grid>.txt, regenerated unless its stamp (the digest of what
+    wrote it, stored next to it) matches the current generator and arguments."""
     out = build_dir / "data" / f"machine_data_{grid}.txt"
-    script = ROOT / "build_scripts" / "gen_machine_data.py"
-    if not out.exists() or out.stat().st_mtime < script.stat().st_mtime:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        run([sys.executable, str(script), "--grid", grid, "-o", str(out)])
+    stamp = out.with_name(out.name + ".inputs")
+    arguments = ["--grid", grid]
+    writers = data_writers()
+    digest = data_digest(writers, arguments)
+    if out.exists() and stamp.exists() and stamp.read_text().split()[:1] == [digest]:
+        return out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stamp.unlink(missing_ok=True)
+    # written under a private name and renamed: a parallel build of the same data (release and
+    # sanitize at once under make -j) never reads a half-written file
+    partial = out.with_name(f"{out.name}.{os.getpid()}.partial")
+    run([sys.executable, str(GENERATOR), *arguments, "-o", str(partial)])
+    os.replace(partial, out)
+    # the digest first (what is compared), then what it covers, for a reader of the build folder
+    partial.write_text("\n".join([digest, *(p.relative_to(ROOT).as_posix() for p in writers),
+                                   " ".join(arguments)]) + "\n")
+    os.replace(partial, stamp)
     return out
+
+
+# ----------------------------------------------------------------------------------------------
+# Compiling and packing
+
+
+def stage(files: list[Path], folder: Path) -> None:
+    """Copies the files flat into a fresh folder (the layout of the FMU's sources/)."""
+    shutil.rmtree(folder, ignore_errors=True)
+    folder.mkdir(parents=True)
+    for path in files:
+        target = folder / path.name
+        if target.exists():
+            raise SystemExit(f"build_fmu: two files named {path.name} would meet in sources/")
+        shutil.copyfile(path, target)
+
+
+def compile_shared_library(model_id: str, staged: Path, sources: list[str], work: Path,
+                           flags: list[str], link: list[str]) -> Path:
+    """Compiles the staged sources into work/<model_id>.so.
+
+    Every compiler sees a bare file name in the staged folder and the folders it names are
+    mapped to fixed prefixes: the sanitizers embed source names in the binary, the debug info
+    embeds folders, and neither may depend on where the tree or the build folder is.
+    """
+    headers = fmi_headers()
+    prefix_maps = [f"-ffile-prefix-map={staged}=src", f"-ffile-prefix-map={headers}=fmi2"]
+    objects = []
+    for name in sources:
+        obj = work / "obj" / (Path(name).stem + ".o")
+        obj.parent.mkdir(parents=True, exist_ok=True)
+        run([*c_compiler(), *flags, *prefix_maps, f"-I{headers}", "-c", name, "-o", str(obj)], cwd=staged)
+        objects.append(obj)
+    binary = work / f"{model_id}.so"
+    run([*c_compiler(), *flags, *map(str, objects), "-o", str(binary), *link])
+    return binary
+
+
+def zip_date_time() -> tuple[int, int, int, int, int, int]:
+    """SOURCE_DATE_EPOCH (UTC) if set, else 1980-01-01; zip cannot date anything earlier."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    if not epoch:
+        return ZIP_EPOCH
+    return max(ZIP_EPOCH, tuple(time.gmtime(int(epoch))[:6]))
+
+
+def pack(fmu: Path, entries: dict[str, Path]) -> None:
+    """Writes the archive deterministically: sorted names, one date, fixed modes and level."""
+    date_time = zip_date_time()
+    partial = fmu.with_name(fmu.name + ".partial")
+    with zipfile.ZipFile(partial, "w") as archive:
+        for name in sorted(entries):
+            info = zipfile.ZipInfo(name, date_time=date_time)
+            info.create_system = 3                      # Unix, so the modes below are read
+            mode = 0o755 if name.startswith("binaries/") else 0o644
+            info.external_attr = (0o100000 | mode) << 16
+            info.compress_type = zipfile.ZIP_DEFLATED
+            archive.writestr(info, entries[name].read_bytes(), compresslevel=ZIP_LEVEL)
+    os.replace(partial, fmu)   # an interrupted build never leaves a truncated FMU behind
 
 
 def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path:
@@ -91,50 +211,46 @@ def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path
     work = build_dir / ("sanitize" if sanitize else "release") / model_id
     gen_dir = work / "gen"
     gen_model_vars.generate(xml_path, gen_dir)
-    src_dirs = [ROOT / "fmu_src" / d for d in SHARED_DIRS] + [recipe.model_dir, gen_dir]
+    src_dirs = [ROOT / "fmu_src" / d for d in recipe.shared] + [recipe.model_dir, gen_dir]
     sources = [locate(name, src_dirs) for name in source_files(xml_path)]
     headers = sorted({h for d in src_dirs for h in d.glob("*.h")})
-    include = [f"-I{d}" for d in src_dirs] + [f"-I{fmi_headers()}"]
+    staged = work / "src"
+    stage(sources + headers, staged)
     flags = CFLAGS + (SANITIZE_FLAGS if sanitize else [])
-    objects = []
-    for src in sources:
-        obj = work / "obj" / (src.stem + ".o")
-        obj.parent.mkdir(parents=True, exist_ok=True)
-        run(["gcc", *flags, *include, "-c", str(src), "-o", str(obj)])
-        objects.append(obj)
-    binary = work / f"{model_id}.so"
     link = ["-shared", "-lm"] + ([] if sanitize else ["-static-libgcc"])
-    run(["gcc", *flags, *map(str, objects), "-o", str(binary), *link])
+    binary = compile_shared_library(model_id, staged, [s.name for s in sources], work, flags, link)
 
+    entries = {"modelDescription.xml": xml_path, f"binaries/linux64/{model_id}.so": binary}
+    entries.update({f"sources/{path.name}": staged / path.name for path in sources + headers})
+    if recipe.grid:
+        entries["resources/machine_data.txt"] = machine_data(recipe.grid, build_dir)
+        entries["documentation/machine-data-format.md"] = ROOT / "docs" / "machine-data-format.md"
+    if recipe.doc:
+        entries[f"documentation/{recipe.doc}"] = ROOT / "docs" / recipe.doc
     out_dir.mkdir(parents=True, exist_ok=True)
     fmu = out_dir / f"{model_id}.fmu"
-    data = machine_data(recipe.grid, build_dir) if recipe.grid else None
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
-        z.write(xml_path, "modelDescription.xml")
-        z.write(binary, f"binaries/linux64/{model_id}.so")
-        for src in sources:
-            z.write(src, f"sources/{src.name}")
-        for h in headers:
-            z.write(h, f"sources/{h.name}")
-        if data:
-            z.write(data, "resources/machine_data.txt")
-            z.write(ROOT / "docs" / "machine-data-format.md", "documentation/machine-data-format.md")
-        if recipe.doc:
-            z.write(ROOT / "docs" / recipe.doc, f"documentation/{recipe.doc}")
+    pack(fmu, entries)
     return fmu
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("model", choices=sorted(RECIPES))
+    parser.add_argument("model", nargs="?", choices=sorted(RECIPES))
     parser.add_argument("--sanitize", action="store_true", help="AddressSanitizer + UBSan build")
     parser.add_argument("--out-dir", type=Path, default=None)
     parser.add_argument("--build-dir", type=Path, default=ROOT / "build")
+    parser.add_argument("--list-data-writers", action="store_true",
+                        help="print the files machine data is regenerated from (for the Makefile) and exit")
     args = parser.parse_args(argv)
+    if args.list_data_writers:
+        print(" ".join(p.relative_to(ROOT).as_posix() for p in data_writers()))
+        return 0
+    if args.model is None:
+        parser.error("the model to build is required")
     default_dir = ROOT / "dist" if not RECIPES[args.model].test_only else args.build_dir / "test_fmus"
     out_dir = args.out_dir or (args.build_dir / "sanitize" if args.sanitize else default_dir)
     try:
-        fmu = build(args.model, out_dir, args.build_dir, args.sanitize)
+        fmu = build(args.model, out_dir, args.build_dir.resolve(), args.sanitize)
     except gen_model_vars.ModelDescriptionError as exc:
         print(f"build_fmu: {exc}", file=sys.stderr)
         return 1

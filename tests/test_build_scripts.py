@@ -1,17 +1,22 @@
-"""The build's single source of truth: gen_model_vars refuses a model description whose value
-references, ModelStructure or names would make the C tables wrong."""
+"""The build scripts: gen_model_vars follows the model description (the single source of truth)
+and refuses one whose value references, ModelStructure or names would make the C tables wrong;
+build_fmu regenerates machine data when the code that writes it changes and dates its archives."""
 from __future__ import annotations
 
+import re
 import sys
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "build_scripts"))
+import build_fmu  # noqa: E402
 import gen_model_vars  # noqa: E402
 
-SOURCE = (ROOT / "modelDescription" / "SRMPlant.xml").read_text()
+PLANT_XML = ROOT / "modelDescription" / "SRMPlant.xml"
+SOURCE = PLANT_XML.read_text()
 
 
 def generate(tmp_path: Path, text: str) -> None:
@@ -20,11 +25,24 @@ def generate(tmp_path: Path, text: str) -> None:
     gen_model_vars.generate(xml, tmp_path / "gen")
 
 
+def c_name(name: str) -> str:
+    """`duty[1]` -> `duty_1`: the C spelling of a variable name."""
+    return re.sub(r"[^A-Za-z0-9_]", "_", name).strip("_")
+
+
 def test_the_plant_description_generates_tables_matching_its_variables(tmp_path):
     generate(tmp_path, SOURCE)
     header = (tmp_path / "gen" / "model_vars.h").read_text()
-    assert "#define N_REAL 38" in header and "V_duty_1 = 0," in header and "V_T_e_sq_mean = 37," in header
-    assert '#define MODEL_GUID "{f5598414-9886-4a8f-a661-9e8682eb5ac9}"' in header
+    # expectations read from the XML itself, so adding a variable does not break the test
+    root = ET.fromstring(SOURCE)
+    reals = sorted(((int(v.get("valueReference")), v.get("name")) for v in root.find("ModelVariables")
+                    if v.find("Real") is not None))
+    assert [vr for vr, _ in reals] == list(range(len(reals)))
+    assert f"#define N_REAL {len(reals)}\n" in header
+    (first_vr, first), (last_vr, last) = reals[0], reals[-1]
+    assert f"    V_{c_name(first)} = {first_vr},\n" in header
+    assert f"    V_{c_name(last)} = {last_vr},\n}};" in header       # the last Real slot closes the enum
+    assert f'#define MODEL_GUID "{root.get("guid")}"' in header
 
 
 @pytest.mark.parametrize("change, message", [
@@ -39,3 +57,40 @@ def test_a_faulty_description_is_refused_with_the_reason(tmp_path, change, messa
     assert old in SOURCE
     with pytest.raises(gen_model_vars.ModelDescriptionError, match=message):
         generate(tmp_path, SOURCE.replace(old, new, 1))
+
+
+def test_machine_data_depends_on_every_module_that_writes_it():
+    writers = build_fmu.data_writers()
+    assert build_fmu.GENERATOR in writers
+    assert ROOT / "python_harness" / "srm_cosim" / "machine_data.py" in writers
+    assert all(ROOT in path.parents for path in writers)         # project code only, not numpy
+
+
+def test_machine_data_is_regenerated_only_when_what_writes_it_changes(tmp_path):
+    data = build_fmu.machine_data("coarse", tmp_path)
+    stamp = data.with_name(data.name + ".inputs")
+    written = data.stat().st_mtime_ns
+    assert build_fmu.machine_data("coarse", tmp_path) == data and data.stat().st_mtime_ns == written
+    # a stamp from other generator code (as after an edit of srm_cosim/machine_data.py) is stale
+    stamp.write_text("0" * 64 + "\n")
+    build_fmu.machine_data("coarse", tmp_path)
+    assert data.stat().st_mtime_ns != written
+    assert stamp.read_text().split()[0] == build_fmu.data_digest(build_fmu.data_writers(), ["--grid", "coarse"])
+    # other arguments are other data
+    assert build_fmu.data_digest(build_fmu.data_writers(), ["--grid", "fine"]) != stamp.read_text().split()[0]
+
+
+def test_archive_dates_follow_source_date_epoch(monkeypatch):
+    monkeypatch.delenv("SOURCE_DATE_EPOCH", raising=False)
+    assert build_fmu.zip_date_time() == (1980, 1, 1, 0, 0, 0)
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+    assert build_fmu.zip_date_time() == (2023, 11, 14, 22, 13, 20)
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")                # before zip's epoch: clamped
+    assert build_fmu.zip_date_time() == (1980, 1, 1, 0, 0, 0)
+
+
+def test_the_compiler_comes_from_cc(monkeypatch):
+    monkeypatch.delenv("CC", raising=False)
+    assert build_fmu.c_compiler() == ["gcc"]
+    monkeypatch.setenv("CC", "ccache gcc-12")
+    assert build_fmu.c_compiler() == ["ccache", "gcc-12"]
