@@ -16,6 +16,7 @@
 #define M_PI 3.14159265358979323846
 #endif
 
+#include "bench_dl.h"
 #include "fmi2Functions.h"
 #include "model_vars.h"
 
@@ -39,8 +40,7 @@ static double now(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-#define LOAD(name) fmi2##name##TYPE *name = (fmi2##name##TYPE *)dlsym(lib, "fmi2" #name); \
-    if (!name) { fprintf(stderr, "missing fmi2" #name "\n"); return 2; }
+#define LOAD(name) BENCH_LOAD(lib, name)
 #define CHECK(call) do { if ((call) > fmi2Warning) { fprintf(stderr, "%s failed\n", #call); return 3; } } while (0)
 
 int main(int argc, char **argv)

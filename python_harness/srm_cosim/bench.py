@@ -17,14 +17,27 @@ ROOT = Path(__file__).resolve().parents[2]
 Row = tuple[str, float, str]
 
 
-def fmi_headers() -> Path:
-    import fmpy
-    return Path(fmpy.__file__).parent / "c-code"
+def compile_driver(source: Path, gen_dir: Path | None, out: Path) -> Path:
+    """Compiles a bench driver of fmu_src/bench/ into the executable `out`.
 
+    The compiler and the strict warnings are build_fmu.py's (one definition for the FMUs and
+    the drivers that time them), with the FMI headers and the driver's own folder on the path.
 
-def compile_driver(source: Path, gen_dir: Path, out: Path) -> Path:
-    cmd = ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{gen_dir}", f"-I{ROOT / 'fmu_src' / 'common'}",
-           f"-I{fmi_headers()}", str(source), "-o", str(out), "-ldl", "-lm"]
+    Parameters:
+        source: the driver's C file
+        gen_dir: a model's generated folder, for a driver that takes value references from its
+            model_vars.h (which needs fmu_src/common too); None for a driver that does not
+        out: the executable to write
+    Returns:
+        out
+    """
+    build_scripts = str(ROOT / "build_scripts")
+    if build_scripts not in sys.path:
+        sys.path.insert(0, build_scripts)
+    import build_fmu
+    include = [source.parent, *([gen_dir, ROOT / "fmu_src" / "common"] if gen_dir else []), build_fmu.fmi_headers()]
+    cmd = [*build_fmu.c_compiler(), *build_fmu.WARNINGS, "-O2", *(f"-I{d}" for d in include),
+           str(source), "-o", str(out), "-ldl", "-lm"]
     subprocess.run(cmd, check=True)
     return out
 

@@ -8,7 +8,8 @@ commutation). Every method then replays the same sampled inputs, so all do the s
   reference and value buffers (no fmpy wrapper, no allocation per call); only fmi2DoStep is
   timed, one period at a time, and the median is reported. The cost of timing an empty FMI call
   the same way (fmi2GetStatus) is reported too: it is the floor the ctypes path adds.
-- Instructions (if valgrind is on the PATH): a small C driver (below, compiled at bench time)
+- Instructions (if valgrind is on the PATH): a small C driver (fmu_src/bench/controller_bench.c,
+  compiled at bench time with the FMUs' strict warnings)
   replays the trajectory through dlopen'ed fmi2 functions under callgrind with
   --toggle-collect=fmi2DoStep, so only instructions inside doStep count: total / periods, for all
   periods and for the commutation periods alone (the expensive ones, where DPTC evaluates its
@@ -115,53 +116,10 @@ def time_method(controller_fmu: Path, work: Path, params: dict, trajectory: list
     return statistics.median(cost) / 1e3, statistics.median(comm) / 1e3, statistics.median(empty) / 1e3
 
 
-DRIVER = r"""
-/* Replays controller inputs through DPTCController's fmi2 functions (for callgrind).
- * usage: driver <lib.so> <resources URI> <GUID> <inputs file> <method> <n_alloc> */
-#include <dlfcn.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include "fmi2Functions.h"
-static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c, fmi2String m, ...)
-{ (void)e; fprintf(stderr, "[%s %d %s] %s\n", n, (int)s, c, m); }
-int main(int argc, char **argv)
-{
-    if (argc != 7) return 1;
-    void *lib = dlopen(argv[1], RTLD_NOW);
-    if (!lib) { fprintf(stderr, "%s\n", dlerror()); return 2; }
-    fmi2InstantiateTYPE *inst = (fmi2InstantiateTYPE *)dlsym(lib, "fmi2Instantiate");
-    fmi2SetupExperimentTYPE *setup = (fmi2SetupExperimentTYPE *)dlsym(lib, "fmi2SetupExperiment");
-    fmi2EnterInitializationModeTYPE *enter = (fmi2EnterInitializationModeTYPE *)dlsym(lib, "fmi2EnterInitializationMode");
-    fmi2ExitInitializationModeTYPE *leave = (fmi2ExitInitializationModeTYPE *)dlsym(lib, "fmi2ExitInitializationMode");
-    fmi2SetIntegerTYPE *set_int = (fmi2SetIntegerTYPE *)dlsym(lib, "fmi2SetInteger");
-    fmi2SetRealTYPE *set_real = (fmi2SetRealTYPE *)dlsym(lib, "fmi2SetReal");
-    fmi2DoStepTYPE *step = (fmi2DoStepTYPE *)dlsym(lib, "fmi2DoStep");
-    fmi2FreeInstanceTYPE *release = (fmi2FreeInstanceTYPE *)dlsym(lib, "fmi2FreeInstance");
-    const fmi2CallbackFunctions cb = {logger, NULL, NULL, NULL, NULL};
-    fmi2Component c = inst("bench", fmi2CoSimulation, argv[3], argv[2], &cb, fmi2False, fmi2False);
-    if (!c) return 3;
-    FILE *f = fopen(argv[4], "r");
-    unsigned vr[6], ivr[3];
-    int ivals[3] = {atoi(argv[5]), atoi(argv[6]), 1};
-    if (!f || fscanf(f, "%u %u %u %u %u %u %u %u %u", &vr[0], &vr[1], &vr[2], &vr[3], &vr[4], &vr[5],
-                     &ivr[0], &ivr[1], &ivr[2]) != 9) return 4;
-    if (setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) || enter(c) || set_int(c, ivr, 3, ivals) || leave(c)) return 5;
-    double v[6];
-    long k = 0;
-    while (fscanf(f, "%lf %lf %lf %lf %lf %lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5]) == 6) {
-        if (set_real(c, vr, 6, v) || step(c, k * 1e-4, 1e-4, fmi2True)) return 6;
-        k++;
-    }
-    printf("%ld\n", k);
-    release(c);
-    return 0;
-}
-"""
-
-
 def count_instructions(controller_fmu: Path, work: Path, trajectory: list[tuple], params: dict) -> float:
-    """Instructions per fmi2DoStep under callgrind (toggle-collect on fmi2DoStep)."""
-    import fmpy
+    """Instructions per fmi2DoStep under callgrind (toggle-collect on fmi2DoStep), replayed by the
+    C driver fmu_src/bench/controller_bench.c."""
+    from srm_cosim.bench import compile_driver
     unzipdir = work / "cg_fmu"
     if not unzipdir.exists():
         extract(str(controller_fmu), unzipdir=str(unzipdir))
@@ -169,9 +127,7 @@ def count_instructions(controller_fmu: Path, work: Path, trajectory: list[tuple]
     vr = {v.name: v.valueReference for v in md.modelVariables}
     driver = work / "driver"
     if not driver.exists():
-        (work / "driver.c").write_text(DRIVER)
-        subprocess.run(["gcc", "-std=c99", "-O2", f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(work / "driver.c"),
-                        "-o", str(driver), "-ldl"], check=True)
+        compile_driver(ROOT / "fmu_src" / "bench" / "controller_bench.c", None, driver)
     inputs = work / "inputs.txt"
     header = " ".join(str(vr[n]) for n in INPUTS) + f" {vr['method']} {vr['n_alloc']} {vr['control_mode']}\n"
     inputs.write_text(header + "".join(" ".join(f"{x:.17g}" for x in row[:6]) + "\n" for row in trajectory))
