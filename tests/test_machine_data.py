@@ -1,4 +1,5 @@
-"""Tests of the machine-data generator, the Python reader and the reference plant solver.
+"""Tests of the machine-data generator, the file format's one validator (the C loader, through
+SRMPlant's `machine_data` parameter), the structural Python reader and the reference plant solver.
 
 Every tolerance is derived from the grid spacing and a derivative bound of the analytic model
 of machine-model.md, implemented again here (independently of the generator) with the spec's
@@ -16,7 +17,8 @@ import numpy as np
 import pytest
 
 import reference_plant
-from md_corruptions import corruptions
+from fmu_driver import Fmu, FmuError
+from md_corruptions import corruption_cases
 from srm_cosim import machine_data
 from srm_cosim.machine_data import MachineDataError, fold_position, lookup
 
@@ -403,18 +405,48 @@ def test_reader_header_and_geometry(fine):
     assert fine.torque[-1] == pytest.approx(fine.T_xi.max(), rel=1e-11)
 
 
-def test_reader_reports_file_and_line_of_each_fault(coarse_path, data_dir):
-    variants = corruptions(coarse_path.read_text())
-    assert {label for label, _, _ in variants} >= {
-        "wrong first line", "missing table", "row with too few numbers", "NaN value",
-        "non-monotone axis", "psi not increasing in i", "missing end"}
-    for number, (label, text, line) in enumerate(variants):
+HISTORICAL_CASES = ["wrong first line", "missing table", "row with too few numbers", "NaN value",
+                    "non-monotone axis", "psi not increasing in i", "missing end", "wrong unit",
+                    "table size not matching its axes"]
+
+
+@pytest.mark.robustness
+def test_the_c_loader_names_file_line_and_expectation_of_each_fault(plant_fmu, coarse_path, data_dir):
+    """The C loader is the format's only validator: SRMPlant, given a corrupted copy of the
+    generator's file as its machine_data parameter, refuses it with "<file>:<line>: <expected>"."""
+    Fmu(plant_fmu, {"machine_data": str(coarse_path)}).free()      # the good file loads
+    cases = corruption_cases(coarse_path.read_text())
+    assert [case.label for case in cases[:len(HISTORICAL_CASES)]] == HISTORICAL_CASES
+    assert len({case.label for case in cases}) == len(cases) >= 40
+    for number, case in enumerate(cases):
         path = data_dir / f"corrupt_{number}.txt"
-        path.write_text(text)
+        path.write_text(case.text)
+        with pytest.raises(FmuError) as failure:
+            Fmu(plant_fmu, {"machine_data": str(path)})
+        expected = f"invalid machine data: {path}:{case.line}: {case.expected}"
+        assert any(m.endswith(expected) for m in failure.value.messages), (case.label, expected,
+                                                                            failure.value.messages)
+
+
+def test_the_reader_names_file_and_line_where_a_file_does_not_parse(coarse_path, data_dir):
+    cases = {case.label: case for case in corruption_cases(coarse_path.read_text())}
+    for label in ("wrong first line", "row with too few numbers", "missing end", "axis value not a number",
+                  "file cut inside a table", "unknown record", "row with too many numbers"):
+        path = data_dir / "unparsable.txt"
+        path.write_text(cases[label].text)
         with pytest.raises(MachineDataError) as failure:
             machine_data.load(path)
-        assert str(failure.value).startswith(f"{path}:{line}: "), (label, str(failure.value))
-        assert failure.value.line == line
+        assert str(failure.value).startswith(f"{path}:{cases[label].line}: "), (label, str(failure.value))
+        assert failure.value.line == cases[label].line
+
+
+def test_the_reader_leaves_the_format_rules_to_the_c_loader(coarse_path, data_dir):
+    """One validator: a file that parses but breaks a rule (here psi falling in i) is read as it is."""
+    case = next(c for c in corruption_cases(coarse_path.read_text()) if c.label == "psi not increasing in i")
+    path = data_dir / "psi_falls.txt"
+    path.write_text(case.text)
+    md = machine_data.load(path)
+    assert np.any(np.diff(md.psi_xi[9]) <= 0.0)
 
 
 def test_reader_accepts_the_written_file_unchanged(coarse, data_dir):

@@ -52,24 +52,50 @@ static char *next_line(Parser *p)
     return NULL;
 }
 
+/* Length of the blank-separated token at s. */
+static int token_length(const char *s)
+{
+    int n = 0;
+    while (s[n] && !isspace((unsigned char)s[n])) n++;
+    return n;
+}
+
+/* How much of the token at s a message quotes: enough to find it, short enough to fit. */
+static int quoted_length(const char *s)
+{
+    const int n = token_length(s);
+    return n > 40 ? 40 : n;
+}
+
+static int count_tokens(const char *s)
+{
+    int n = 0;
+    while (*s) {
+        while (isspace((unsigned char)*s)) s++;
+        if (!*s) break;
+        n++;
+        s += token_length(s);
+    }
+    return n;
+}
+
 /* Parses exactly n numbers from one line into out. */
 static int parse_numbers(Parser *p, const char *what, int n, double *out)
 {
     char *s = next_line(p);
     if (!s) return fault(p, "end of file while reading %s: expected %d numbers", what, n);
+    const int found = count_tokens(s);
+    if (found != n) return fault(p, "%s: expected %d numbers, found %d", what, n, found);
     for (int k = 0; k < n; k++) {
         char *end;
         while (isspace((unsigned char)*s)) s++;
-        if (!*s) return fault(p, "%s: expected %d numbers, found %d", what, n, k);
         double v = strtod(s, &end);
         if (end == s || (*end && !isspace((unsigned char)*end)))
-            return fault(p, "%s: value %d is not a number", what, k + 1);
-        if (!isfinite(v)) return fault(p, "%s: value %d is not finite", what, k + 1);
+            return fault(p, "%s: value %d must be a number, found '%.*s'", what, k + 1, quoted_length(s), s);
+        if (!isfinite(v)) return fault(p, "%s: value %d must be finite, found '%.*s'", what, k + 1, quoted_length(s), s);
         out[k] = v;
         s = end;
     }
-    while (isspace((unsigned char)*s)) s++;
-    if (*s) return fault(p, "%s: expected %d numbers, found more", what, n);
     return 0;
 }
 
@@ -82,13 +108,15 @@ static void axis_finish(MdAxis *a)
         if (fabs((a->v[k] - a->v[k - 1]) - a->step) > 1e-9 * fabs(a->step)) a->uniform = 0;
 }
 
-typedef struct { const char *name, *unit; MdAxis *axis; double scale; } AxisSpec;
-typedef struct { const char *name, *unit, *x_axis, *y_axis; MdTable *table; int increasing; } TableSpec;
+/* What the format expects of each axis and table; `line` is where it was read (0: not yet). */
+typedef struct { const char *name, *unit; MdAxis *axis; double scale; int line; } AxisSpec;
+typedef struct { const char *name, *unit, *y_axis; MdTable *table; int increasing; int line; } TableSpec;
 
-static int read_axis(Parser *p, const AxisSpec *spec, int n, double half_pitch_deg)
+static int read_axis(Parser *p, AxisSpec *spec, int n, double half_pitch_deg)
 {
     MdAxis *a = spec->axis;
-    if (a->v) return fault(p, "axis '%s' appears twice", spec->name);
+    if (spec->line) return fault(p, "axis '%s' appears twice (first on line %d)", spec->name, spec->line);
+    spec->line = p->line;
     if (n < 2) return fault(p, "axis '%s' needs at least 2 points, got %d", spec->name, n);
     a->n = n;
     a->v = malloc(sizeof(double) * (size_t)n);
@@ -101,8 +129,7 @@ static int read_axis(Parser *p, const AxisSpec *spec, int n, double half_pitch_d
         if (!(a->v[k] > a->v[k - 1]))
             return fault(p, "axis '%s' must be strictly increasing (value %d: %g after %g)", spec->name,
                          k + 1, a->v[k], a->v[k - 1]);
-    if (spec->axis == a && strcmp(spec->name, "x") == 0 &&
-        fabs(a->v[n - 1] - half_pitch_deg) > 1e-9 * half_pitch_deg)
+    if (strcmp(spec->name, "x") == 0 && fabs(a->v[n - 1] - half_pitch_deg) > 1e-9 * half_pitch_deg)
         return fault(p, "axis 'x' must end at the aligned position S = 180/rotor_poles = %g deg, ends at %g",
                      half_pitch_deg, a->v[n - 1]);
     for (int k = 0; k < n; k++) a->v[k] *= spec->scale;
@@ -110,16 +137,16 @@ static int read_axis(Parser *p, const AxisSpec *spec, int n, double half_pitch_d
     return 0;
 }
 
-static int read_table(Parser *p, const TableSpec *spec, int rows, int cols, const MdAxis *x, const MdAxis *y)
+static int read_table(Parser *p, TableSpec *spec, int rows, int cols, const MdAxis *x, const MdAxis *y)
 {
     MdTable *t = spec->table;
-    if (t->data) return fault(p, "table '%s' appears twice", spec->name);
+    if (spec->line) return fault(p, "table '%s' appears twice (first on line %d)", spec->name, spec->line);
+    spec->line = p->line;
     if (!x->v || !y->v)
-        return fault(p, "table '%s' must come after its axes '%s' and '%s'", spec->name, spec->x_axis,
-                     spec->y_axis);
+        return fault(p, "table '%s' must come after its axes 'x' and '%s'", spec->name, spec->y_axis);
     if (rows != x->n || cols != y->n)
-        return fault(p, "table '%s' must be %d x %d (axes '%s' x '%s'), header says %d x %d", spec->name,
-                     x->n, y->n, spec->x_axis, spec->y_axis, rows, cols);
+        return fault(p, "table '%s' must be %d x %d (axes 'x' x '%s'), header says %d x %d", spec->name,
+                     x->n, y->n, spec->y_axis, rows, cols);
     t->x = x;
     t->y = y;
     t->data = malloc(sizeof(double) * (size_t)rows * (size_t)cols);
@@ -138,51 +165,70 @@ static int read_table(Parser *p, const TableSpec *spec, int rows, int cols, cons
     return 0;
 }
 
+/* The header records: each at most once; the integers before the axes. */
+enum { REC_NAME, REC_PHASES, REC_STATOR_POLES, REC_ROTOR_POLES, REC_SOURCE, N_HEADER_RECORDS };
+static const char *const HEADER_RECORDS[N_HEADER_RECORDS] = {"name", "phases", "stator_poles", "rotor_poles",
+                                                             "source"};
+
+static int read_header_record(Parser *p, MachineData *md, int record, const char *rest, int *seen_line)
+{
+    const char *key = HEADER_RECORDS[record];
+    if (seen_line[record]) return fault(p, "'%s' appears twice (first on line %d)", key, seen_line[record]);
+    seen_line[record] = p->line;
+    if (record == REC_NAME) {
+        if (!*rest) return fault(p, "'name' needs the machine's name");
+        snprintf(md->name, sizeof md->name, "%s", rest);
+        return 0;
+    }
+    if (record == REC_SOURCE) {   /* informative only, but not empty */
+        if (!*rest) return fault(p, "'source' needs a description of where the tables come from");
+        return 0;
+    }
+    /* x is checked against S = 180/rotor_poles as it is read */
+    if (md->ax_x.v) return fault(p, "'%s' must come before the axes", key);
+    int value = 0;
+    char extra;
+    if (sscanf(rest, "%d %c", &value, &extra) != 1 || value < 1)
+        return fault(p, "'%s' needs one positive integer, found '%.40s'", key, rest);
+    if (record == REC_PHASES) md->phases = value;
+    else if (record == REC_STATOR_POLES) md->stator_poles = value;
+    else md->rotor_poles = value;
+    return 0;
+}
+
 static int parse(Parser *p, MachineData *md)
 {
     char *s = next_line(p);
-    if (!s || strcmp(s, "srm-machine-data 1") != 0)
-        return fault(p, "the first record must be 'srm-machine-data 1'");
-    AxisSpec axes[] = {{"x", "deg", &md->ax_x, M_PI / 180.0}, {"i", "A", &md->ax_i, 1.0},
-                       {"psi", "Wb", &md->ax_psi, 1.0}, {"T", "N.m", &md->ax_T, 1.0}};
+    if (!s) return fault(p, "the file is empty: the first record must be 'srm-machine-data 1'");
+    if (strcmp(s, "srm-machine-data 1") != 0)
+        return fault(p, "the first record must be 'srm-machine-data 1', found '%.40s'", s);
+    AxisSpec axes[] = {{"x", "deg", &md->ax_x, M_PI / 180.0, 0}, {"i", "A", &md->ax_i, 1.0, 0},
+                       {"psi", "Wb", &md->ax_psi, 1.0, 0}, {"T", "N.m", &md->ax_T, 1.0, 0}};
     TableSpec tables[] = {
-        {"psi_xi", "Wb", "x", "i", &md->psi_xi, 1},   {"T_xi", "N.m", "x", "i", &md->T_xi, 0},
-        {"Wc_xi", "J", "x", "i", &md->Wc_xi, 0},      {"i_xpsi", "A", "x", "psi", &md->i_xpsi, 1},
-        {"T_xpsi", "N.m", "x", "psi", &md->T_xpsi, 0}, {"Wf_xpsi", "J", "x", "psi", &md->Wf_xpsi, 0},
-        {"psi_xT", "Wb", "x", "T", &md->psi_xT, 0},   {"i_xT", "A", "x", "T", &md->i_xT, 0}};
+        {"psi_xi", "Wb", "i", &md->psi_xi, 1, 0},    {"T_xi", "N.m", "i", &md->T_xi, 0, 0},
+        {"Wc_xi", "J", "i", &md->Wc_xi, 0, 0},       {"i_xpsi", "A", "psi", &md->i_xpsi, 1, 0},
+        {"T_xpsi", "N.m", "psi", &md->T_xpsi, 0, 0}, {"Wf_xpsi", "J", "psi", &md->Wf_xpsi, 0, 0},
+        {"psi_xT", "Wb", "T", &md->psi_xT, 0, 0},    {"i_xT", "A", "T", &md->i_xT, 0, 0}};
     const int n_axes = (int)(sizeof axes / sizeof axes[0]);
     const int n_tables = (int)(sizeof tables / sizeof tables[0]);
-    int have_name = 0, ended = 0, seen_phases = 0, seen_stator = 0, seen_rotor = 0;
+    int seen_line[N_HEADER_RECORDS] = {0};
+    int end_line = 0;
     while ((s = next_line(p)) != NULL) {
         char key[32] = "", name[32] = "", unit[32] = "";
         int a = 0, b = 0, consumed = 0;
-        if (ended) return fault(p, "nothing but comments may follow 'end'");
+        if (end_line)
+            return fault(p, "nothing but comments may follow 'end' (line %d), found '%.40s'", end_line, s);
         sscanf(s, "%31s%n", key, &consumed);
         const char *rest = s + consumed;
         while (isspace((unsigned char)*rest)) rest++;
-        if (strcmp(key, "name") == 0) {
-            if (have_name) return fault(p, "'name' appears twice");
-            if (!*rest) return fault(p, "'name' needs the machine's name");
-            snprintf(md->name, sizeof md->name, "%s", rest);
-            have_name = 1;
-        } else if (strcmp(key, "phases") == 0 || strcmp(key, "stator_poles") == 0 ||
-                   strcmp(key, "rotor_poles") == 0) {
-            char extra;
-            int *seen = key[0] == 'p' ? &seen_phases : key[0] == 's' ? &seen_stator : &seen_rotor;
-            if (*seen) return fault(p, "'%s' appears twice", key);
-            if (md->ax_x.v) return fault(p, "'%s' must come before the axes", key);
-            *seen = 1;
-            if (sscanf(rest, "%d %c", &a, &extra) != 1 || a < 1)
-                return fault(p, "'%s' needs one positive integer", key);
-            if (key[0] == 'p') md->phases = a;
-            else if (key[0] == 's') md->stator_poles = a;
-            else md->rotor_poles = a;
-        } else if (strcmp(key, "source") == 0) {
-            /* informative only */
+        int record = 0;
+        while (record < N_HEADER_RECORDS && strcmp(HEADER_RECORDS[record], key) != 0) record++;
+        if (record < N_HEADER_RECORDS) {
+            if (read_header_record(p, md, record, rest, seen_line)) return -1;
         } else if (strcmp(key, "axis") == 0) {
             char extra;
             if (sscanf(rest, "%31s %31s %d %c", name, unit, &a, &extra) != 3)
-                return fault(p, "expected 'axis <name> <unit> <n>'");
+                return fault(p, "expected 'axis <name> <unit> <n>', found '%.60s'", s);
             if (md->rotor_poles < 1) return fault(p, "'rotor_poles' must come before the axes");
             int k = 0;
             while (k < n_axes && strcmp(axes[k].name, name) != 0) k++;
@@ -193,29 +239,34 @@ static int parse(Parser *p, MachineData *md)
         } else if (strcmp(key, "table") == 0) {
             char extra;
             if (sscanf(rest, "%31s %31s %d %d %c", name, unit, &a, &b, &extra) != 4)
-                return fault(p, "expected 'table <name> <unit> <rows> <cols>'");
+                return fault(p, "expected 'table <name> <unit> <rows> <cols>', found '%.60s'", s);
             int k = 0;
             while (k < n_tables && strcmp(tables[k].name, name) != 0) k++;
-            if (k == n_tables) return fault(p, "unknown table '%s'", name);
+            if (k == n_tables)
+                return fault(p, "unknown table '%s' (expected psi_xi, T_xi, Wc_xi, i_xpsi, T_xpsi, Wf_xpsi, "
+                             "psi_xT or i_xT)", name);
             if (strcmp(tables[k].unit, unit) != 0)
                 return fault(p, "table '%s' must be in %s, not %s", name, tables[k].unit, unit);
-            const MdAxis *x = &md->ax_x, *y = NULL;
+            const MdAxis *y = NULL;
             for (int j = 0; j < n_axes; j++)
                 if (strcmp(axes[j].name, tables[k].y_axis) == 0) y = axes[j].axis;
-            if (read_table(p, &tables[k], a, b, x, y)) return -1;
+            if (read_table(p, &tables[k], a, b, &md->ax_x, y)) return -1;
         } else if (strcmp(key, "end") == 0) {
-            ended = 1;
+            if (*rest) return fault(p, "'end' must stand alone on its line, found '%.40s' after it", rest);
+            end_line = p->line;
         } else {
-            return fault(p, "unknown record '%s'", key);
+            return fault(p, "unknown record '%s' (expected name, phases, stator_poles, rotor_poles, source, axis, "
+                         "table or end)", key);
         }
     }
-    if (!ended) return fault(p, "the file must close with 'end' (truncated?)");
-    if (!have_name) return fault(p, "the 'name' record is missing");
-    if (md->phases < 1 || md->rotor_poles < 1) return fault(p, "'phases' and 'rotor_poles' are required");
+    if (!end_line) return fault(p, "the file must close with 'end' (truncated?)");
+    p->line = end_line;   /* what is missing is found missing at 'end' */
+    if (!seen_line[REC_NAME]) return fault(p, "the 'name' record is missing (expected before the axes)");
+    if (!seen_line[REC_PHASES]) return fault(p, "the 'phases' record is missing (expected before the axes)");
     for (int k = 0; k < n_axes; k++)
-        if (!axes[k].axis->v) return fault(p, "axis '%s' is missing", axes[k].name);
+        if (!axes[k].line) return fault(p, "axis '%s' is missing (expected before 'end')", axes[k].name);
     for (int k = 0; k < n_tables; k++)
-        if (!tables[k].table->data) return fault(p, "table '%s' is missing", tables[k].name);
+        if (!tables[k].line) return fault(p, "table '%s' is missing (expected before 'end')", tables[k].name);
     md->half_pitch = M_PI / md->rotor_poles;
     md->stroke = 2.0 * M_PI / (md->phases * md->rotor_poles);
     md->inv_period = 1.0 / (2.0 * md->half_pitch);

@@ -1,15 +1,16 @@
 """Reader, writer and bilinear lookups for srm-machine-data v1 files (docs/machine-data-format.md).
 
-This module is the Python side's single source of the file format: the generator in
-build_scripts/ writes through `write`, the harness and the tests read through `load`. The
-lookups mirror the C loader (fmu_src/machine/machine_data.h): x is clamped to [0, S], the edge
-cell is extended linearly outside the second axis, positions are folded with a torque sign.
+The generator in build_scripts/ writes through `write`; the harness and the tests read through
+`load`. The reader parses the file's structure into arrays and nothing more: the format's rules
+(monotone axes, tables that fit them, finite values, each record once...) are checked by one
+validator, the C loader fmu_src/machine/machine_data.c, which both FMUs run on every file they
+load. The lookups mirror fmu_src/machine/machine_data.h: x is clamped to [0, S], the edge cell is
+extended linearly outside the second axis, positions are folded with a torque sign.
 """
 
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator, Mapping, Sequence
@@ -33,19 +34,15 @@ TABLES: dict[str, tuple[str, str]] = {
     "i_xT": ("A", "T"),
 }
 
-#: tables that must be strictly increasing along their second axis
+#: tables that must be strictly increasing along their second axis (the C loader refuses a file
+#: where they are not; the generator checks its resampled output against the same list)
 INCREASING_TABLES = ("psi_xi", "i_xpsi")
 
 #: attribute name of each axis in MachineData ("T" is a poor attribute name next to T_xi)
 AXIS_ATTRIBUTES: dict[str, str] = {"x": "x", "i": "i", "psi": "psi", "T": "torque"}
 
-# x must end at S = 180/Nr deg to this relative tolerance (the C loader's uniformity tolerance)
-_END_TOLERANCE = 1e-9
-
-# A C strtod decimal; hexadecimal floats and Python's digit separators are not part of the format.
-_DECIMAL = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\Z")
-_NON_FINITE = re.compile(r"[+-]?(nan(\([0-9a-zA-Z_]*\))?|inf|infinity)\Z", re.IGNORECASE)
-_INTEGER = re.compile(r"[+-]?\d+\Z")
+#: the header records, each "<keyword> <value>"; the integer ones are converted
+HEADER_RECORDS = ("name", "phases", "stator_poles", "rotor_poles", "source")
 
 
 class MachineDataError(ValueError):
@@ -194,242 +191,101 @@ def write(path: str | Path, md: MachineData, comments: Sequence[str] = ()) -> No
 
 
 # ----------------------------------------------------------------------------------------------
-# Reading
+# Reading (structure only; the C loader is the validator)
 
 
-class _Lines:
-    """Content lines of a file (comments stripped, blank lines skipped) with their numbers."""
+class _Records:
+    """The content lines of a file (comments cut, blank lines skipped) with their numbers."""
 
     def __init__(self, path: str | Path, text: str) -> None:
         self.path = path
-        self._raw = text.splitlines()
-        self._iter: Iterator[tuple[int, str]] = self._content()
-        self.last_line = max(len(self._raw), 1)
-
-    def _content(self) -> Iterator[tuple[int, str]]:
-        for number, raw in enumerate(self._raw, start=1):
-            content = raw.split("#", 1)[0].strip()
-            if content:
-                yield number, content
+        raw = text.splitlines()
+        self.last_line = max(len(raw), 1)
+        stripped = ((number, line.split("#", 1)[0].strip()) for number, line in enumerate(raw, start=1))
+        self._lines: Iterator[tuple[int, str]] = ((number, content) for number, content in stripped if content)
 
     def next(self, expected: str) -> tuple[int, str]:
-        """The next content line; at end of file fails with `expected`."""
+        """The next content line; at the end of the file fails with `expected`."""
         try:
-            return next(self._iter)
+            return next(self._lines)
         except StopIteration:
-            raise self.error(self.last_line, expected) from None
+            raise MachineDataError(self.path, self.last_line, expected) from None
 
-    def remaining(self) -> Iterator[tuple[int, str]]:
-        return self._iter
+    def numbers(self, count: int, what: str) -> np.ndarray:
+        """The next line as exactly `count` numbers."""
+        line, content = self.next(f"a line of {count} numbers expected ({what})")
+        try:
+            values = np.array([float(token) for token in content.split()])
+        except ValueError:
+            raise MachineDataError(self.path, line, f"numbers expected ({what}), "
+                                                    f"found {content[:40]!r}") from None
+        if len(values) != count:
+            raise MachineDataError(self.path, line, f"{count} numbers expected ({what}), found {len(values)}")
+        return values
 
-    def error(self, line: int, expected: str) -> MachineDataError:
-        return MachineDataError(self.path, line, expected)
-
-
-def _parse_number(token: str) -> float | None:
-    """A finite decimal, NaN/inf as nan, anything else as None."""
-    if _DECIMAL.match(token):
-        value = float(token)
-        return value if math.isfinite(value) else math.nan  # overflow like 1e999
-    if _NON_FINITE.match(token):
-        return math.nan
-    return None
-
-
-def _parse_numbers(lines: _Lines, line: int, content: str, count: int, what: str) -> np.ndarray:
-    tokens = content.split()
-    if len(tokens) != count:
-        raise lines.error(line, f"{count} numbers expected ({what}), found {len(tokens)}")
-    values = np.empty(count)
-    for k, token in enumerate(tokens):
-        value = _parse_number(token)
-        if value is None:
-            raise lines.error(line, f"a number expected ({what}, value {k + 1}), found {token!r}")
-        if math.isnan(value):
-            raise lines.error(line, f"a finite number expected ({what}, value {k + 1}), "
-                                    f"found {token!r}")
-        values[k] = value
-    return values
-
-
-def _parse_positive_int(lines: _Lines, line: int, token: str, what: str) -> int:
-    if not _INTEGER.match(token) or int(token) < 1:
-        raise lines.error(line, f"a positive integer expected for {what}, found {token!r}")
-    return int(token)
-
-
-def _first_decrease(values: np.ndarray) -> int | None:
-    """Index k of the first values[k] <= values[k-1], or None if strictly increasing."""
-    bad = np.nonzero(np.diff(values) <= 0.0)[0]
-    return int(bad[0]) + 1 if bad.size else None
-
-
-class _Reader:
-    """Parses records in file order and reports the first fault."""
-
-    def __init__(self, path: str | Path, text: str) -> None:
-        self.lines = _Lines(path, text)
-        self.header: dict[str, tuple[int, str]] = {}      # record -> (line, text)
-        self.axes: dict[str, tuple[int, np.ndarray]] = {}
-        self.tables: dict[str, tuple[int, np.ndarray]] = {}
-        self.table_shapes: dict[str, tuple[int, int, int]] = {}  # name -> (line, rows, cols)
-
-    def read(self) -> MachineData:
-        line, content = self.lines.next(f"'{FORMAT_HEADER}' expected")
-        if content.split() != FORMAT_HEADER.split():
-            expected = (f"version 1 expected ('{FORMAT_HEADER}')"
-                        if content.split()[0] == "srm-machine-data"
-                        else f"'{FORMAT_HEADER}' expected as the first line")
-            raise self.lines.error(line, expected)
-        while True:
-            line, content = self.lines.next("'end' expected")
-            keyword, _, rest = content.partition(" ")
-            rest = rest.strip()
-            if keyword == "end":
-                if rest:
-                    raise self.lines.error(line, "nothing expected after 'end' on its line")
-                return self._finish(line)
-            self._record(line, keyword, rest)
-
-    def _record(self, line: int, keyword: str, rest: str) -> None:
-        if keyword in ("name", "source", "phases", "stator_poles", "rotor_poles"):
-            if keyword in self.header:
-                raise self.lines.error(line, f"'{keyword}' expected only once "
-                                             f"(first on line {self.header[keyword][0]})")
-            if not rest:
-                raise self.lines.error(line, f"a value expected after '{keyword}'")
-            if keyword not in ("name", "source"):
-                if len(rest.split()) != 1:
-                    raise self.lines.error(line, f"one integer expected after '{keyword}'")
-                _parse_positive_int(self.lines, line, rest, keyword)
-            self.header[keyword] = (line, rest)
-        elif keyword == "axis":
-            self._axis(line, rest.split())
-        elif keyword == "table":
-            self._table(line, rest.split())
-        else:
-            raise self.lines.error(line, "a record expected (name, phases, stator_poles, "
-                                         f"rotor_poles, source, axis, table, end), found {keyword!r}")
-
-    def _axis(self, line: int, tokens: list[str]) -> None:
-        if len(tokens) != 3:
-            raise self.lines.error(line, "'axis <name> <unit> <n>' expected")
-        axis_name, unit, count_token = tokens
-        if axis_name not in AXIS_UNITS:
-            raise self.lines.error(line, f"an axis name expected ({', '.join(AXIS_UNITS)}), "
-                                         f"found {axis_name!r}")
-        if axis_name in self.axes:
-            raise self.lines.error(line, f"axis {axis_name} expected only once "
-                                         f"(first on line {self.axes[axis_name][0]})")
-        if unit != AXIS_UNITS[axis_name]:
-            raise self.lines.error(line, f"unit {AXIS_UNITS[axis_name]} expected for axis "
-                                         f"{axis_name}, found {unit!r}")
-        count = _parse_positive_int(self.lines, line, count_token, f"the length of axis {axis_name}")
-        if count < 2:
-            raise self.lines.error(line, f"at least 2 values expected on axis {axis_name}")
-        values_line, content = self.lines.next(f"a line of {count} numbers expected (axis {axis_name})")
-        values = _parse_numbers(self.lines, values_line, content, count, f"axis {axis_name}")
-        bad = _first_decrease(values)
-        if bad is not None:
-            raise self.lines.error(values_line, f"axis {axis_name} strictly increasing expected "
-                                                f"(value {bad + 1} <= value {bad})")
-        if values[0] != 0.0:
-            raise self.lines.error(values_line, f"axis {axis_name} expected to start at 0")
-        self.axes[axis_name] = (values_line, values)
-        self._check_x_end()
-        for table_name, (table_line, rows, cols) in self.table_shapes.items():
-            self._check_table_shape(table_line, table_name, rows, cols)
-
-    def _check_x_end(self) -> None:
-        if "x" not in self.axes or "rotor_poles" not in self.header:
-            return
-        line, values = self.axes["x"]
-        half_pitch_deg = 180.0 / int(self.header["rotor_poles"][1])
-        if abs(values[-1] - half_pitch_deg) > _END_TOLERANCE * half_pitch_deg:
-            raise self.lines.error(line, f"axis x expected to end at S = 180/rotor_poles = "
-                                         f"{half_pitch_deg:.12g} deg, found {values[-1]:.12g}")
-
-    def _check_table_shape(self, line: int, table_name: str, rows: int, cols: int) -> None:
-        second = TABLES[table_name][1]
-        for axis_name, count in (("x", rows), (second, cols)):
-            if axis_name in self.axes and len(self.axes[axis_name][1]) != count:
-                what = "rows" if axis_name == "x" else "columns"
-                raise self.lines.error(line, f"{len(self.axes[axis_name][1])} {what} expected in "
-                                             f"table {table_name} (length of axis {axis_name}), "
-                                             f"found {count}")
-
-    def _table(self, line: int, tokens: list[str]) -> None:
-        if len(tokens) != 4:
-            raise self.lines.error(line, "'table <name> <unit> <rows> <cols>' expected")
-        table_name, unit, rows_token, cols_token = tokens
-        if table_name not in TABLES:
-            raise self.lines.error(line, f"a table name expected ({', '.join(TABLES)}), "
-                                         f"found {table_name!r}")
-        if table_name in self.tables:
-            raise self.lines.error(line, f"table {table_name} expected only once "
-                                         f"(first on line {self.tables[table_name][0]})")
-        expected_unit, second = TABLES[table_name]
-        if unit != expected_unit:
-            raise self.lines.error(line, f"unit {expected_unit} expected for table {table_name}, "
-                                         f"found {unit!r}")
-        rows = _parse_positive_int(self.lines, line, rows_token, f"the rows of table {table_name}")
-        cols = _parse_positive_int(self.lines, line, cols_token, f"the columns of table {table_name}")
-        self._check_table_shape(line, table_name, rows, cols)
-        self.table_shapes[table_name] = (line, rows, cols)
-        data = np.empty((rows, cols))
-        for row in range(rows):
-            row_line, content = self.lines.next(
-                f"{rows - row} more rows of {cols} numbers expected (table {table_name})")
-            what = f"table {table_name}, row {row + 1}"
-            data[row] = _parse_numbers(self.lines, row_line, content, cols, what)
-            if table_name in INCREASING_TABLES:
-                bad = _first_decrease(data[row])
-                if bad is not None:
-                    raise self.lines.error(row_line, f"{table_name} strictly increasing along "
-                                                     f"axis {second} expected (row {row + 1}: "
-                                                     f"value {bad + 1} <= value {bad})")
-        self.tables[table_name] = (line, data)
-
-    def _finish(self, end_line: int) -> MachineData:
-        for required in ("name", "phases", "rotor_poles"):
-            if required not in self.header:
-                raise self.lines.error(end_line, f"a '{required}' record expected before 'end'")
-        for axis_name in AXIS_UNITS:
-            if axis_name not in self.axes:
-                raise self.lines.error(end_line, f"axis {axis_name} expected before 'end'")
-        for table_name in TABLES:
-            if table_name not in self.tables:
-                raise self.lines.error(end_line, f"table {table_name} expected before 'end'")
-        self._check_x_end()
-        for line, content in self.lines.remaining():
-            raise self.lines.error(line, f"nothing but comments expected after 'end' "
-                                         f"(line {end_line}), found {content.split()[0]!r}")
-        axes = {n: values for n, (_, values) in self.axes.items()}
-        axes["x"] = np.radians(axes["x"])
-        stator = self.header.get("stator_poles")
-        source = self.header.get("source")
-        return make_machine_data(
-            name=self.header["name"][1], phases=int(self.header["phases"][1]),
-            stator_poles=int(stator[1]) if stator else None,
-            rotor_poles=int(self.header["rotor_poles"][1]),
-            source=source[1] if source else None, axes=axes,
-            tables={n: data for n, (_, data) in self.tables.items()})
+    def integer(self, line: int, token: str, what: str) -> int:
+        try:
+            return int(token)
+        except ValueError:
+            raise MachineDataError(self.path, line, f"an integer expected for {what}, found {token!r}") from None
 
 
 def load(path: str | Path) -> MachineData:
-    """Reads and checks a srm-machine-data v1 file.
+    """Reads a srm-machine-data v1 file into a MachineData, checking only that it parses.
+
+    Meant for files the C loader accepts (what the FMUs ship, what the generator writes); the
+    rules of the format are the C loader's to check, and a file that breaks them may read here.
 
     Raises:
-        MachineDataError: "<file>:<line>: <what was expected>" at the first fault
+        MachineDataError: "<file>:<line>: <what was expected>" where the text does not parse
+        ValueError: if the tables do not fit their axes
         OSError: if the file cannot be read
     """
     raw = Path(path).read_bytes()
     try:
         text = raw.decode("ascii")
     except UnicodeDecodeError as exc:
-        line = raw[:exc.start].count(b"\n") + 1
-        raise MachineDataError(path, line, "ASCII text expected") from None
-    return _Reader(path, text).read()
+        raise MachineDataError(path, raw[:exc.start].count(b"\n") + 1, "ASCII text expected") from None
+    records = _Records(path, text)
+    line, content = records.next(f"'{FORMAT_HEADER}' expected")
+    if content.split() != FORMAT_HEADER.split():
+        raise MachineDataError(path, line, f"'{FORMAT_HEADER}' expected as the first line")
+    header: dict[str, tuple[int, str]] = {}
+    axes: dict[str, np.ndarray] = {}
+    tables: dict[str, np.ndarray] = {}
+    while True:
+        line, content = records.next("'end' expected")
+        keyword, _, rest = content.partition(" ")
+        fields = rest.split()
+        if keyword == "end":
+            break
+        if keyword in HEADER_RECORDS:
+            header[keyword] = (line, rest.strip())
+        elif keyword == "axis" and len(fields) == 3 and fields[0] in AXIS_UNITS:
+            axes[fields[0]] = records.numbers(records.integer(line, fields[2], "the axis length"),
+                                              f"axis {fields[0]}")
+        elif keyword == "table" and len(fields) == 4 and fields[0] in TABLES:
+            rows, cols = (records.integer(line, token, "the table size") for token in fields[2:])
+            tables[fields[0]] = np.array([records.numbers(cols, f"table {fields[0]}, row {row + 1}")
+                                          for row in range(rows)]).reshape(rows, cols)
+        else:
+            raise MachineDataError(path, line, "a record expected (name, phases, stator_poles, rotor_poles, "
+                                               "source, axis <name> <unit> <n>, table <name> <unit> <rows> "
+                                               f"<cols>, end), found {content[:40]!r}")
+    missing = ([f"a '{name}' record" for name in ("name", "phases", "rotor_poles") if name not in header]
+               + [f"axis {name}" for name in AXIS_UNITS if name not in axes]
+               + [f"table {name}" for name in TABLES if name not in tables])
+    if missing:
+        raise MachineDataError(path, line, f"{missing[0]} expected before 'end'")
+
+    def integer(name: str) -> int:
+        return records.integer(header[name][0], header[name][1], f"'{name}'")
+
+    return make_machine_data(
+        name=header["name"][1], phases=integer("phases"),
+        stator_poles=integer("stator_poles") if "stator_poles" in header else None,
+        rotor_poles=integer("rotor_poles"), source=header["source"][1] if "source" in header else None,
+        axes={**axes, "x": np.radians(axes["x"])}, tables=tables)
 
 
 # ----------------------------------------------------------------------------------------------
