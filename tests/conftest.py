@@ -11,6 +11,7 @@ from typing import Any
 import pytest
 
 from srm_cosim.fmu import Fmu, unpacked
+from srm_cosim.geometry import Geometry
 from srm_cosim.locations import fmu_path, test_fmu_path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the tests' own helper modules
@@ -62,6 +63,25 @@ def controller_tables(controller_fmu: Path) -> Any:
     from srm_cosim.machine_data import load
 
     return load(Path(unpacked(controller_fmu)) / "resources" / "machine_data.txt")
+
+
+def geometry_of(fmu: Path) -> Geometry:
+    geometry = Geometry.of_fmu(fmu)
+    if geometry is None:
+        raise FileNotFoundError(f"{fmu} ships no resources/machine_data.txt")
+    return geometry
+
+
+@pytest.fixture(scope="session")
+def plant_geometry(plant_fmu: Path) -> Geometry:
+    """Phases, rotor poles, electrical period, stroke and half pitch of the plant's machine."""
+    return geometry_of(plant_fmu)
+
+
+@pytest.fixture(scope="session")
+def controller_geometry(controller_fmu: Path) -> Geometry:
+    """The geometry of the controller's own machine tables."""
+    return geometry_of(controller_fmu)
 
 
 @pytest.fixture
