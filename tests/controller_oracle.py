@@ -12,8 +12,8 @@ import math
 from dataclasses import dataclass, field, replace
 
 from srm_cosim.machine_data import MachineData, fold_position, lookup
+from srm_cosim.units import rad_per_s_to_rpm
 
-RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 OMEGA_LIM_UNBOUNDED = 1e4      # rad/s, reported when no outgoing phase carries flux
 PENALTY = 1e6                  # current-limit penalty scale
 DITC, FCS_MPTC, PWM_DITC, DPTC = 1, 2, 3, 4
@@ -189,7 +189,7 @@ class Oracle:
         p = self.p
         if p.control_mode == 1:
             return min(p.T_max, max(0.0, u.T_ref_in)), integrator
-        e = (u.omega_ref - u.omega) * RPM_PER_RAD_S
+        e = rad_per_s_to_rpm(u.omega_ref - u.omega)
         trial = integrator + p.Ki * p.Ts * e
         raw = p.Kp * e + trial
         if not ((raw > p.T_max and e > 0) or (raw < 0 and e < 0)):
@@ -343,38 +343,38 @@ CONTROLLER_OUTPUTS = ("duty[1]", "duty[2]", "duty[3]", "T_ref", "T_ref_phase[1]"
                       "T_ref_phase[3]", "T_est", "omega_lim")
 
 
+CONTROLLER_INPUTS = ("i[1]", "i[2]", "i[3]", "theta", "omega", "omega_ref", "T_ref_in")
+
+
 class FmuController:
     """One DPTCController instance re-initialised per trial (fmi2Reset), so a trial can start from
-    any controller memory: the previous duties through `duty_0`, the PI integrator through `T_ref_0`."""
+    any controller memory: the previous duties through `duty_0`, the PI integrator through `T_ref_0`.
+    A context manager: the instance is freed at the end of the `with` block, also on a failure."""
 
     def __init__(self, path, instance_name: str = "controller"):
-        from fmu_driver import Fmu  # tests/ is on sys.path under pytest
-        self.fmu = Fmu(path, initialize=False, instance_name=instance_name)
-        self.slave = self.fmu.slave
-        self.vr = {name: v.valueReference for name, v in self.fmu.variables.items()}
-        self.out_vrs = [self.vr[n] for n in CONTROLLER_OUTPUTS]
-        self.input_vrs = [self.vr[n] for n in ("i[1]", "i[2]", "i[3]", "theta", "omega", "omega_ref", "T_ref_in")]
-        self.k = 0
-        self.Ts = 1e-4
+        from srm_cosim.fmu import Fmu
+        self.fmu = Fmu(path, instance_name, logging_on=True)
         self.started = False
+
+    def __enter__(self) -> FmuController:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
 
     def start(self, params: Params, duty_0=(0.0, 0.0, 0.0)) -> None:
         if self.started:
-            self.slave.reset()
-        self.slave.setupExperiment(None, 0.0)
-        self.slave.enterInitializationMode()
-        self.fmu.set({k: v for k, v in params.fmu_parameters().items()})
-        self.fmu.set({"duty_0[1]": duty_0[0], "duty_0[2]": duty_0[1], "duty_0[3]": duty_0[2]})
-        self.slave.exitInitializationMode()
-        self.started, self.k, self.Ts = True, 0, params.Ts
+            self.fmu.reset()
+        self.fmu.initialize({**params.fmu_parameters(),
+                             "duty_0[1]": duty_0[0], "duty_0[2]": duty_0[1], "duty_0[3]": duty_0[2]})
+        self.started, self.Ts = True, params.Ts
 
     def period(self, u: Inputs) -> dict:
-        self.slave.setReal(self.input_vrs, [*u.i, u.theta, u.omega, u.omega_ref, u.T_ref_in])
-        self.slave.doStep(self.k * self.Ts, self.Ts)
-        self.k += 1
-        values = dict(zip(CONTROLLER_OUTPUTS, self.slave.getReal(self.out_vrs)))
-        values["strategy"], values["alloc_index"] = self.slave.getInteger([self.vr["strategy"], self.vr["alloc_index"]])
+        self.fmu.set_reals(CONTROLLER_INPUTS, [*u.i, u.theta, u.omega, u.omega_ref, u.T_ref_in])
+        self.fmu.do_step(self.Ts)          # on the grid k*Ts from the start of the trial
+        values = dict(zip(CONTROLLER_OUTPUTS, self.fmu.get_reals(CONTROLLER_OUTPUTS)))
+        values["strategy"], values["alloc_index"] = self.fmu.get_integers(["strategy", "alloc_index"])
         return values
 
-    def free(self) -> None:
-        self.fmu.free()
+    def close(self) -> None:
+        self.fmu.close()

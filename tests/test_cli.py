@@ -5,7 +5,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from srm_cosim.units import rpm_to_rad_per_s
+
+B = 0.005   # SRMPlant's default friction [N.m.s/rad]: the held speed's load torque rises by B*omega
 
 
 def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
@@ -18,7 +20,7 @@ def test_run_defaults_print_figures_and_write_traces_and_a_plot(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "DPTC at 400 rpm, load 5 N.m" in proc.stdout and "K_pk" in proc.stdout
     T_avg = float(proc.stdout.split("T_avg ")[1].split()[0])
-    assert abs(T_avg - (5.0 + 0.005 * 400 * 3.141592653589793 / 30)) < 0.05
+    assert abs(T_avg - (5.0 + B * rpm_to_rad_per_s(400))) < 0.05
     header = (tmp_path / "plant.csv").read_text().splitlines()[0]
     assert header.startswith('"time","i[1]","i[2]","i[3]"')
     assert (tmp_path / "controller.csv").exists() and (tmp_path / "drive.png").stat().st_size > 10_000
@@ -34,8 +36,8 @@ def test_set_overrides_a_parameter_and_bad_names_are_errors(tmp_path):
     assert proc.returncode == 2 and "unknown method 'xyz'" in proc.stderr
 
 
-def test_info_lists_variables_as_the_map_sees_them():
-    proc = cli("info", str(ROOT / "dist" / "SRMPlant.fmu"))
+def test_info_lists_variables_as_the_map_sees_them(plant_fmu):
+    proc = cli("info", str(plant_fmu))
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert any(l.split()[:4] == ["input", "duty[1]", "Real", "1"] for l in lines if l.strip())

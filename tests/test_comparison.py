@@ -8,6 +8,12 @@ import sys
 
 import pytest
 
+from srm_cosim.units import rpm_to_rad_per_s
+
+METHODS = ("DITC", "FCS-MPTC", "PWM-DITC", "DPTC")
+SPEEDS = (200.0, 400.0, 800.0)
+B = 0.005   # SRMPlant's default friction [N.m.s/rad]
+
 
 @pytest.fixture(scope="module")
 def table(tmp_path_factory) -> dict[tuple[str, float], dict]:
@@ -20,11 +26,9 @@ def table(tmp_path_factory) -> dict[tuple[str, float], dict]:
         assert (out / name).stat().st_size > 0
     with (out / "table.csv").open() as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 12
+    assert {(r["method"], float(r["speed_rpm"])) for r in rows} == {(m, s) for m in METHODS for s in SPEEDS}
+    assert len(rows) == len(METHODS) * len(SPEEDS)
     return {(r["method"], float(r["speed_rpm"])): r for r in rows}
-
-
-SPEEDS = (200.0, 400.0, 800.0)
 
 
 def value(table, method: str, speed: float, key: str) -> float:
@@ -33,8 +37,8 @@ def value(table, method: str, speed: float, key: str) -> float:
 
 @pytest.mark.parametrize("speed", SPEEDS)
 def test_every_method_holds_the_load(table, speed):
-    for method in ("DITC", "FCS-MPTC", "PWM-DITC", "DPTC"):
-        expected = 5.0 + 0.005 * speed * 3.141592653589793 / 30    # load plus friction
+    for method in METHODS:
+        expected = 5.0 + B * rpm_to_rad_per_s(speed)    # load plus friction
         assert value(table, method, speed, "T_avg") == pytest.approx(expected, rel=0.02)
 
 

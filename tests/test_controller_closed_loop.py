@@ -6,15 +6,22 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import pytest
 
-from fmu_driver import Fmu, fmu_path
+from controller_oracle import DITC, DPTC, FCS_MPTC, PWM_DITC
+from srm_cosim.fmu import Fmu
+from srm_cosim.geometry import Geometry
+from srm_cosim.units import rpm_to_rad_per_s
 
-RPM = 9.549296585513721
-NAMES = {1: "DITC", 2: "FCS-MPTC", 3: "PWM-DITC", 4: "DPTC"}
+NAMES = {DITC: "DITC", FCS_MPTC: "FCS-MPTC", PWM_DITC: "PWM-DITC", DPTC: "DPTC"}
 PLANT_OUT = ["i[1]", "i[2]", "i[3]", "theta", "omega", "T_e_mean", "T_e_min", "T_e_max", "T_e_sq_mean", "i_sq_mean"]
+SAMPLED = ["i[1]", "i[2]", "i[3]", "theta", "omega"]   # what the controller samples from the plant
+DUTIES = ["duty[1]", "duty[2]", "duty[3]"]
 
 
 @dataclass
@@ -31,53 +38,54 @@ class Figures:
                 f"I_cu {self.I_cu:6.4f} A  i_peak {self.i_peak:5.3f} A  fallback {100 * self.fallback:4.1f} %")
 
 
-def closed_loop(method: int, *, delay_compensation: bool = True, speed_rpm: float = 400.0, T_ref: float = 5.0,
-                Ts: float = 1e-4, periods: int = 8, settle: float = 0.06, controller: dict | None = None) -> Figures:
+def closed_loop(plant_fmu: Path, controller_fmu: Path, geometry: Geometry, method: int, *,
+                delay_compensation: bool = True, speed_rpm: float = 400.0, T_ref: float = 5.0, Ts: float = 1e-4,
+                periods: int = 8, settle: float = 0.06, controller: dict | None = None) -> Figures:
     """Jacobi: at t_k both FMUs' outputs are read, the controller gets the plant's samples and the
     plant the duties the controller computed over the previous step; then both step."""
-    omega = speed_rpm / RPM
-    plant = Fmu(fmu_path("SRMPlant"), {"speed_mode": 1, "pwm_mode": 1, "T_pwm": Ts}, instance_name="plant")
-    plant.set({"omega_set": omega})
-    ctrl = Fmu(fmu_path("DPTCController"), {"method": method, "control_mode": 1, "Ts": Ts,
-                                            "delay_compensation": delay_compensation, **(controller or {})},
-               instance_name="controller")
-    ctrl.set({"T_ref_in": T_ref})
-    steps_per_period = math.radians(45.0) / omega / Ts
+    omega = rpm_to_rad_per_s(speed_rpm)
+    steps_per_period = geometry.electrical_period / omega / Ts
     n_measure = int(round(periods * steps_per_period))
     assert abs(n_measure - periods * steps_per_period) < 1e-6, "window must hold whole electrical periods"
     n_settle = int(round(settle / Ts))
-    plant_vr = [plant.variables[n].valueReference for n in PLANT_OUT]
-    in_vr = [ctrl.variables[n].valueReference for n in ("i[1]", "i[2]", "i[3]", "theta", "omega")]
-    duty_out = [ctrl.variables[f"duty[{k}]"].valueReference for k in (1, 2, 3)]
-    duty_in = [plant.variables[f"duty[{k}]"].valueReference for k in (1, 2, 3)]
-    strategy_vr = [ctrl.variables["strategy"].valueReference]
     rows, strategies = [], []
-    for k in range(n_settle + n_measure):
-        y = plant.slave.getReal(plant_vr)
-        duty = ctrl.slave.getReal(duty_out)
-        ctrl.slave.setReal(in_vr, y[:5])
-        plant.slave.setReal(duty_in, duty)
-        ctrl.step(Ts)
-        plant.step(Ts)
-        if k >= n_settle:
-            rows.append(plant.slave.getReal(plant_vr))
-            strategies.append(ctrl.slave.getInteger(strategy_vr)[0])
-    plant.free()
-    ctrl.free()
-    a = np.array(rows)
-    T_avg = a[:, 5].mean()
+    with Fmu(plant_fmu, "plant", logging_on=True) as plant, \
+            Fmu(controller_fmu, "controller", logging_on=True) as ctrl:
+        plant.initialize({"speed_mode": 1, "pwm_mode": 1, "T_pwm": Ts})
+        plant.set({"omega_set": omega})
+        ctrl.initialize({"method": method, "control_mode": 1, "Ts": Ts, "delay_compensation": delay_compensation,
+                         **(controller or {})})
+        ctrl.set({"T_ref_in": T_ref})
+        for k in range(n_settle + n_measure):
+            y = dict(zip(PLANT_OUT, plant.get_reals(PLANT_OUT)))
+            duty = ctrl.get_reals(DUTIES)
+            ctrl.set_reals(SAMPLED, [y[n] for n in SAMPLED])
+            plant.set_reals(DUTIES, duty)
+            ctrl.do_step(Ts)
+            plant.do_step(Ts)
+            if k >= n_settle:
+                rows.append(plant.get_reals(PLANT_OUT))
+                strategies.append(ctrl.get("strategy"))
+    a = dict(zip(PLANT_OUT, np.array(rows).T))
+    T_avg = a["T_e_mean"].mean()
     return Figures(T_avg=T_avg,
-                   K_pk=(a[:, 7].max() - a[:, 6].min()) / T_avg * 100.0,
-                   K_rms=math.sqrt(max(0.0, a[:, 8].mean() - T_avg ** 2)) / T_avg * 100.0,
-                   I_cu=math.sqrt(a[:, 9].mean()),
-                   i_peak=a[:, 0:3].max(),
-                   fallback=float(np.mean(np.array(strategies) == 3)) if method == 4 else 0.0)
+                   K_pk=(a["T_e_max"].max() - a["T_e_min"].min()) / T_avg * 100.0,
+                   K_rms=math.sqrt(max(0.0, a["T_e_sq_mean"].mean() - T_avg ** 2)) / T_avg * 100.0,
+                   I_cu=math.sqrt(a["i_sq_mean"].mean()),
+                   i_peak=max(a[n].max() for n in ("i[1]", "i[2]", "i[3]")),
+                   fallback=float(np.mean(np.array(strategies) == PWM_DITC)) if method == DPTC else 0.0)
 
 
 @pytest.fixture(scope="module")
-def figures() -> dict:
-    runs = {name: closed_loop(method) for method, name in NAMES.items()}
-    runs["DPTC, delay compensation off"] = closed_loop(4, delay_compensation=False)
+def loop(plant_fmu, controller_fmu, plant_geometry) -> Callable[..., Figures]:
+    """closed_loop(method, **options) on the FMUs under test."""
+    return partial(closed_loop, plant_fmu, controller_fmu, plant_geometry)
+
+
+@pytest.fixture(scope="module")
+def figures(loop) -> dict:
+    runs = {name: loop(method) for method, name in NAMES.items()}
+    runs["DPTC, delay compensation off"] = loop(DPTC, delay_compensation=False)
     print("\n400 rpm held, torque mode, T_ref = 5 N.m, carrier PWM, Jacobi (one-period delay):")
     for label, fig in runs.items():
         print(fig.row(label))
@@ -106,21 +114,21 @@ def test_mean_torque_within_3_percent_of_the_reference_FCS_MPTC(figures):
 
 
 @pytest.mark.physics
-def test_ditc_bias_is_the_sampling_of_its_hysteresis(figures):
+def test_ditc_bias_is_the_sampling_of_its_hysteresis(figures, loop):
     bias_10k = figures["DITC"].T_avg / 5.0 - 1.0
-    bias_40k = closed_loop(1, Ts=2.5e-5).T_avg / 5.0 - 1.0
+    bias_40k = loop(DITC, Ts=2.5e-5).T_avg / 5.0 - 1.0
     print(f"\nDITC mean torque error: {100 * bias_10k:+.2f} % at 10 kHz, {100 * bias_40k:+.2f} % at 40 kHz")
     assert bias_10k > 0.03 and abs(bias_40k) < 0.01
 
 
 @pytest.mark.physics
-def test_fcs_mptc_bias_is_its_copper_weight(figures):
+def test_fcs_mptc_bias_is_its_copper_weight(figures, loop):
     """The copper term trades torque for current: the optimum sits about lambda_i/2*d(i^2)/dT below
     T_ref. The spec's lambda_i = 0.05 puts FCS-MPTC 4.7 % below its reference; the default 0.02
     (a revisited CHOICE, docs/controller.md) keeps it within 3 %, and 0 within 1 %."""
     bias = figures["FCS-MPTC"].T_avg / 5.0 - 1.0
-    heavy = closed_loop(2, controller={"lambda_i": 0.05})
-    unweighted = closed_loop(2, controller={"lambda_i": 0.0})
+    heavy = loop(FCS_MPTC, controller={"lambda_i": 0.05})
+    unweighted = loop(FCS_MPTC, controller={"lambda_i": 0.0})
     print(f"\nFCS-MPTC mean torque error: {100 * (heavy.T_avg / 5.0 - 1.0):+.2f} % with lambda_i = 0.05 "
           f"(I_cu {heavy.I_cu:.3f} A), {100 * bias:+.2f} % with the default 0.02 (I_cu {figures['FCS-MPTC'].I_cu:.3f} A), "
           f"{100 * (unweighted.T_avg / 5.0 - 1.0):+.2f} % with lambda_i = 0 (I_cu {unweighted.I_cu:.3f} A)")

@@ -7,12 +7,13 @@ import math
 
 import pytest
 
-from fmu_driver import Fmu, FmuError, run_in_libcosim
+from importers import run_in_libcosim
+from srm_cosim.fmu import Fmu, FmuCallError
 
 MODEL = "DPTCController"
 COMMUTATION_INPUTS = {"i[1]": 5.0, "i[2]": 2.0, "i[3]": 0.0, "theta": math.radians(18.0), "omega": 41.9,
                       "T_ref_in": 5.0}
-
+OUTPUTS = ["duty[1]", "duty[2]", "duty[3]", "T_ref", "T_ref_phase[1]", "T_ref_phase[2]", "T_est", "omega_lim"]
 
 
 def test_libcosim_loads_and_steps_with_no_error_logged(controller_fmu):
@@ -38,28 +39,27 @@ def test_model_description_declares_a_fixed_step_sampled_controller(controller_f
 
 
 @pytest.mark.physics
-def test_outputs_do_not_depend_on_inputs_at_the_same_communication_point(controller_fmu):
-    fmu = Fmu(controller_fmu, {"control_mode": 1})
+def test_outputs_do_not_depend_on_inputs_at_the_same_communication_point(controller_fmu, open_fmu):
+    fmu = open_fmu(controller_fmu, {"control_mode": 1})
     fmu.set(COMMUTATION_INPUTS)
-    fmu.step(1e-4)
+    fmu.do_step(1e-4)
     names = ["duty[1]", "duty[2]", "duty[3]", "T_ref", "T_est", "omega_lim"]
-    before = fmu.get_many(names)
+    before = fmu.get_reals(names)
     fmu.set({"i[1]": 9.0, "theta": 1.0, "T_ref_in": 1.0})
-    assert fmu.get_many(names) == before
-    fmu.step(1e-4)
-    assert fmu.get_many(names) != before
-    fmu.free()
+    assert fmu.get_reals(names) == before
+    fmu.do_step(1e-4)
+    assert fmu.get_reals(names) != before
 
 
 @pytest.mark.physics
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 @pytest.mark.parametrize("name", ["i[2]", "theta", "omega", "omega_ref", "T_ref_in"])
-def test_a_non_finite_input_is_an_error_naming_the_variable(controller_fmu, name, bad):
-    fmu = Fmu(controller_fmu)
-    with pytest.raises(FmuError) as error:
-        fmu.set({name: bad})
+def test_a_non_finite_input_is_an_error_naming_the_variable(controller_fmu, open_fmu, name, bad):
+    fmu = open_fmu(controller_fmu)
+    with pytest.raises(FmuCallError) as error:
+        fmu.set_reals([name], [bad])      # straight to fmi2SetReal: Fmu.set refuses it before the FMU sees it
+    assert error.value.function == "fmi2SetReal"
     assert any(f"'{name}'" in m and "finite" in m for m in error.value.messages), error.value.messages
-    fmu.slave.freeInstance()
 
 
 @pytest.mark.physics
@@ -70,24 +70,23 @@ def test_a_non_finite_input_is_an_error_naming_the_variable(controller_fmu, name
     ({"control_mode": 2}, "control_mode"), ({"speed_hysteresis": 1.5}, "speed_hysteresis"),
     ({"T_ref_0": 20.0}, "T_ref_0"), ({"U_dc": 0.0}, "U_dc"), ({"duty_0[2]": 0.5, "method": 1}, "duty_0[2]"),
 ])
-def test_invalid_parameters_are_rejected_at_initialization(controller_fmu, parameters, named):
-    with pytest.raises(FmuError) as error:
-        Fmu(controller_fmu, parameters)
+def test_invalid_parameters_are_rejected_at_initialization(controller_fmu, open_fmu, parameters, named):
+    with pytest.raises(FmuCallError) as error:
+        open_fmu(controller_fmu, parameters)
     text = "\n".join(error.value.messages)
-    assert "exitInitializationMode" in str(error.value)
+    assert error.value.function == "fmi2ExitInitializationMode" and "fmi2ExitInitializationMode" in str(error.value)
     assert f"parameter '{named}'" in text, text
 
 
 @pytest.mark.physics
-def test_a_step_other_than_Ts_is_rejected_with_a_clear_message(controller_fmu):
-    fmu = Fmu(controller_fmu, {"control_mode": 1})
-    fmu.step(1e-4)
-    fmu.step(1e-4 * (1 + 1e-9))          # rounding of a t0 + k*h clock is accepted
-    with pytest.raises(FmuError) as error:
-        fmu.step(2e-4)
+def test_a_step_other_than_Ts_is_rejected_with_a_clear_message(controller_fmu, open_fmu):
+    fmu = open_fmu(controller_fmu, {"control_mode": 1})
+    fmu.do_step(1e-4)
+    fmu.do_step(1e-4 * (1 + 1e-9))          # rounding of a t0 + k*h clock is accepted
+    with pytest.raises(FmuCallError) as error:
+        fmu.do_step(2e-4)
     text = "\n".join(error.value.messages)
     assert "differs from the control period Ts" in text and "needs h = Ts" in text, text
-    fmu.slave.freeInstance()
 
 
 def drive(fmu: Fmu, steps: int, seed: float) -> list[list[float]]:
@@ -97,27 +96,22 @@ def drive(fmu: Fmu, steps: int, seed: float) -> list[list[float]]:
         theta = math.radians(15.0 + 0.3 * k + seed)
         fmu.set({"i[1]": 5.0 * math.exp(-0.02 * k), "i[2]": 0.1 * k, "i[3]": 0.0, "theta": theta,
                  "omega": 41.9 + seed, "omega_ref": 45.0, "T_ref_in": 5.0})
-        fmu.step(1e-4)
-        rows.append(fmu.get_many(["duty[1]", "duty[2]", "duty[3]", "T_ref", "T_ref_phase[1]", "T_ref_phase[2]",
-                                  "T_est", "omega_lim"]) + [fmu.get("strategy"), fmu.get("alloc_index")])
+        fmu.do_step(1e-4)
+        rows.append(fmu.get_reals(OUTPUTS) + [fmu.get("strategy"), fmu.get("alloc_index")])
     return rows
 
 
 @pytest.mark.physics
-def test_two_instances_are_independent(controller_fmu):
-    alone_a = Fmu(controller_fmu, {"method": 4}, instance_name="a")
-    alone_b = Fmu(controller_fmu, {"method": 3, "control_mode": 1}, instance_name="b")
-    ref_a, ref_b = drive(alone_a, 40, 0.0), drive(alone_b, 40, 1.0)
-    alone_a.free()
-    alone_b.free()
-    a = Fmu(controller_fmu, {"method": 4}, instance_name="a2")
-    b = Fmu(controller_fmu, {"method": 3, "control_mode": 1}, instance_name="b2")
+def test_two_instances_are_independent(controller_fmu, open_fmu):
+    with open_fmu(controller_fmu, {"method": 4}, instance_name="a") as alone_a, \
+            open_fmu(controller_fmu, {"method": 3, "control_mode": 1}, instance_name="b") as alone_b:
+        ref_a, ref_b = drive(alone_a, 40, 0.0), drive(alone_b, 40, 1.0)
+    a = open_fmu(controller_fmu, {"method": 4}, instance_name="a2")
+    b = open_fmu(controller_fmu, {"method": 3, "control_mode": 1}, instance_name="b2")
     rows_a, rows_b = [], []
     for _ in range(40):   # interleaved, one step each
         rows_a += drive_one(a, len(rows_a), 0.0)
         rows_b += drive_one(b, len(rows_b), 1.0)
-    a.free()
-    b.free()
     assert rows_a == ref_a and rows_b == ref_b
 
 
@@ -125,29 +119,27 @@ def drive_one(fmu: Fmu, k: int, seed: float) -> list[list[float]]:
     theta = math.radians(15.0 + 0.3 * k + seed)
     fmu.set({"i[1]": 5.0 * math.exp(-0.02 * k), "i[2]": 0.1 * k, "i[3]": 0.0, "theta": theta,
              "omega": 41.9 + seed, "omega_ref": 45.0, "T_ref_in": 5.0})
-    fmu.step(1e-4)
-    return [fmu.get_many(["duty[1]", "duty[2]", "duty[3]", "T_ref", "T_ref_phase[1]", "T_ref_phase[2]",
-                          "T_est", "omega_lim"]) + [fmu.get("strategy"), fmu.get("alloc_index")]]
+    fmu.do_step(1e-4)
+    return [fmu.get_reals(OUTPUTS) + [fmu.get("strategy"), fmu.get("alloc_index")]]
 
 
 @pytest.mark.physics
 @pytest.mark.parametrize("method", [1, 2, 3, 4])
-def test_fmu_state_restore_reproduces_outputs_bit_for_bit(controller_fmu, method):
-    fmu = Fmu(controller_fmu, {"method": method})   # speed mode: the PI integrator is state too
+def test_fmu_state_restore_reproduces_outputs_bit_for_bit(controller_fmu, open_fmu, method):
+    fmu = open_fmu(controller_fmu, {"method": method})   # speed mode: the PI integrator is state too
     drive(fmu, 10, 0.0)
-    state = fmu.slave.getFMUstate()
-    blob = fmu.slave.serializeFMUstate(state)
-    t, steps = fmu.time, fmu.steps
+    state = fmu.get_state()
+    blob = fmu.serialize_state(state)
+    grid = fmu.grid
     first = [drive_one(fmu, 10 + k, 0.0)[0] for k in range(30)]
-    fmu.slave.setFMUstate(state)
-    fmu.time, fmu.steps = t, steps
+    fmu.set_state(state)
+    fmu.grid = grid
     second = [drive_one(fmu, 10 + k, 0.0)[0] for k in range(30)]
-    restored = fmu.slave.deSerializeFMUstate(blob)
-    fmu.slave.setFMUstate(restored)
-    fmu.time, fmu.steps = t, steps
+    restored = fmu.deserialize_state(blob)
+    fmu.set_state(restored)
+    fmu.grid = grid
     third = [drive_one(fmu, 10 + k, 0.0)[0] for k in range(30)]
-    fmu.slave.freeFMUstate(state)
-    fmu.slave.freeFMUstate(restored)
-    fmu.free()
+    fmu.free_state(state)
+    fmu.free_state(restored)
     assert first == second == third
     assert len({tuple(r) for r in first}) > 10     # the outputs did change along the way

@@ -12,17 +12,17 @@ from collections import Counter
 import pytest
 
 from controller_oracle import (DITC, DPTC, FCS_MPTC, PWM_DITC, FmuController, Inputs, Memory, Oracle, Params)
+from srm_cosim.geometry import Geometry
 
 TRIALS = 1000          # per method; each trial is two control periods
 TOLERANCE = 1e-9
 NAMES = {DITC: "DITC", FCS_MPTC: "FCS-MPTC", PWM_DITC: "PWM-DITC", DPTC: "DPTC"}
 
 
-
-
-def random_inputs(rng: random.Random, speed_mode: bool) -> Inputs:
+def random_inputs(rng: random.Random, speed_mode: bool, geometry: Geometry) -> Inputs:
     """A sample a drive can produce: currents 0..12 A (a quarter exactly 0, i.e. no flux), any
-    angle, speed 0..1150 rpm (beyond DPTC's speed limit), T_ref within and beyond 0..T_max."""
+    angle (two revolutions: the geometry does not matter), speed 0..1150 rpm (beyond DPTC's speed
+    limit), T_ref within and beyond 0..T_max."""
     currents = tuple(0.0 if rng.random() < 0.25 else rng.uniform(0.0, 12.0) for _ in range(3))
     theta = rng.uniform(0.0, 4.0 * math.pi)
     omega = rng.uniform(0.0, 120.0)
@@ -31,12 +31,13 @@ def random_inputs(rng: random.Random, speed_mode: bool) -> Inputs:
     return Inputs(currents, theta, omega, omega_ref, T_ref_in)
 
 
-def commutation_inputs(rng: random.Random, speed_mode: bool) -> Inputs:
+def commutation_inputs(rng: random.Random, speed_mode: bool, geometry: Geometry) -> Inputs:
     """A sample taken during a commutation below the speed limit: outgoing phase 17-22 deg with
-    2-9 A, incoming phase 15 deg behind it with 0-8 A, third phase mostly empty, 0..500 rpm."""
-    stroke, period = math.radians(15.0), math.radians(45.0)
+    2-9 A, incoming phase one stroke (15 deg) behind it with 0-8 A, third phase mostly empty,
+    0..500 rpm; in any of the electrical periods of a revolution."""
+    stroke, period = geometry.stroke, geometry.electrical_period
     q = rng.randrange(3)
-    theta = math.radians(rng.uniform(17.0, 22.0)) + q * stroke + rng.randrange(8) * period
+    theta = math.radians(rng.uniform(17.0, 22.0)) + q * stroke + rng.randrange(geometry.rotor_poles) * period
     currents = [0.0, 0.0, 0.0]
     currents[q] = rng.uniform(2.0, 9.0)
     currents[(q + 1) % 3] = rng.uniform(0.0, 8.0)
@@ -76,14 +77,14 @@ def compare(method: int, fmu_out: dict, oracle_out) -> dict:
 
 @pytest.mark.physics
 @pytest.mark.parametrize("method", [DITC, FCS_MPTC, PWM_DITC, DPTC], ids=NAMES.get)
-def test_fmu_agrees_with_the_oracle_on_random_states(method, controller_fmu, controller_tables):
+def test_fmu_agrees_with_the_oracle_on_random_states(method, controller_fmu, controller_tables,
+                                                     controller_geometry):
     rng = random.Random(20230000 + method)
     discrete = method in (DITC, FCS_MPTC)
-    fmu = FmuController(controller_fmu)
     worst = Counter()
     coverage = Counter()
     periods = 0
-    try:
+    with FmuController(controller_fmu) as fmu:
         for trial in range(TRIALS):
             params = random_params(rng, method)
             oracle = Oracle(controller_tables, params)
@@ -92,7 +93,7 @@ def test_fmu_agrees_with_the_oracle_on_random_states(method, controller_fmu, con
             memory = Memory(integrator=params.T_ref_0, duty_prev=duty_0)
             for _ in range(2):   # the second period starts from the memory the first one left
                 sampler = commutation_inputs if rng.random() < 0.5 else random_inputs
-                u = sampler(rng, params.control_mode == 0)
+                u = sampler(rng, params.control_mode == 0, controller_geometry)
                 got = fmu.period(u)
                 expected = oracle.step(u, memory)
                 memory = expected.memory
@@ -109,8 +110,6 @@ def test_fmu_agrees_with_the_oracle_on_random_states(method, controller_fmu, con
                 assert dev["duty"] <= TOLERANCE and dev["alloc"] <= TOLERANCE, (trial, params, u, got, expected)
                 assert not dev["strategy"] and not dev["alloc_index"], (trial, params, u, got, expected)
                 assert dev["T_ref"] <= 1e-12 and dev["T_est"] <= TOLERANCE and dev["omega_lim"] <= 1e-12
-    finally:
-        fmu.free()
     print(f"\n{NAMES[method]}: {periods} periods from {TRIALS} random states; max |duty| deviation "
           f"{worst['duty']:.2e}, max |T_ref_phase| deviation {worst['alloc']:.2e} N.m, "
           f"T_est {worst['T_est']:.2e} N.m; strategy/index mismatches: 0")

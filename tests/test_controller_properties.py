@@ -9,19 +9,18 @@ import random
 import pytest
 
 from controller_oracle import DPTC, FCS_MPTC, PWM_DITC, FmuController, Inputs, Oracle, Params
-from fmu_driver import Fmu
+from srm_cosim.geometry import Geometry
+from srm_cosim.units import rad_per_s_to_rpm
 from test_controller_oracle import commutation_inputs, random_inputs
 
 STATES = 1000
 
 
-
-
-def states(seed: int, n: int = STATES):
+def states(seed: int, geometry: Geometry, n: int = STATES):
     rng = random.Random(seed)
     for _ in range(n):
         sampler = commutation_inputs if rng.random() < 0.7 else random_inputs
-        yield sampler(rng, False), tuple(rng.uniform(-1.0, 1.0) for _ in range(3))
+        yield sampler(rng, False, geometry), tuple(rng.uniform(-1.0, 1.0) for _ in range(3))
 
 
 def commutation_of(oracle: Oracle, u: Inputs, duty_prev):
@@ -34,13 +33,13 @@ def commutation_of(oracle: Oracle, u: Inputs, duty_prev):
 
 
 @pytest.mark.physics
-def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(controller_tables, controller_fmu):
+def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(controller_tables, controller_fmu,
+                                                             controller_geometry):
     oracle = Oracle(controller_tables, Params(control_mode=1))
-    fmu = FmuController(controller_fmu)
     checked = reachable = 0
     worst_sum = worst_bound = 0.0
-    try:
-        for u, duty_prev in states(11):
+    with FmuController(controller_fmu) as fmu:
+        for u, duty_prev in states(11, controller_geometry):
             found = commutation_of(oracle, u, duty_prev)
             if found is None:
                 continue
@@ -60,8 +59,6 @@ def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(controller_tables, 
             alloc = got[f"T_ref_phase[{roles[0] + 1}]"] + got[f"T_ref_phase[{roles[1] + 1}]"]
             assert alloc == pytest.approx(got["T_ref"], abs=1e-12)
             checked += 1
-    finally:
-        fmu.free()
     print(f"\n{checked} commutation states, {reachable} candidates with T_ref reachable: "
           f"max |sum - T_ref| {worst_sum:.1e} N.m, max excursion beyond a phase bound {worst_bound:.1e} N.m")
     assert checked >= 300 and reachable >= 1000
@@ -71,15 +68,15 @@ def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(controller_tables, 
 
 @pytest.mark.physics
 @pytest.mark.parametrize("method", [FCS_MPTC, DPTC], ids=["FCS-MPTC", "DPTC"])
-def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, controller_tables, controller_fmu):
+def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, controller_tables, controller_fmu,
+                                                                        controller_geometry):
     """The candidates do not depend on i_max, only their cost does: for each state i_max is put
     between the smallest and the largest predicted peak current of its candidates, so the limit
     always binds, and the FMU must then pick a candidate below it."""
     oracle = Oracle(controller_tables, Params(method=method, control_mode=1))
-    fmu = FmuController(controller_fmu)
     binding = 0
-    try:
-        for u, duty_prev in states(12, 1000 if method == FCS_MPTC else 3000):
+    with FmuController(controller_fmu) as fmu:
+        for u, duty_prev in states(12, controller_geometry, 1000 if method == FCS_MPTC else 3000):
             if method == FCS_MPTC:
                 duty_prev = tuple(float(round(d)) for d in duty_prev)   # switching states only
             ph = oracle.phases(u, duty_prev)
@@ -109,20 +106,18 @@ def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, 
             else:
                 chosen = cands.index((got[f"duty[{roles[0] + 1}]"], got[f"duty[{roles[1] + 1}]"]))
             assert peaks[chosen] <= i_max, (u, i_max, peaks)
-    finally:
-        fmu.free()
     print(f"\n{binding} states with i_max set between the candidates' smallest and largest peak current")
     assert binding >= 100
 
 
 @pytest.mark.physics
-def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(controller_tables, controller_fmu):
+def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(controller_tables, controller_fmu,
+                                                                  controller_geometry):
     oracle = Oracle(controller_tables, Params(control_mode=1, n_alloc=1))
-    dptc, pwm = FmuController(controller_fmu, "dptc"), FmuController(controller_fmu, "pwm")
     fast = slow = 0
     worst = 0.0
-    try:
-        for u, duty_prev in states(13, 3000):
+    with FmuController(controller_fmu, "dptc") as dptc, FmuController(controller_fmu, "pwm") as pwm:
+        for u, duty_prev in states(13, controller_geometry, 3000):
             found = commutation_of(oracle, u, duty_prev)
             if found is None:
                 continue
@@ -140,9 +135,6 @@ def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(controller_tabl
                     worst = max(worst, abs(a[key] - b[key]))
             else:
                 slow += 1
-    finally:
-        dptc.free()
-        pwm.free()
     print(f"\nn_alloc = 1: {fast} states chose the fast end (max deviation from PWM-DITC {worst:.1e}), "
           f"{slow} the slow end")
     assert fast >= 50 and slow >= 50
@@ -150,13 +142,13 @@ def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(controller_tabl
 
 
 @pytest.mark.physics
-def test_fcs_mptc_returns_the_brute_force_argmin(controller_tables, controller_fmu):
+def test_fcs_mptc_returns_the_brute_force_argmin(controller_tables, controller_fmu, controller_geometry):
     params = Params(method=FCS_MPTC, control_mode=1, lambda_sw=0.3)
     oracle = Oracle(controller_tables, params)
-    fmu = FmuController(controller_fmu)
     chosen_states = set()
-    try:
-        for u, duty_prev in states(14):
+    pairs = {(a, b) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)}   # every switching pair
+    with FmuController(controller_fmu) as fmu:
+        for u, duty_prev in states(14, controller_geometry):
             duty_prev = tuple(float(round(d)) for d in duty_prev)
             fmu.start(params, duty_prev)
             got = fmu.period(u)
@@ -175,24 +167,22 @@ def test_fcs_mptc_returns_the_brute_force_argmin(controller_tables, controller_f
                         + params.lambda_sw * (abs(s_in - duty_prev[inc]) + abs(s_out - duty_prev[out]))
                         + sum(oracle.penalty(x, params.i_max) for x in i))
 
-            all_costs = {(a, b): cost(a, b) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)}
+            all_costs = {pair: cost(*pair) for pair in pairs}
             pick = (got[f"duty[{inc + 1}]"], got[f"duty[{out + 1}]"])
             assert got[f"duty[{third + 1}]"] == -1.0
             assert all_costs[pick] <= min(all_costs.values()) + 1e-12, (u, pick, all_costs)
             chosen_states.add(pick)
-    finally:
-        fmu.free()
-    assert len(chosen_states) == 9
+    assert chosen_states == pairs    # each of the nine pairs was the argmin of some state
 
 
-def test_strategy_switches_with_hysteresis_around_omega_lim(controller_fmu):
+def test_strategy_switches_with_hysteresis_around_omega_lim(controller_fmu, open_fmu):
     """Outgoing phase 1 at 18 deg with 5 A, incoming phase 2 at 3 deg with 3 A: omega is driven up
     through omega_lim and back down; the angle stays mid-sector so the roles never change."""
-    fmu = Fmu(controller_fmu, {"method": DPTC, "control_mode": 1})
+    fmu = open_fmu(controller_fmu, {"method": DPTC, "control_mode": 1})
     theta = math.radians(18.0)
     fmu.set({"i[1]": 5.0, "i[2]": 3.0, "i[3]": 0.0, "theta": theta, "T_ref_in": 5.0})
     fmu.set({"omega": 1.0})
-    fmu.step(1e-4)
+    fmu.do_step(1e-4)
     omega_lim = fmu.get("omega_lim")
     assert 20.0 < omega_lim < 200.0
     up = [omega_lim * f for f in (0.5, 0.9, 0.99, 1.001, 1.2, 1.5)]
@@ -200,11 +190,10 @@ def test_strategy_switches_with_hysteresis_around_omega_lim(controller_fmu):
     seen = []
     for omega in up + down:
         fmu.set({"omega": omega})
-        fmu.step(1e-4)
+        fmu.do_step(1e-4)
         assert fmu.get("omega_lim") == pytest.approx(omega_lim, rel=1e-12)
         seen.append(fmu.get("strategy"))
-    fmu.free()
-    print(f"\nomega_lim = {omega_lim:.3f} rad/s ({omega_lim * 30 / math.pi:.1f} rpm); strategy along "
+    print(f"\nomega_lim = {omega_lim:.3f} rad/s ({rad_per_s_to_rpm(omega_lim):.1f} rpm); strategy along "
           f"omega/omega_lim {[round(w / omega_lim, 3) for w in up + down]}: {seen}")
     assert seen == [4, 4, 4, 3, 3, 3] + [3, 3, 3, 3, 4, 4]
     assert any("falls back to PWM-DITC" in m for m in fmu.messages)

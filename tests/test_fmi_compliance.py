@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmu_driver import Fmu, fmu_path, run_in_libcosim
+from importers import run_in_libcosim
 
 MODELS = ["SRMPlant", "DPTCController"]
 # inputs that make each model do something while an importer steps it
@@ -34,15 +34,21 @@ def model(request) -> str:
     return request.param
 
 
-def test_fmpy_validation_reports_no_problem(model):
+@pytest.fixture
+def model_fmu(model, plant_fmu, controller_fmu) -> Path:
+    """The model's FMU under test (dist/, or SRM_COSIM_FMU_DIR)."""
+    return {"SRMPlant": plant_fmu, "DPTCController": controller_fmu}[model]
+
+
+def test_fmpy_validation_reports_no_problem(model_fmu):
     from fmpy.validation import validate_fmu
-    problems = validate_fmu(str(fmu_path(model)))
+    problems = validate_fmu(str(model_fmu))
     assert problems == []
 
 
-def test_fmutool_check_reports_no_problem(model):
+def test_fmutool_check_reports_no_problem(model_fmu):
     fmutool = Path(sys.executable).parent / "fmutool"
-    result = subprocess.run([str(fmutool), "-input", str(fmu_path(model)), "-check"], capture_output=True,
+    result = subprocess.run([str(fmutool), "-input", str(model_fmu), "-check"], capture_output=True,
                             text=True, timeout=120)
     output = result.stdout + result.stderr
     assert result.returncode == 0, output
@@ -51,9 +57,9 @@ def test_fmutool_check_reports_no_problem(model):
     assert "ERROR" not in output and "WARNING" not in output, output
 
 
-def test_libcosim_loads_and_steps_with_no_error_logged():
+def test_libcosim_loads_and_steps_with_no_error_logged(plant_fmu):
     # the controller's libcosim test is in test_controller_fmi.py
-    report = run_in_libcosim(fmu_path("SRMPlant"), 0.01, 1e-4, EXERCISE["SRMPlant"])
+    report = run_in_libcosim(plant_fmu, 0.01, 1e-4, EXERCISE["SRMPlant"])
     # 10 ms at 30 % duty from standstill: the phase carries current and did work
     assert report["values"]["i[1]"] > 1.0 and report["values"]["E_in"] > 0.0
 
@@ -65,9 +71,9 @@ def strip_binaries(src: Path, dst: Path) -> None:
                 zout.writestr(item, zin.read(item.filename))
 
 
-def test_fmpy_compile_rebuilds_from_sources_with_the_same_outputs(model, tmp_path):
+def test_fmpy_compile_rebuilds_from_sources_with_the_same_outputs(model, model_fmu, open_fmu, tmp_path):
     rebuilt = tmp_path / f"{model}.fmu"
-    strip_binaries(fmu_path(model), rebuilt)
+    strip_binaries(model_fmu, rebuilt)
     with zipfile.ZipFile(rebuilt) as z:
         assert not any(n.startswith("binaries/") for n in z.namelist())
     result = subprocess.run([sys.executable, "-m", "fmpy", "compile", str(rebuilt)], capture_output=True,
@@ -76,15 +82,14 @@ def test_fmpy_compile_rebuilds_from_sources_with_the_same_outputs(model, tmp_pat
     with zipfile.ZipFile(rebuilt) as z:
         assert f"binaries/linux64/{model}.so" in z.namelist()
     runs = []
-    for path in (fmu_path(model), rebuilt):
-        fmu = Fmu(path, REBUILD_PARAMETERS[model])
-        rng = np.random.default_rng(7)
-        rows = []
-        for k in range(200):
-            fmu.set(rebuild_inputs(model, k, rng))
-            fmu.step(1e-4)
-            rows.append(fmu.get_many(REBUILD_OUTPUTS[model]))
-        fmu.free()
+    for path in (model_fmu, rebuilt):
+        with open_fmu(path, REBUILD_PARAMETERS[model]) as fmu:
+            rng = np.random.default_rng(7)
+            rows = []
+            for k in range(200):
+                fmu.set(rebuild_inputs(model, k, rng))
+                fmu.do_step(1e-4)
+                rows.append(fmu.get_reals(REBUILD_OUTPUTS[model]))
         runs.append(np.array(rows))
     identical = np.array_equal(runs[0], runs[1])
     print(f"{model}: rebuilt binary gives {'bit-identical' if identical else 'different'} outputs, "

@@ -3,7 +3,6 @@ grid without drift, FMU swapping through a user map, map validation, and failure
 from __future__ import annotations
 
 import json
-import math
 import subprocess
 import sys
 import warnings
@@ -14,35 +13,32 @@ import pytest
 
 from srm_cosim.connections import MapError, UnitMismatchWarning, load_map, map_from_dict
 from srm_cosim.master import InputSignal, Master, SimulationError
+from srm_cosim.units import rad_per_s_to_rpm
 
-ROOT = Path(__file__).resolve().parent.parent
-PROBE = ROOT / "build" / "test_fmus" / "Probe.fmu"
-HYSTERESIS = ROOT / "build" / "test_fmus" / "HysteresisController.fmu"
-PLANT = ROOT / "dist" / "SRMPlant.fmu"
 MAPS = Path(__file__).resolve().parent / "maps"
 
 
-def probe_pair(**coupling) -> dict:
+def probe_pair(probe: Path, **coupling) -> dict:
     """'plant' reports the time; 'controller' samples it; the plant reports which sample it used."""
-    return {"fmus": {"controller": {"path": str(PROBE)}, "plant": {"path": str(PROBE)}},
+    return {"fmus": {"controller": {"path": str(probe)}, "plant": {"path": str(probe)}},
             "connections": {"plant.clock": "controller.u", "controller.y": "plant.u"},
             "coupling": {"order": ["controller", "plant"], **coupling}}
 
 
-def run_probes(mode: str, steps: int = 50, h: float = 1e-3, t0: float = 0.0, **kwargs):
+def run_probes(probe: Path, mode: str, steps: int = 50, h: float = 1e-3, t0: float = 0.0, **kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UnitMismatchWarning)
-        master = Master(map_from_dict(probe_pair()), coupling=mode, step_size=h, progress=False, **kwargs)
+        master = Master(map_from_dict(probe_pair(probe)), coupling=mode, step_size=h, progress=False, **kwargs)
     return master.run(t0 + steps * h, start_time=t0)
 
 
 @pytest.mark.parametrize("mode, delay", [("jacobi", 2), ("gauss-seidel", 1)])
-def test_each_coupling_gives_exactly_its_delay(mode, delay):
+def test_each_coupling_gives_exactly_its_delay(probe_fmu, mode, delay):
     """plant.y at t_{k+1} is the controller output the plant held during [t_k, t_{k+1}]; it was
     computed from the sample taken at t_{k+1-delay}: Jacobi uses the sample from t_k during
     [t_{k+1}, t_{k+2}], Gauss-Seidel during [t_k, t_{k+1}]."""
     h = 1e-3
-    result = run_probes(mode, h=h)
+    result = run_probes(probe_fmu, mode, h=h)
     k = np.arange(len(result.time))
     j = k - delay                            # the sample time index the plant held
     expected = np.where(j >= 1, (j - 1) * h + h, 0.0)   # the clock as the probe computes it: t + h
@@ -50,9 +46,9 @@ def test_each_coupling_gives_exactly_its_delay(mode, delay):
     np.testing.assert_array_equal(result.time, k * h)
 
 
-def test_time_grid_has_no_drift_after_a_million_steps():
+def test_time_grid_has_no_drift_after_a_million_steps(probe_fmu):
     h, t0, n = 1e-4, 0.1, 1_000_000
-    result = run_probes("jacobi", steps=n, h=h, t0=t0, decimation=1000,
+    result = run_probes(probe_fmu, "jacobi", steps=n, h=h, t0=t0, decimation=1000,
                         record={"plant": ["t_start", "clock"], "controller": ["t_start"]})
     rows = np.arange(len(result.time)) * 1000
     # each FMU was called at exactly t0 + k*h (the step before the recorded point)
@@ -62,13 +58,26 @@ def test_time_grid_has_no_drift_after_a_million_steps():
     assert abs(result["plant.clock"][-1] - (t0 + n * h)) < 1e-12
 
 
-def test_a_user_controller_fmu_drives_the_plant_through_a_map():
+def user_map(tmp_path: Path, plant_fmu: Path, hysteresis_fmu: Path) -> Path:
+    """tests/maps/hysteresis.toml with its FMU paths (dist/, build/test_fmus/ relative to the map)
+    pointed at the FMUs under test."""
+    text = (MAPS / "hysteresis.toml").read_text()
+    for shipped, path in (("../../dist/SRMPlant.fmu", plant_fmu),
+                          ("../../build/test_fmus/HysteresisController.fmu", hysteresis_fmu)):
+        assert f'path = "{shipped}"' in text, shipped
+        text = text.replace(f'path = "{shipped}"', f"path = {json.dumps(str(path))}")
+    target = tmp_path / "hysteresis.toml"
+    target.write_text(text)
+    return target
+
+
+def test_a_user_controller_fmu_drives_the_plant_through_a_map(plant_fmu, hysteresis_fmu, tmp_path):
     """A different controller FMU (current hysteresis, other variable names) through a TOML map:
     the motor turns and holds torque, and the run equals a plain Python loop of the same law."""
     from srm_cosim.plant_demo import run as python_loop
-    cmap = load_map(MAPS / "hysteresis.toml")
+    cmap = load_map(user_map(tmp_path, plant_fmu, hysteresis_fmu))
     result = Master(cmap, progress=False).run(0.2)
-    reference = python_loop(PLANT, 400.0, 6.0, 0.2)
+    reference = python_loop(plant_fmu, 400.0, 6.0, 0.2)
     for name in ("i[1]", "i[2]", "T_e_mean", "theta"):
         np.testing.assert_array_equal(result[f"plant.{name}"][1:], reference[name])
     T = result["plant.T_e_mean"][1000:]
@@ -76,12 +85,12 @@ def test_a_user_controller_fmu_drives_the_plant_through_a_map():
     assert T.mean() > 5.0 and T.min() > 2.0
 
     free = map_from_dict({**_toml(MAPS / "hysteresis.toml"), "fmus": {
-        "plant": {"path": str(PLANT), "parameters": {"speed_mode": 0, "pwm_mode": 1}, "inputs": {"T_load": 2.0, "omega_set": 0.0}},
-        "hyst": {"path": str(HYSTERESIS)}}})
+        "plant": {"path": str(plant_fmu), "parameters": {"speed_mode": 0, "pwm_mode": 1}, "inputs": {"T_load": 2.0, "omega_set": 0.0}},
+        "hyst": {"path": str(hysteresis_fmu)}}})
     spun = Master(free, progress=False).run(0.3)
-    print(f"free rotor from standstill, 2 N.m load: {spun['plant.omega'][-1] * 30 / math.pi:.0f} rpm after 0.3 s")
+    print(f"free rotor from standstill, 2 N.m load: {rad_per_s_to_rpm(spun['plant.omega'][-1]):.0f} rpm after 0.3 s")
     # the active load first turns the unpowered rotor back a little; then the motor takes over
-    assert spun["plant.omega"][-1] * 30 / math.pi > 50.0 and spun["plant.theta"][-1] > 1.0
+    assert rad_per_s_to_rpm(spun["plant.omega"][-1]) > 50.0 and spun["plant.theta"][-1] > 1.0
     assert np.all(spun["plant.omega"][-1000:] > 0.0)
 
 
@@ -90,8 +99,8 @@ def _toml(path: Path) -> dict:
     return tomllib.loads(path.read_text())
 
 
-def probe_map(**changes) -> dict:
-    data = probe_pair()
+def probe_map(probe: Path, **changes) -> dict:
+    data = probe_pair(probe)
     data["connections"] = dict(data["connections"])
     for key, value in changes.items():
         if value is None:
@@ -101,21 +110,23 @@ def probe_map(**changes) -> dict:
     return data
 
 
-@pytest.mark.parametrize("data, message", [
-    (probe_map(**{"plant.clock": "controller.nope"}),
+@pytest.mark.parametrize("make, message", [
+    (lambda probe: probe_map(probe, **{"plant.clock": "controller.nope"}),
      '"plant.clock" = "controller.nope": controller has no variable \'nope\''),
-    (probe_map(**{"plant.clock": None, "plant.u": "controller.u"}),
+    (lambda probe: probe_map(probe, **{"plant.clock": None, "plant.u": "controller.u"}),
      "'u' of plant has causality 'input'; the left side must be an output"),
-    (probe_map(**{"plant.clock": "controller.fail_at"}),
+    (lambda probe: probe_map(probe, **{"plant.clock": "controller.fail_at"}),
      "'fail_at' of controller has causality 'parameter'; the right side must be an input"),
-    (probe_map(**{"plant.clock": None}),
+    (lambda probe: probe_map(probe, **{"plant.clock": None}),
      "fmus.controller: input 'u' is not connected"),
-    (probe_map(**{"other.clock": "controller.u", "plant.clock": None}),
+    (lambda probe: probe_map(probe, **{"other.clock": "controller.u", "plant.clock": None}),
      "no FMU named 'other'"),
-    ({**probe_pair(), "fmus": {"controller": {"path": str(PROBE)}, "plant": {"path": "/nowhere/X.fmu"}}},
+    (lambda probe: {**probe_pair(probe), "fmus": {"controller": {"path": str(probe)},
+                                                  "plant": {"path": "/nowhere/X.fmu"}}},
      "fmus.plant.path: FMU '/nowhere/X.fmu' does not exist"),
 ])
-def test_each_map_error_names_the_entry(data, message):
+def test_each_map_error_names_the_entry(probe_fmu, make, message):
+    data = make(probe_fmu)
     with pytest.raises(MapError) as err:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UnitMismatchWarning)
@@ -123,23 +134,21 @@ def test_each_map_error_names_the_entry(data, message):
     assert message in str(err.value)
 
 
-def test_type_mismatch_is_an_error():
-    data = {"fmus": {"plant": {"path": str(PLANT)}, "ctrl": {"path": str(ROOT / "dist" / "DPTCController.fmu")}},
+def test_type_mismatch_is_an_error(plant_fmu, controller_fmu):
+    data = {"fmus": {"plant": {"path": str(plant_fmu)}, "ctrl": {"path": str(controller_fmu)}},
             "connections": {"ctrl.strategy": "plant.duty[1]"}}
-    if not (ROOT / "dist" / "DPTCController.fmu").exists():
-        pytest.skip("DPTCController.fmu not built")
     with pytest.raises(MapError) as err:
         Master(map_from_dict(data), progress=False)
     assert '"ctrl.strategy" = "plant.duty[1]": type mismatch, Integer output to Real input' in str(err.value)
 
 
-def test_unit_mismatch_is_a_warning_naming_the_entry():
+def test_unit_mismatch_is_a_warning_naming_the_entry(probe_fmu):
     with pytest.warns(UnitMismatchWarning, match=r'"plant.clock" = "controller.u": unit mismatch, \'s\' to \'none\''):
-        Master(map_from_dict(probe_pair()), progress=False)
+        Master(map_from_dict(probe_pair(probe_fmu)), progress=False)
 
 
-def test_a_failing_fmu_stops_the_run_and_keeps_what_was_recorded():
-    data = probe_pair()
+def test_a_failing_fmu_stops_the_run_and_keeps_what_was_recorded(probe_fmu):
+    data = probe_pair(probe_fmu)
     data["fmus"]["plant"]["parameters"] = {"fail_at": 0.0255}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UnitMismatchWarning)
@@ -155,8 +164,8 @@ def test_a_failing_fmu_stops_the_run_and_keeps_what_was_recorded():
     np.testing.assert_array_equal(kept["plant.clock"], np.where(k >= 1, (k - 1) * 1e-3 + 1e-3, 0.0))
 
 
-def test_cli_writes_the_partial_result_of_a_failed_run(tmp_path):
-    data = probe_pair()
+def test_cli_writes_the_partial_result_of_a_failed_run(probe_fmu, tmp_path):
+    data = probe_pair(probe_fmu)
     data["fmus"]["plant"]["parameters"] = {"fail_at": 0.0105}
     data["coupling"]["step_size"] = 1e-3
     cmap = tmp_path / "failing.json"
@@ -170,8 +179,8 @@ def test_cli_writes_the_partial_result_of_a_failed_run(tmp_path):
     assert lines[0].startswith('"time","y","clock"') and len(lines) == 1 + 12
 
 
-def test_scenario_inputs_change_only_where_the_profile_does():
-    data = probe_pair()
+def test_scenario_inputs_change_only_where_the_profile_does(probe_fmu):
+    data = probe_pair(probe_fmu)
     del data["connections"]["plant.clock"]
     steps = np.where(np.arange(40) < 15, 1.0, 2.5)
     master = Master(map_from_dict(data), step_size=1e-3, progress=False,

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from fmu_driver import fmu_path, unpacked
+from srm_cosim.fmu import unpacked
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
@@ -29,17 +29,17 @@ def memcheck(driver: Path, unzipdir: Path, steps: int) -> subprocess.CompletedPr
                            str(steps)], capture_output=True, text=True, timeout=600)
 
 
-def test_a_run_leaks_nothing_and_touches_no_invalid_memory(driver):
-    proc = memcheck(driver, Path(unpacked(fmu_path("SRMPlant"))), 300)
+def test_a_run_leaks_nothing_and_touches_no_invalid_memory(driver, plant_fmu):
+    proc = memcheck(driver, Path(unpacked(plant_fmu)), 300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "ERROR SUMMARY: 0 errors" in proc.stderr
     assert "definitely lost: 0 bytes" in proc.stderr or "no leaks are possible" in proc.stderr
 
 
-def test_a_failed_instantiation_frees_everything(driver, tmp_path):
+def test_a_failed_instantiation_frees_everything(driver, plant_fmu, tmp_path):
+    from importers import copy_unpacked
     from md_corruptions import corruptions
-    copy = tmp_path / "fmu"
-    shutil.copytree(unpacked(fmu_path("SRMPlant")), copy)
+    copy = copy_unpacked(plant_fmu, tmp_path / "fmu")
     data = copy / "resources" / "machine_data.txt"
     label, text, line = corruptions(data.read_text())[3]
     data.write_text(text)

@@ -7,7 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from fmu_driver import Fmu
+from srm_cosim.fmu import Fmu
+from srm_cosim.geometry import Geometry
+from srm_cosim.units import rpm_to_rad_per_s
 
 pytestmark = pytest.mark.physics
 
@@ -25,15 +27,15 @@ def set_duties(plant: Fmu, d) -> None:
     plant.set({"duty[1]": d[0], "duty[2]": d[1], "duty[3]": d[2]})
 
 
-def test_locked_unaligned_voltage_step_follows_the_analytic_rl_current(plant_fmu, plant_machine_data):
+def test_locked_unaligned_voltage_step_follows_the_analytic_rl_current(plant_fmu, plant_machine_data, open_fmu):
     Lq = unaligned_inductance(plant_machine_data)
     duty = 0.01
     for pwm_mode in (0, 1):
-        plant = Fmu(plant_fmu, {**LOCKED_UNALIGNED, "pwm_mode": pwm_mode})
+        plant = open_fmu(plant_fmu, {**LOCKED_UNALIGNED, "pwm_mode": pwm_mode})
         set_duties(plant, (duty, 0.0, 0.0))
         t, i = [], []
         for _ in range(600):  # 60 ms, 2.4 time constants
-            plant.step(1e-4)
+            plant.do_step(1e-4)
             t.append(plant.time)
             i.append(plant.get("i[1]"))
         t, i = np.array(t), np.array(i)
@@ -44,16 +46,15 @@ def test_locked_unaligned_voltage_step_follows_the_analytic_rl_current(plant_fmu
         assert error < 0.005
         if pwm_mode == 0:
             assert error < 1e-6  # average mode solves the same linear ODE: RK4 error only
-        plant.free()
 
 
-def test_demagnetisation_reaches_zero_flux_at_the_analytic_time_and_stays(plant_fmu, plant_machine_data):
+def test_demagnetisation_reaches_zero_flux_at_the_analytic_time_and_stays(plant_fmu, plant_machine_data, open_fmu):
     Lq = unaligned_inductance(plant_machine_data)
     h = 1e-4
-    plant = Fmu(plant_fmu, {**LOCKED_UNALIGNED, "pwm_mode": 1})
+    plant = open_fmu(plant_fmu, {**LOCKED_UNALIGNED, "pwm_mode": 1})
     set_duties(plant, (1.0, 0.0, 0.0))
     for _ in range(8):
-        plant.step(h)
+        plant.do_step(h)
     psi0, t_start = plant.get("psi[1]"), plant.time
     # dpsi/dt = -U - (R/Lq) psi  ->  zero at t* = (Lq/R) ln(1 + psi0 R / (U Lq))
     t_star = Lq / R * math.log(1.0 + psi0 * R / (U_DC * Lq))
@@ -61,7 +62,7 @@ def test_demagnetisation_reaches_zero_flux_at_the_analytic_time_and_stays(plant_
     t_zero = None
     for _ in range(40):
         t_before = plant.time
-        plant.step(h)
+        plant.do_step(h)
         psi, i = plant.get("psi[1]"), plant.get("i[1]")
         assert psi >= 0.0 and i >= 0.0
         if psi == 0.0 and t_zero is None:
@@ -72,17 +73,16 @@ def test_demagnetisation_reaches_zero_flux_at_the_analytic_time_and_stays(plant_
     assert abs(t_zero - t_star) < 1e-9
     set_duties(plant, (0.0, 0.0, 0.0))
     for _ in range(20):
-        plant.step(h)
+        plant.do_step(h)
         assert plant.get("psi[1]") == 0.0 and plant.get("i[1]") == 0.0 and plant.get("v_mean[1]") == 0.0
-    plant.free()
 
 
-def test_coast_down_follows_the_exponential(plant_fmu):
+def test_coast_down_follows_the_exponential(plant_fmu, open_fmu):
     omega_0 = 100.0
-    plant = Fmu(plant_fmu, {"speed_mode": 0, "omega_0": omega_0, "theta_0": 0.3})
+    plant = open_fmu(plant_fmu, {"speed_mode": 0, "omega_0": omega_0, "theta_0": 0.3})
     worst_omega = worst_theta = 0.0
     for _ in range(200):
-        plant.step(1e-2)
+        plant.do_step(1e-2)
         t = plant.time
         omega_exact = omega_0 * math.exp(-B * t / J)
         theta_exact = 0.3 + omega_0 * J / B * (1.0 - math.exp(-B * t / J))
@@ -91,25 +91,23 @@ def test_coast_down_follows_the_exponential(plant_fmu):
         assert plant.get("T_e") == 0.0 and plant.get("i[1]") == 0.0
     print(f"coast-down over 2 s: omega error {worst_omega:.2e}, theta error {worst_theta:.2e} (relative)")
     assert worst_omega < 1e-9 and worst_theta < 1e-9
-    plant.free()
 
 
-def test_carrier_mean_current_agrees_with_average_mode_within_the_ripple(plant_fmu):
+def test_carrier_mean_current_agrees_with_average_mode_within_the_ripple(plant_fmu, plant_geometry, open_fmu):
     """At a locked mid position (nonlinear inductance), the carrier current's mean over each
     period equals the average-mode current to within the PWM ripple measured here."""
-    theta = 11.25 * DEG
+    theta = plant_geometry.half_pitch / 2     # midway from unaligned to aligned (11.25 deg)
     duty = 0.02
     fine = 100  # sub-steps per carrier period to see the ripple
     runs = {}
     for mode in (0, 1):
-        plant = Fmu(plant_fmu, {"speed_mode": 1, "omega_set": 0.0, "theta_0": theta, "pwm_mode": mode})
-        set_duties(plant, (duty, 0.0, 0.0))
-        samples = []
-        for _ in range(300 * fine):  # 30 ms
-            plant.step(1e-4 / fine)
-            samples.append(plant.get("i[1]"))
+        with open_fmu(plant_fmu, {"speed_mode": 1, "omega_set": 0.0, "theta_0": theta, "pwm_mode": mode}) as plant:
+            set_duties(plant, (duty, 0.0, 0.0))
+            samples = []
+            for _ in range(300 * fine):  # 30 ms
+                plant.do_step(1e-4 / fine)
+                samples.append(plant.get("i[1]"))
         runs[mode] = np.array(samples).reshape(300, fine)
-        plant.free()
     carrier, average = runs[1], runs[0]
     ripple = np.max(carrier[-50:].max(axis=1) - carrier[-50:].min(axis=1))
     period_mean_carrier = carrier.mean(axis=1)
@@ -121,31 +119,30 @@ def test_carrier_mean_current_agrees_with_average_mode_within_the_ripple(plant_f
     assert difference < ripple
 
 
-def angle_duty_pattern(theta: float) -> tuple[float, float, float]:
+def angle_duty_pattern(geometry: Geometry, theta: float) -> tuple[float, float, float]:
     """A plain open-loop drive: phase on (d = 0.4) from 2 to 16 deg after unaligned, then -1."""
     duties = []
-    for p in range(3):
-        x = (theta - p * 15 * DEG) % (45 * DEG)
+    for p in range(geometry.phases):
+        x = (theta - p * geometry.stroke) % geometry.electrical_period
         duties.append(0.4 if 2 * DEG <= x < 16 * DEG else -1.0)
     return tuple(duties)
 
 
 @pytest.mark.parametrize("speed_mode", [1, 0])
-def test_energy_balance_closes(plant_fmu, speed_mode):
-    params = {"speed_mode": speed_mode, "omega_set": 400 * math.pi / 30, "omega_0": 400 * math.pi / 30,
+def test_energy_balance_closes(plant_fmu, plant_geometry, open_fmu, speed_mode):
+    params = {"speed_mode": speed_mode, "omega_set": rpm_to_rad_per_s(400), "omega_0": rpm_to_rad_per_s(400),
               "pwm_mode": 1}
-    plant = Fmu(plant_fmu, params)
+    plant = open_fmu(plant_fmu, params)
     plant.set({"T_load": 2.0})
     for _ in range(600):  # 60 ms
-        set_duties(plant, angle_duty_pattern(plant.get("theta")))
-        plant.step(1e-4)
+        set_duties(plant, angle_duty_pattern(plant_geometry, plant.get("theta")))
+        plant.do_step(1e-4)
     E_in, E_cu, E_mech, W = (plant.get(n) for n in ("E_in", "E_cu", "E_mech", "W_field"))
     residual = E_in - E_cu - E_mech - W
     print(f"speed_mode {speed_mode}: E_in {E_in:.4f} J, E_cu {E_cu:.4f} J, E_mech {E_mech:.4f} J, "
           f"W_field {W:.5f} J, residual {residual / E_in * 100:.4f} % of E_in")
     assert E_in > 1.0 and E_mech > 0.1
     assert abs(residual) < 0.005 * E_in
-    plant.free()
 
 
 def varying_duties(n: int) -> np.ndarray:
@@ -157,17 +154,17 @@ def varying_duties(n: int) -> np.ndarray:
     return np.clip(d, -1.0, 1.0)
 
 
-def test_carrier_run_matches_an_independent_reference_at_a_100x_finer_step(plant_fmu, plant_machine_data):
+def test_carrier_run_matches_an_independent_reference_at_a_100x_finer_step(plant_fmu, plant_machine_data, open_fmu):
     from reference_plant import simulate
     n = 200  # 20 ms
     duties = varying_duties(n)
-    omega = 400 * math.pi / 30
-    plant = Fmu(plant_fmu, {"speed_mode": 1, "omega_set": omega, "theta_0": 0.05, "pwm_mode": 1})
+    omega = rpm_to_rad_per_s(400)
+    plant = open_fmu(plant_fmu, {"speed_mode": 1, "omega_set": omega, "theta_0": 0.05, "pwm_mode": 1})
     currents = []
     for d in duties:
         set_duties(plant, d)
-        plant.step(1e-4)
-        currents.append(plant.get_many(["i[1]", "i[2]", "i[3]"]))
+        plant.do_step(1e-4)
+        currents.append(plant.get_reals(["i[1]", "i[2]", "i[3]"]))
     currents = np.array(currents)
     ref = simulate(plant_machine_data, duties, Ts=1e-4, U_dc=U_DC, R=R, J=J, B=B, theta0=0.05, omega0=omega,
                    speed_mode="held", pwm="carrier", max_step=1e-6)
@@ -179,34 +176,38 @@ def test_carrier_run_matches_an_independent_reference_at_a_100x_finer_step(plant
     assert error < 0.002
 
 
-def test_step_statistics_are_exact_integrals_not_samples(plant_fmu):
+def test_step_statistics_are_exact_integrals_not_samples(plant_fmu, plant_geometry, open_fmu):
     """T_e mean/min/max, mean T_e^2 and mean sum i^2 over a 100 us step agree with the same run
     reported at a 100x finer communication step (the duty still changes every 100 us)."""
-    omega = 400 * math.pi / 30
-    names = ["T_e_mean", "T_e_min", "T_e_max", "T_e_sq_mean", "i_sq_mean"]
+    omega = rpm_to_rad_per_s(400)
+    # each statistic and how the 100 fine steps combine into the coarse step's value
+    combine = {"T_e_mean": np.mean, "T_e_min": np.min, "T_e_max": np.max, "T_e_sq_mean": np.mean,
+               "i_sq_mean": np.mean}
+    names = list(combine)
     params = {"speed_mode": 1, "omega_set": omega, "pwm_mode": 1}
-    coarse, fine = Fmu(plant_fmu, params), Fmu(plant_fmu, params)
-    worst = np.zeros(len(names))
+    coarse = open_fmu(plant_fmu, params, instance_name="coarse")
+    fine = open_fmu(plant_fmu, params, instance_name="fine")
+    worst = dict.fromkeys(names, 0.0)
     for _ in range(300):
-        d = angle_duty_pattern(coarse.get("theta"))
+        d = angle_duty_pattern(plant_geometry, coarse.get("theta"))
         set_duties(coarse, d)
         set_duties(fine, d)
-        coarse.step(1e-4)
+        coarse.do_step(1e-4)
         rows = []
         for _ in range(100):
-            fine.step(1e-6)
-            rows.append(fine.get_many(names))
-        rows = np.array(rows)
-        expected = [rows[:, 0].mean(), rows[:, 1].min(), rows[:, 2].max(), rows[:, 3].mean(), rows[:, 4].mean()]
-        worst = np.maximum(worst, np.abs(np.array(coarse.get_many(names)) - expected))
+            fine.do_step(1e-6)
+            rows.append(fine.get_reals(names))
+        columns = dict(zip(names, np.array(rows).T))
+        for name, value in zip(names, coarse.get_reals(names)):
+            worst[name] = max(worst[name], abs(value - combine[name](columns[name])))
         assert coarse.get("T_e_sq_mean") >= coarse.get("T_e_mean") ** 2 - 1e-12
-    print("largest differences coarse vs fine:", dict(zip(names, worst.round(9))))
+    print("largest differences coarse vs fine:", {name: round(float(w), 9) for name, w in worst.items()})
     # means are integrals: equal to the integration error; extremes fall on PWM edges
-    assert worst[0] < 1e-3 and worst[3] < 1e-2 and worst[4] < 1e-2
-    assert worst[1] < 1e-3 and worst[2] < 1e-3
+    assert worst["T_e_mean"] < 1e-3 and worst["T_e_sq_mean"] < 1e-2 and worst["i_sq_mean"] < 1e-2
+    assert worst["T_e_min"] < 1e-3 and worst["T_e_max"] < 1e-3
 
 
-def test_two_phases_reaching_zero_flux_in_one_substep_are_each_clamped_at_their_own_time(plant_fmu):
+def test_two_phases_reaching_zero_flux_in_one_substep_are_each_clamped_at_their_own_time(plant_fmu, open_fmu):
     """Phase 1 holds more flux than phase 2, so under -U_dc phase 2 empties first and phase 1 a few
     microseconds later, in the same communication step. Each clamp instant is located, the earliest
     first: the run agrees with one whose substeps are 250x shorter to 1e-3 of the energy (measured
@@ -214,20 +215,20 @@ def test_two_phases_reaching_zero_flux_in_one_substep_are_each_clamped_at_their_
     the phases in index order instead of time order was off by 3 %."""
     runs = {}
     for substep in (2.5e-5, 1e-7):
-        plant = Fmu(plant_fmu, {"speed_mode": 1, "omega_set": 0.0, "theta_0": 0.3, "pwm_mode": 1,
-                                "max_substep": substep})
+        plant = open_fmu(plant_fmu, {"speed_mode": 1, "omega_set": 0.0, "theta_0": 0.3, "pwm_mode": 1,
+                                     "max_substep": substep})
         set_duties(plant, (1.0, 1.0, 0.0))
         for _ in range(4):
-            plant.step(1e-4)
+            plant.do_step(1e-4)
         set_duties(plant, (1.0, 0.9, 0.0))
-        plant.step(1e-4)
+        plant.do_step(1e-4)
         set_duties(plant, (-1.0, -1.0, 0.0))
         for _ in range(12):
-            plant.step(1e-4)
-        runs[substep] = np.array(plant.get_many(["E_in", "E_cu", "psi[1]", "psi[2]", "W_field"]))
+            plant.do_step(1e-4)
+        names = ["E_in", "E_cu", "psi[1]", "psi[2]", "W_field"]
+        runs[substep] = dict(zip(names, plant.get_reals(names)))
         assert plant.get("psi[1]") == 0.0 and plant.get("psi[2]") == 0.0
-        plant.free()
     coarse, fine = runs[2.5e-5], runs[1e-7]
-    print(f"E_in {coarse[0]:.6f} J vs {fine[0]:.6f} J, E_cu {coarse[1]:.6f} J vs {fine[1]:.6f} J")
-    assert abs(coarse[0] - fine[0]) < 1e-3 * abs(fine[0])
-    assert abs(coarse[1] - fine[1]) < 1e-3 * abs(fine[1])
+    print(f"E_in {coarse['E_in']:.6f} J vs {fine['E_in']:.6f} J, E_cu {coarse['E_cu']:.6f} J vs {fine['E_cu']:.6f} J")
+    assert abs(coarse["E_in"] - fine["E_in"]) < 1e-3 * abs(fine["E_in"])
+    assert abs(coarse["E_cu"] - fine["E_cu"]) < 1e-3 * abs(fine["E_cu"])
