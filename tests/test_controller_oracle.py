@@ -76,7 +76,8 @@ def compare(method: int, fmu_out: dict, oracle_out) -> dict:
 
 
 @pytest.mark.physics
-@pytest.mark.parametrize("method", [DITC, FCS_MPTC, PWM_DITC, DPTC], ids=NAMES.get)
+@pytest.mark.parametrize("method", [DITC, pytest.param(FCS_MPTC, marks=pytest.mark.slow), PWM_DITC, DPTC],
+                         ids=NAMES.get)
 def test_fmu_agrees_with_the_oracle_on_random_states(method, controller_fmu, controller_tables,
                                                      controller_geometry):
     rng = random.Random(20230000 + method)

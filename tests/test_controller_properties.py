@@ -67,7 +67,7 @@ def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(controller_tables, 
 
 
 @pytest.mark.physics
-@pytest.mark.parametrize("method", [FCS_MPTC, DPTC], ids=["FCS-MPTC", "DPTC"])
+@pytest.mark.parametrize("method", [FCS_MPTC, pytest.param(DPTC, marks=pytest.mark.slow)], ids=["FCS-MPTC", "DPTC"])
 def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, controller_tables, controller_fmu,
                                                                         controller_geometry):
     """The candidates do not depend on i_max, only their cost does: for each state i_max is put
@@ -111,6 +111,7 @@ def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, 
 
 
 @pytest.mark.physics
+@pytest.mark.slow
 def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(controller_tables, controller_fmu,
                                                                   controller_geometry):
     oracle = Oracle(controller_tables, Params(control_mode=1, n_alloc=1))
@@ -142,6 +143,7 @@ def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(controller_tabl
 
 
 @pytest.mark.physics
+@pytest.mark.slow
 def test_fcs_mptc_returns_the_brute_force_argmin(controller_tables, controller_fmu, controller_geometry):
     params = Params(method=FCS_MPTC, control_mode=1, lambda_sw=0.3)
     oracle = Oracle(controller_tables, params)

@@ -46,6 +46,7 @@ def test_each_coupling_gives_exactly_its_delay(probe_fmu, mode, delay):
     np.testing.assert_array_equal(result.time, k * h)
 
 
+@pytest.mark.slow
 def test_time_grid_has_no_drift_after_a_million_steps(probe_fmu):
     h, t0, n = 1e-4, 0.1, 1_000_000
     result = run_probes(probe_fmu, "jacobi", steps=n, h=h, t0=t0, decimation=1000,

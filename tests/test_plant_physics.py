@@ -154,6 +154,7 @@ def varying_duties(n: int) -> np.ndarray:
     return np.clip(d, -1.0, 1.0)
 
 
+@pytest.mark.slow
 def test_carrier_run_matches_an_independent_reference_at_a_100x_finer_step(plant_fmu, plant_machine_data, open_fmu):
     from reference_plant import simulate
     n = 200  # 20 ms
