@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from srm_cosim.units import rpm_to_rad_per_s
 
 B = 0.005   # SRMPlant's default friction [N.m.s/rad]: the held speed's load torque rises by B*omega
@@ -15,8 +17,14 @@ def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
                           timeout=600, cwd=cwd)
 
 
-def test_run_defaults_print_figures_and_write_traces_and_a_plot(tmp_path):
-    proc = cli("run", "--output", str(tmp_path), "--quiet")
+@pytest.fixture
+def fmus(plant_fmu, controller_fmu) -> list[str]:
+    """The FMUs under test (dist/ or SRM_COSIM_FMU_DIR) as options; everything else stays default."""
+    return ["--plant", str(plant_fmu), "--controller", str(controller_fmu)]
+
+
+def test_run_defaults_print_figures_and_write_traces_and_a_plot(tmp_path, fmus):
+    proc = cli("run", *fmus, "--output", str(tmp_path), "--quiet")
     assert proc.returncode == 0, proc.stderr
     assert "DPTC at 400 rpm, load 5 N.m" in proc.stdout and "K_pk" in proc.stdout
     T_avg = float(proc.stdout.split("T_avg ")[1].split()[0])
@@ -26,11 +34,12 @@ def test_run_defaults_print_figures_and_write_traces_and_a_plot(tmp_path):
     assert (tmp_path / "controller.csv").exists() and (tmp_path / "drive.png").stat().st_size > 10_000
 
 
-def test_set_overrides_a_parameter_and_bad_names_are_errors(tmp_path):
-    proc = cli("run", "--output", str(tmp_path), "--quiet", "--stop-time", "0.05", "--set", "plant.nonsense=1")
+def test_set_overrides_a_parameter_and_bad_names_are_errors(tmp_path, fmus, controller_fmu):
+    proc = cli("run", *fmus, "--output", str(tmp_path), "--quiet", "--stop-time", "0.05", "--set", "plant.nonsense=1")
     assert proc.returncode != 0
     assert "nonsense" in proc.stderr
-    proc = cli("run", "--output", str(tmp_path), "--quiet", "--plant", str(tmp_path / "missing.fmu"))
+    proc = cli("run", "--output", str(tmp_path), "--quiet", "--plant", str(tmp_path / "missing.fmu"),
+               "--controller", str(controller_fmu))
     assert proc.returncode == 2 and "missing.fmu' does not exist" in proc.stderr
     proc = cli("run", "--method", "xyz")
     assert proc.returncode == 2 and "unknown method 'xyz'" in proc.stderr

@@ -16,9 +16,10 @@ B = 0.005   # SRMPlant's default friction [N.m.s/rad]
 
 
 @pytest.fixture(scope="module")
-def table(tmp_path_factory) -> dict[tuple[str, float], dict]:
+def table(tmp_path_factory, plant_fmu, controller_fmu) -> dict[tuple[str, float], dict]:
     out = tmp_path_factory.mktemp("table")
-    proc = subprocess.run([sys.executable, "-m", "srm_cosim.cli", "table", "--output", str(out), "--quiet"],
+    proc = subprocess.run([sys.executable, "-m", "srm_cosim.cli", "table", "--plant", str(plant_fmu),
+                           "--controller", str(controller_fmu), "--output", str(out), "--quiet"],
                           capture_output=True, text=True, timeout=900)
     print(proc.stdout)
     assert proc.returncode == 0, proc.stderr
