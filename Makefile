@@ -1,6 +1,9 @@
 # srm-cosim: every target creates the virtual environment and builds what it needs.
 #   make run    build the FMUs, simulate the default scenario, print figures, write results/
 #   make test   the whole test suite, then the physics and bad-input tests on the ASan+UBSan build
+#   make test-fast  the quick tier for the inner loop (under a minute): every test not marked slow
+#   make lint   text hygiene, ruff (lint and format), mypy on the harness, clang-format on the C
+#   make format ruff format and clang-format in place
 #   make bench  cost figures: plant step, controller period, master overhead, scenario wall times
 #   make table  the paper's comparison: 4 methods x 200/400/800 rpm, written to results/table/
 PYTHON ?= python3
@@ -35,7 +38,10 @@ DPTCController_INPUTS := $(COMMON_C) $(MACHINE_C) $(wildcard fmu_src/controller/
 Probe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/probe/*) tests/fmus/Probe.xml
 HysteresisController_INPUTS := $(COMMON_C) $(wildcard tests/fmus/hysteresis/*) tests/fmus/HysteresisController.xml
 
-.PHONY: all venv fmus sanitize run test test-sanitize bench table clean
+PY_SOURCES := python_harness tests build_scripts
+C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h)
+
+.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table clean
 all: fmus
 
 $(STAMP): pyproject.toml
@@ -64,10 +70,25 @@ test: fmus sanitize $(TEST_FMUS)
 	$(PY) -m pytest tests
 	$(MAKE) --no-print-directory test-sanitize
 
+test-fast: fmus $(TEST_FMUS)
+	$(PY) -m pytest -q -m 'not slow' tests
+
 # The physics and bad-input tests again, loading the ASan+UBSan FMUs into this Python process.
 test-sanitize: sanitize
 	SRM_COSIM_FMU_DIR=build/sanitize LD_PRELOAD=$(ASAN_RUNTIME) ASAN_OPTIONS=detect_leaks=0 \
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(PY) -m pytest -m 'physics or robustness' -p no:cacheprovider tests
+
+lint: $(STAMP)
+	$(PY) build_scripts/lint_files.py
+	$(VENV)/bin/ruff check $(PY_SOURCES)
+	$(VENV)/bin/ruff format --check $(PY_SOURCES)
+	$(VENV)/bin/mypy
+	$(VENV)/bin/clang-format --dry-run --Werror $(C_SOURCES)
+
+format: $(STAMP)
+	$(VENV)/bin/ruff check --fix $(PY_SOURCES)
+	$(VENV)/bin/ruff format $(PY_SOURCES)
+	$(VENV)/bin/clang-format -i $(C_SOURCES)
 
 bench: fmus $(TEST_FMUS)
 	$(PY) -m srm_cosim.bench

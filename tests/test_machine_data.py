@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import reference_plant
-from fmu_driver import Fmu, FmuError
+from srm_cosim.fmu import FmuCallError
 from md_corruptions import corruption_cases
 from srm_cosim import machine_data
 from srm_cosim.machine_data import MachineDataError, fold_position, lookup
@@ -411,18 +411,18 @@ HISTORICAL_CASES = ["wrong first line", "missing table", "row with too few numbe
 
 
 @pytest.mark.robustness
-def test_the_c_loader_names_file_line_and_expectation_of_each_fault(plant_fmu, coarse_path, data_dir):
+def test_the_c_loader_names_file_line_and_expectation_of_each_fault(open_fmu, plant_fmu, coarse_path, data_dir):
     """The C loader is the format's only validator: SRMPlant, given a corrupted copy of the
     generator's file as its machine_data parameter, refuses it with "<file>:<line>: <expected>"."""
-    Fmu(plant_fmu, {"machine_data": str(coarse_path)}).free()      # the good file loads
+    open_fmu(plant_fmu, {"machine_data": str(coarse_path)}).close()  # the good file loads
     cases = corruption_cases(coarse_path.read_text())
     assert [case.label for case in cases[:len(HISTORICAL_CASES)]] == HISTORICAL_CASES
     assert len({case.label for case in cases}) == len(cases) >= 40
     for number, case in enumerate(cases):
         path = data_dir / f"corrupt_{number}.txt"
         path.write_text(case.text)
-        with pytest.raises(FmuError) as failure:
-            Fmu(plant_fmu, {"machine_data": str(path)})
+        with pytest.raises(FmuCallError) as failure:
+            open_fmu(plant_fmu, {"machine_data": str(path)})
         expected = f"invalid machine data: {path}:{case.line}: {case.expected}"
         assert any(m.endswith(expected) for m in failure.value.messages), (case.label, expected,
                                                                             failure.value.messages)
