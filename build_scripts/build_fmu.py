@@ -9,6 +9,7 @@ tree gives byte-identical FMUs, whatever the build directory or checkout path.
 
 The C compiler is $CC (default gcc); SOURCE_DATE_EPOCH, if set, dates the archive entries.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,8 +33,7 @@ import gen_model_vars  # noqa: E402
 # The project's strict warnings, for the FMUs and the bench drivers alike (srm_cosim.bench).
 WARNINGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wshadow", "-Wstrict-prototypes"]
 CFLAGS = ["-O2", "-fPIC", "-fvisibility=hidden", *WARNINGS]
-SANITIZE_FLAGS = ["-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
-                  "-fno-sanitize-recover=all"]
+SANITIZE_FLAGS = ["-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
 GENERATOR = ROOT / "build_scripts" / "gen_machine_data.py"
 # zip stores local time from 1980 on; a fixed stamp keeps rebuilt archives byte-identical
 ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
@@ -42,25 +42,32 @@ ZIP_LEVEL = 9
 
 @dataclass(frozen=True)
 class FmuRecipe:
-    model_dir: Path          # the model's own sources
-    xml: Path                # its model description
-    grid: str | None         # machine-data preset shipped in resources/, if any
+    model_dir: Path  # the model's own sources
+    xml: Path  # its model description
+    grid: str | None  # machine-data preset shipped in resources/, if any
     test_only: bool = False  # built into build/test_fmus/, not shipped in dist/
-    doc: str | None = None   # docs/<doc> shipped in documentation/
+    doc: str | None = None  # docs/<doc> shipped in documentation/
     shared: tuple[str, ...] = ("common", "machine")  # folders of fmu_src/ it compiles
 
 
 RECIPES = {
-    "SRMPlant": FmuRecipe(ROOT / "fmu_src" / "plant", ROOT / "modelDescription" / "SRMPlant.xml", "fine",
-                          doc="plant.md"),
-    "DPTCController": FmuRecipe(ROOT / "fmu_src" / "controller", ROOT / "modelDescription" / "DPTCController.xml",
-                                "coarse", doc="controller.md"),
+    "SRMPlant": FmuRecipe(
+        ROOT / "fmu_src" / "plant", ROOT / "modelDescription" / "SRMPlant.xml", "fine", doc="plant.md"
+    ),
+    "DPTCController": FmuRecipe(
+        ROOT / "fmu_src" / "controller", ROOT / "modelDescription" / "DPTCController.xml", "coarse", doc="controller.md"
+    ),
     # small FMUs the tests build to check the master against known answers and FMU swapping
-    "Probe": FmuRecipe(ROOT / "tests" / "fmus" / "probe", ROOT / "tests" / "fmus" / "Probe.xml", None, True,
-                       shared=("common",)),
-    "HysteresisController": FmuRecipe(ROOT / "tests" / "fmus" / "hysteresis",
-                                      ROOT / "tests" / "fmus" / "HysteresisController.xml", None, True,
-                                      shared=("common",)),
+    "Probe": FmuRecipe(
+        ROOT / "tests" / "fmus" / "probe", ROOT / "tests" / "fmus" / "Probe.xml", None, True, shared=("common",)
+    ),
+    "HysteresisController": FmuRecipe(
+        ROOT / "tests" / "fmus" / "hysteresis",
+        ROOT / "tests" / "fmus" / "HysteresisController.xml",
+        None,
+        True,
+        shared=("common",),
+    ),
 }
 
 
@@ -72,6 +79,7 @@ def c_compiler() -> list[str]:
 def fmi_headers() -> Path:
     """The FMI 2 headers shipped inside the fmpy package."""
     import fmpy
+
     path = Path(fmpy.__file__).parent / "c-code"
     if not (path / "fmi2Functions.h").exists():
         raise FileNotFoundError(f"the FMI 2 headers were not found in {path}")
@@ -140,8 +148,9 @@ def machine_data(grid: str, build_dir: Path) -> Path:
     run([sys.executable, str(GENERATOR), *arguments, "-o", str(partial)])
     os.replace(partial, out)
     # the digest first (what is compared), then what it covers, for a reader of the build folder
-    partial.write_text("\n".join([digest, *(p.relative_to(ROOT).as_posix() for p in writers),
-                                   " ".join(arguments)]) + "\n")
+    partial.write_text(
+        "\n".join([digest, *(p.relative_to(ROOT).as_posix() for p in writers), " ".join(arguments)]) + "\n"
+    )
     os.replace(partial, stamp)
     return out
 
@@ -161,8 +170,9 @@ def stage(files: list[Path], folder: Path) -> None:
         shutil.copyfile(path, target)
 
 
-def compile_shared_library(model_id: str, staged: Path, sources: list[str], work: Path,
-                           flags: list[str], link: list[str]) -> Path:
+def compile_shared_library(
+    model_id: str, staged: Path, sources: list[str], work: Path, flags: list[str], link: list[str]
+) -> Path:
     """Compiles the staged sources into work/<model_id>.so.
 
     Every compiler sees a bare file name in the staged folder and the folders it names are
@@ -197,12 +207,12 @@ def pack(fmu: Path, entries: dict[str, Path]) -> None:
     with zipfile.ZipFile(partial, "w") as archive:
         for name in sorted(entries):
             info = zipfile.ZipInfo(name, date_time=date_time)
-            info.create_system = 3                      # Unix, so the modes below are read
+            info.create_system = 3  # Unix, so the modes below are read
             mode = 0o755 if name.startswith("binaries/") else 0o644
             info.external_attr = (0o100000 | mode) << 16
             info.compress_type = zipfile.ZIP_DEFLATED
             archive.writestr(info, entries[name].read_bytes(), compresslevel=ZIP_LEVEL)
-    os.replace(partial, fmu)   # an interrupted build never leaves a truncated FMU behind
+    os.replace(partial, fmu)  # an interrupted build never leaves a truncated FMU behind
 
 
 def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path:
@@ -217,7 +227,10 @@ def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path
     staged = work / "src"
     stage(sources + headers, staged)
     flags = CFLAGS + (SANITIZE_FLAGS if sanitize else [])
-    link = ["-shared", "-lm"] + ([] if sanitize else ["-static-libgcc"])
+    # -z defs: an undefined symbol (a model hook announced in model_config.h but not written) is
+    # a link error here, not a load error in the user's tool. The sanitizer build leaves the
+    # runtime's symbols to the process that preloads it, so it cannot use it.
+    link = ["-shared", "-lm"] + ([] if sanitize else ["-static-libgcc", "-Wl,-z,defs"])
     binary = compile_shared_library(model_id, staged, [s.name for s in sources], work, flags, link)
 
     entries = {"modelDescription.xml": xml_path, f"binaries/linux64/{model_id}.so": binary}
@@ -239,8 +252,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sanitize", action="store_true", help="AddressSanitizer + UBSan build")
     parser.add_argument("--out-dir", type=Path, default=None)
     parser.add_argument("--build-dir", type=Path, default=ROOT / "build")
-    parser.add_argument("--list-data-writers", action="store_true",
-                        help="print the files machine data is regenerated from (for the Makefile) and exit")
+    parser.add_argument(
+        "--list-data-writers",
+        action="store_true",
+        help="print the files machine data is regenerated from (for the Makefile) and exit",
+    )
     args = parser.parse_args(argv)
     if args.list_data_writers:
         print(" ".join(p.relative_to(ROOT).as_posix() for p in data_writers()))

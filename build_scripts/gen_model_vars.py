@@ -6,6 +6,7 @@ indices, counts, GUID) and `model_vars.c` (name, causality, variability and star
 and refuses a description whose value references are not dense per type or whose ModelStructure
 does not list exactly the outputs.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -18,10 +19,20 @@ from pathlib import Path
 
 # Value references are dense per type from these bases, so a slot is vr - base.
 VR_BASE = {"Real": 0, "Integer": 1000, "Boolean": 2000, "String": 3000}
-C_CAUSALITY = {"parameter": "CAUS_PARAMETER", "input": "CAUS_INPUT", "output": "CAUS_OUTPUT",
-               "local": "CAUS_LOCAL", "calculatedParameter": "CAUS_CALCULATED_PARAMETER"}
-C_VARIABILITY = {"constant": "VAR_CONSTANT", "fixed": "VAR_FIXED", "tunable": "VAR_TUNABLE",
-                 "discrete": "VAR_DISCRETE", "continuous": "VAR_CONTINUOUS"}
+C_CAUSALITY = {
+    "parameter": "CAUS_PARAMETER",
+    "input": "CAUS_INPUT",
+    "output": "CAUS_OUTPUT",
+    "local": "CAUS_LOCAL",
+    "calculatedParameter": "CAUS_CALCULATED_PARAMETER",
+}
+C_VARIABILITY = {
+    "constant": "VAR_CONSTANT",
+    "fixed": "VAR_FIXED",
+    "tunable": "VAR_TUNABLE",
+    "discrete": "VAR_DISCRETE",
+    "continuous": "VAR_CONTINUOUS",
+}
 
 
 class ModelDescriptionError(ValueError):
@@ -50,12 +61,19 @@ def read_variables(xml_path: Path) -> tuple[ET.Element, list[Variable]]:
     variables = []
     for index, sv in enumerate(root.find("ModelVariables"), start=1):
         type_el = sv[0]
-        variables.append(Variable(
-            name=sv.get("name"), vr=int(sv.get("valueReference")), type=type_el.tag,
-            causality=sv.get("causality", "local"), variability=sv.get("variability", "continuous"),
-            start=type_el.get("start"), index=index,
-            initial=sv.get("initial") or ("exact" if type_el.get("start") is not None and
-                                          sv.get("causality") == "output" else None)))
+        variables.append(
+            Variable(
+                name=sv.get("name"),
+                vr=int(sv.get("valueReference")),
+                type=type_el.tag,
+                causality=sv.get("causality", "local"),
+                variability=sv.get("variability", "continuous"),
+                start=type_el.get("start"),
+                index=index,
+                initial=sv.get("initial")
+                or ("exact" if type_el.get("start") is not None and sv.get("causality") == "output" else None),
+            )
+        )
     return root, variables
 
 
@@ -64,7 +82,8 @@ def check(xml_path: Path, root: ET.Element, variables: list[Variable]) -> None:
         vrs = [v.vr for v in variables if v.type == type_name]
         if sorted(vrs) != list(range(base, base + len(vrs))):
             raise ModelDescriptionError(
-                f"{xml_path}: {type_name} value references must be dense from {base}, got {sorted(vrs)}")
+                f"{xml_path}: {type_name} value references must be dense from {base}, got {sorted(vrs)}"
+            )
     unknown_types = {v.type for v in variables} - set(VR_BASE)
     if unknown_types:
         raise ModelDescriptionError(f"{xml_path}: unsupported variable types {sorted(unknown_types)}")
@@ -76,8 +95,9 @@ def check(xml_path: Path, root: ET.Element, variables: list[Variable]) -> None:
     names = {}
     for v in variables:
         if v.c_name in names:
-            raise ModelDescriptionError(f"{xml_path}: '{v.name}' and '{names[v.c_name]}' map to the same C name "
-                                        f"'{v.c_name}'")
+            raise ModelDescriptionError(
+                f"{xml_path}: '{v.name}' and '{names[v.c_name]}' map to the same C name '{v.c_name}'"
+            )
         names[v.c_name] = v.name
         if v.type == "Real" and v.start is not None and not math.isfinite(float(v.start)):
             raise ModelDescriptionError(f"{xml_path}: start value of '{v.name}' must be finite, got {v.start}")
@@ -85,17 +105,21 @@ def check(xml_path: Path, root: ET.Element, variables: list[Variable]) -> None:
     listed = [int(u.get("index")) for u in root.find("ModelStructure/Outputs")]
     if listed != expected:
         raise ModelDescriptionError(
-            f"{xml_path}: ModelStructure/Outputs must list the output indices {expected}, got {listed}")
+            f"{xml_path}: ModelStructure/Outputs must list the output indices {expected}, got {listed}"
+        )
     initial_el = root.find("ModelStructure/InitialUnknowns")
     initial = [int(u.get("index")) for u in initial_el] if initial_el is not None else []
     # FMI 2.0 3.2.2: outputs with initial "approx" or "calculated" (the default without a start)
     # and calculated parameters
-    expected_initial = [v.index for v in variables
-                        if (v.causality == "output" and v.initial != "exact")
-                        or v.causality == "calculatedParameter"]
+    expected_initial = [
+        v.index
+        for v in variables
+        if (v.causality == "output" and v.initial != "exact") or v.causality == "calculatedParameter"
+    ]
     if initial != expected_initial:
         raise ModelDescriptionError(
-            f"{xml_path}: ModelStructure/InitialUnknowns must list {expected_initial}, got {initial}")
+            f"{xml_path}: ModelStructure/InitialUnknowns must list {expected_initial}, got {initial}"
+        )
 
 
 def c_string(text: str) -> str:
@@ -122,11 +146,22 @@ def generate(xml_path: Path, out_dir: Path) -> None:
     model_id = root.find("CoSimulation").get("modelIdentifier")
     guid = root.get("guid")
     prefix = {"Real": "V", "Integer": "VI", "Boolean": "VB", "String": "VS"}
-    header = [f"/* Generated by build_scripts/gen_model_vars.py from {xml_path.name}: do not edit. */",
-              "#ifndef MODEL_VARS_H", "#define MODEL_VARS_H", "", '#include "fmu_vars.h"', "",
-              f'#define MODEL_IDENTIFIER_STRING "{model_id}"', f"#define MODEL_GUID {c_string(guid)}", ""]
-    source = [f"/* Generated by build_scripts/gen_model_vars.py from {xml_path.name}: do not edit. */",
-              '#include "model_vars.h"', ""]
+    header = [
+        f"/* Generated by build_scripts/gen_model_vars.py from {xml_path.name}: do not edit. */",
+        "#ifndef MODEL_VARS_H",
+        "#define MODEL_VARS_H",
+        "",
+        '#include "fmu_vars.h"',
+        "",
+        f'#define MODEL_IDENTIFIER_STRING "{model_id}"',
+        f"#define MODEL_GUID {c_string(guid)}",
+        "",
+    ]
+    source = [
+        f"/* Generated by build_scripts/gen_model_vars.py from {xml_path.name}: do not edit. */",
+        '#include "model_vars.h"',
+        "",
+    ]
     for type_name, base in VR_BASE.items():
         of_type = sorted((v for v in variables if v.type == type_name), key=lambda v: v.vr)
         upper = type_name.upper()
@@ -138,8 +173,10 @@ def generate(xml_path: Path, out_dir: Path) -> None:
             header.append("};")
         header.append(f"extern const VarInfo {upper}_VARS[];")
         header.append("")
-        rows = [f"    {{{c_string(v.name)}, {C_CAUSALITY[v.causality]}, {C_VARIABILITY[v.variability]}, "
-                f"{c_starts(v)}}}," for v in of_type]
+        rows = [
+            f"    {{{c_string(v.name)}, {C_CAUSALITY[v.causality]}, {C_VARIABILITY[v.variability]}, {c_starts(v)}}},"
+            for v in of_type
+        ]
         if not rows:  # C forbids empty arrays; N_<TYPE> stays 0 so this row is never used
             rows = ['    {"", CAUS_LOCAL, VAR_CONSTANT, 0.0, 0, ""},']
         source.append(f"const VarInfo {upper}_VARS[] = {{")

@@ -93,8 +93,14 @@ def open_fmu() -> Iterator[OpenFmu]:
     what the FMU said, and every instance is freed at teardown, also when the test fails."""
     opened: list[Fmu] = []
 
-    def factory(fmu: str | Path, parameters: dict[str, Any] | None = None, *, initialize: bool = True,
-                start_time: float = 0.0, **options: Any) -> Fmu:
+    def factory(
+        fmu: str | Path,
+        parameters: dict[str, Any] | None = None,
+        *,
+        initialize: bool = True,
+        start_time: float = 0.0,
+        **options: Any,
+    ) -> Fmu:
         path = built(fmu_path(fmu)) if isinstance(fmu, str) else Path(fmu)
         options.setdefault("logging_on", True)
         instance = Fmu(path, **options)

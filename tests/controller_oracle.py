@@ -6,6 +6,7 @@ phase roles per phase from the angle, and evaluates every method the direct way 
 builds all nine candidates as a list, DPTC lists its whole allocation set). The tests compare its
 duties, allocations and strategy with the FMU's for random controller states.
 """
+
 from __future__ import annotations
 
 import math
@@ -14,8 +15,8 @@ from dataclasses import dataclass, field, replace
 from srm_cosim.machine_data import MachineData, fold_position, lookup
 from srm_cosim.units import rad_per_s_to_rpm
 
-OMEGA_LIM_UNBOUNDED = 1e4      # rad/s, reported when no outgoing phase carries flux
-PENALTY = 1e6                  # current-limit penalty scale
+OMEGA_LIM_UNBOUNDED = 1e4  # rad/s, reported when no outgoing phase carries flux
+PENALTY = 1e6  # current-limit penalty scale
 DITC, FCS_MPTC, PWM_DITC, DPTC = 1, 2, 3, 4
 
 
@@ -82,7 +83,7 @@ class Decision:
 class Phase:
     """One phase: sampled values, base instant (when the new duty starts) and planning instant."""
 
-    x: float          # sampled position in [0, 2S)
+    x: float  # sampled position in [0, 2S)
     i: float
     psi: float
     T: float
@@ -90,7 +91,7 @@ class Phase:
     i_base: float
     psi_base: float
     T_base: float
-    x_next: float     # planning position in [0, 2S), unfolded
+    x_next: float  # planning position in [0, 2S), unfolded
 
 
 def _wrap(md: MachineData, x: float) -> float:
@@ -175,9 +176,11 @@ class Oracle:
 
     def bounds(self, q: Phase) -> dict:
         """T at psi_max (d = +1), at psi_min (d = -1) and at constant flux, planning instant."""
-        return {"max": self.torque_next(q, self.flux_next(q, 1.0)),
-                "min": self.torque_next(q, self.flux_next(q, -1.0)),
-                "const": self.torque_next(q, q.psi_base)}
+        return {
+            "max": self.torque_next(q, self.flux_next(q, 1.0)),
+            "min": self.torque_next(q, self.flux_next(q, -1.0)),
+            "const": self.torque_next(q, q.psi_base),
+        }
 
     @staticmethod
     def penalty(i: float, i_max: float) -> float:
@@ -239,9 +242,13 @@ class Oracle:
                 psi_in, psi_out = self.flux_next(ph[inc], s_in), self.flux_next(ph[out], s_out)
                 i_in, i_out = self.current_next(ph[inc], psi_in), self.current_next(ph[out], psi_out)
                 T_in, T_out = self.torque_next(ph[inc], psi_in), self.torque_next(ph[out], psi_out)
-                J = ((T_ref - (T_in + T_out + T3)) ** 2 + p.lambda_i * (i_in ** 2 + i_out ** 2)
-                     + p.lambda_sw * (abs(s_in - duty_prev[inc]) + abs(s_out - duty_prev[out]))
-                     + self.penalty(i_in, p.i_max) + self.penalty(i_out, p.i_max))
+                J = (
+                    (T_ref - (T_in + T_out + T3)) ** 2
+                    + p.lambda_i * (i_in**2 + i_out**2)
+                    + p.lambda_sw * (abs(s_in - duty_prev[inc]) + abs(s_out - duty_prev[out]))
+                    + self.penalty(i_in, p.i_max)
+                    + self.penalty(i_out, p.i_max)
+                )
                 candidates.append((J, s_in, s_out, T_in, T_out))
         J, s_in, s_out, T_in, T_out = min(candidates, key=lambda c: c[0])  # first minimum
         duty, T_phase = [-1.0] * 3, [0.0] * 3
@@ -283,22 +290,22 @@ class Oracle:
         """The allocation set (18)-(24): n + 1 pairs (T_in, T_out), slow end first."""
         lam = T_ref - (b_in["const"] + b_out["const"])
         if lam >= 0.0:
-            top = min(b_in["max"], T_ref - b_out["min"])             # (19)
-            reach = top - b_in["const"]                               # (20)
+            top = min(b_in["max"], T_ref - b_out["min"])  # (19)
+            reach = top - b_in["const"]  # (20)
             slow = min(lam, reach)
             T_in = [b_in["const"] + slow + (reach - slow) * j / n for j in range(n + 1)]
-            return [(t, T_ref - t) for t in T_in]                     # (21)
-        bottom = max(b_out["min"], T_ref - b_in["max"])               # (22)
-        reach = bottom - b_out["const"]                               # (23), <= 0
+            return [(t, T_ref - t) for t in T_in]  # (21)
+        bottom = max(b_out["min"], T_ref - b_in["max"])  # (22)
+        reach = bottom - b_out["const"]  # (23), <= 0
         slow = max(lam, reach)
         T_out = [b_out["const"] + slow + (reach - slow) * j / n for j in range(n + 1)]
-        return [(T_ref - t, t) for t in T_out]                        # (24)
+        return [(T_ref - t, t) for t in T_out]  # (24)
 
     def dptc_cost(self, ph, roles, T_in: float, T_out: float) -> float:
         q_in, q_out = ph[roles[0]], ph[roles[1]]
         i_in = self.current_next(q_in, self.flux_target(q_in, T_in))
         i_out = self.current_next(q_out, self.flux_target(q_out, T_out))
-        return i_in ** 2 + i_out ** 2 + self.penalty(i_in, self.p.i_max) + self.penalty(i_out, self.p.i_max)
+        return i_in**2 + i_out**2 + self.penalty(i_in, self.p.i_max) + self.penalty(i_out, self.p.i_max)
 
     def dptc(self, ph, roles, T_ref, fallback: bool, omega: float, omega_lim: float) -> tuple[Decision, bool]:
         p = self.p
@@ -312,7 +319,7 @@ class Oracle:
             return self.single_phase(ph, roles, T_ref, DPTC), False
         cands = self.dptc_candidates(T_ref, self.bounds(ph[roles[0]]), self.bounds(ph[roles[1]]), p.n_alloc)
         costs = [self.dptc_cost(ph, roles, a, b) for a, b in cands]
-        j = min(range(len(costs)), key=lambda k: costs[k])          # first minimum
+        j = min(range(len(costs)), key=lambda k: costs[k])  # first minimum
         return self._allocated(ph, roles, cands[j][0], cands[j][1], DPTC, j), False
 
     # --- one period ----------------------------------------------------------------------------
@@ -339,8 +346,17 @@ class Oracle:
 # ------------------------------------------------------------------------------------------------
 # The FMU side of the comparison (kept apart from the oracle above, which never calls the FMU).
 
-CONTROLLER_OUTPUTS = ("duty[1]", "duty[2]", "duty[3]", "T_ref", "T_ref_phase[1]", "T_ref_phase[2]",
-                      "T_ref_phase[3]", "T_est", "omega_lim")
+CONTROLLER_OUTPUTS = (
+    "duty[1]",
+    "duty[2]",
+    "duty[3]",
+    "T_ref",
+    "T_ref_phase[1]",
+    "T_ref_phase[2]",
+    "T_ref_phase[3]",
+    "T_est",
+    "omega_lim",
+)
 
 
 CONTROLLER_INPUTS = ("i[1]", "i[2]", "i[3]", "theta", "omega", "omega_ref", "T_ref_in")
@@ -353,6 +369,7 @@ class FmuController:
 
     def __init__(self, path, instance_name: str = "controller"):
         from srm_cosim.fmu import Fmu
+
         self.fmu = Fmu(path, instance_name, logging_on=True)
         self.started = False
 
@@ -365,13 +382,14 @@ class FmuController:
     def start(self, params: Params, duty_0=(0.0, 0.0, 0.0)) -> None:
         if self.started:
             self.fmu.reset()
-        self.fmu.initialize({**params.fmu_parameters(),
-                             "duty_0[1]": duty_0[0], "duty_0[2]": duty_0[1], "duty_0[3]": duty_0[2]})
+        self.fmu.initialize(
+            {**params.fmu_parameters(), "duty_0[1]": duty_0[0], "duty_0[2]": duty_0[1], "duty_0[3]": duty_0[2]}
+        )
         self.started, self.Ts = True, params.Ts
 
     def period(self, u: Inputs) -> dict:
         self.fmu.set_reals(CONTROLLER_INPUTS, [*u.i, u.theta, u.omega, u.omega_ref, u.T_ref_in])
-        self.fmu.do_step(self.Ts)          # on the grid k*Ts from the start of the trial
+        self.fmu.do_step(self.Ts)  # on the grid k*Ts from the start of the trial
         values = dict(zip(CONTROLLER_OUTPUTS, self.fmu.get_reals(CONTROLLER_OUTPUTS)))
         values["strategy"], values["alloc_index"] = self.fmu.get_integers(["strategy", "alloc_index"])
         return values

@@ -1,5 +1,6 @@
 """Helpers for the tests that hand our FMUs to other importers or corrupt an unpacked copy:
 a writable copy of the unpacked FMU, a run in libcosim (in a subprocess), a C string array."""
+
 from __future__ import annotations
 
 import ctypes
@@ -28,9 +29,13 @@ def run_in_libcosim(path: Path, stop_time: float, step: float, settings: list[st
     process when an FMU fails to instantiate) and checks that it ran to stop_time with nothing
     logged as an error. Returns the report with the last output values."""
     script = Path(__file__).resolve().parent / "libcosim_run.py"
-    result = subprocess.run([sys.executable, str(script), str(path), str(stop_time), str(step), *settings],
-                            capture_output=True, text=True, timeout=300,
-                            env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    result = subprocess.run(
+        [sys.executable, str(script), str(path), str(stop_time), str(step), *settings],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
+    )
     assert result.returncode == 0, result.stderr
     assert "error" not in result.stderr.lower(), result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])

@@ -4,6 +4,7 @@ Run in a subprocess by the tests: libcosim crashes the process when an FMU fails
 instantiate, and only logs (to stderr) what goes wrong.
 usage: python libcosim_run.py FMU STOP_TIME STEP NAME=VALUE ...
 """
+
 from __future__ import annotations
 
 import json
@@ -40,11 +41,20 @@ def main(argv: list[str]) -> int:
     status = execution.status()
     outputs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
     values = observer.last_real_values(index, [v.valueReference for v in outputs])
-    print(json.dumps({"ok": bool(ok), "error_code": int(status.error_code),
-                      "state": int(status.state), "running_state": int(CosimExecutionState.RUNNING.value)
-                      if hasattr(CosimExecutionState, "RUNNING") else -1,
-                      "current_time": status.current_time / 1e9,
-                      "values": dict(zip([v.name for v in outputs], values))}))
+    print(
+        json.dumps(
+            {
+                "ok": bool(ok),
+                "error_code": int(status.error_code),
+                "state": int(status.state),
+                "running_state": int(CosimExecutionState.RUNNING.value)
+                if hasattr(CosimExecutionState, "RUNNING")
+                else -1,
+                "current_time": status.current_time / 1e9,
+                "values": dict(zip([v.name for v in outputs], values)),
+            }
+        )
+    )
     return 0 if ok else 1
 
 

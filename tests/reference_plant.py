@@ -4,11 +4,12 @@ Same equations and tables as the plant FMU, different integrator: scipy solve_iv
 default) on every interval between switching edges, with the zero-flux clamp located as a
 terminal event.
 """
+
 from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -47,8 +48,9 @@ class _Table:
         return values
 
 
-def switching_pieces(duty: np.ndarray, Ts: float, U_dc: float,
-                     pwm: str) -> list[tuple[float, float, tuple[float, ...]]]:
+def switching_pieces(
+    duty: np.ndarray, Ts: float, U_dc: float, pwm: str
+) -> list[tuple[float, float, tuple[float, ...]]]:
     """The intervals of one control period with constant phase voltages.
 
     Returns:
@@ -63,7 +65,7 @@ def switching_pieces(duty: np.ndarray, Ts: float, U_dc: float,
         if 0.0 < abs(d) < 1.0:
             edges.update((0.5 * (1.0 - abs(d)) * Ts, 0.5 * (1.0 + abs(d)) * Ts))
     times = [0.0]
-    for edge in sorted(edges):      # merge edges within round-off (duty ~0 or ~1, equal duties)
+    for edge in sorted(edges):  # merge edges within round-off (duty ~0 or ~1, equal duties)
         if edge - times[-1] > 1e-12 * Ts:
             times.append(edge)
     times[-1] = Ts
@@ -71,8 +73,7 @@ def switching_pieces(duty: np.ndarray, Ts: float, U_dc: float,
     for start, end in zip(times[:-1], times[1:]):
         middle = 0.5 * (start + end)
         # centre-aligned: mode sign(d) for the middle |d|*Ts of the period, freewheel otherwise
-        voltages = tuple(math.copysign(U_dc, d) if abs(middle - 0.5 * Ts) < 0.5 * abs(d) * Ts
-                         else 0.0 for d in duty)
+        voltages = tuple(math.copysign(U_dc, d) if abs(middle - 0.5 * Ts) < 0.5 * abs(d) * Ts else 0.0 for d in duty)
         pieces.append((start, end, voltages))
     return pieces
 
@@ -80,8 +81,7 @@ def switching_pieces(duty: np.ndarray, Ts: float, U_dc: float,
 class _Plant:
     """Right-hand side and bookkeeping of the plant for one machine and parameter set."""
 
-    def __init__(self, md: MachineData, R: float, J: float, B: float, T_load: float,
-                 free_speed: bool) -> None:
+    def __init__(self, md: MachineData, R: float, J: float, B: float, T_load: float, free_speed: bool) -> None:
         if md.phases != PHASES:
             raise ValueError(f"the reference plant has {PHASES} phases, the data {md.phases}")
         self.flux_tables = _Table(md.x, md.psi, md.i_xpsi, md.T_xpsi, md.Wf_xpsi)
@@ -112,7 +112,7 @@ class _Plant:
             torque = power = i2 = 0.0
             for p in range(PHASES):
                 if clamped[p]:
-                    continue            # psi = 0, i = 0, v = 0 until the next mode +1
+                    continue  # psi = 0, i = 0, v = 0 until the next mode +1
                 current, phase_torque, _ = self.phase_quantities(theta, y[p], p)
                 dy[p] = voltages[p] - R * current
                 torque += phase_torque
@@ -136,14 +136,21 @@ class _Plant:
 def _zero_flux_event(p: int) -> Callable:
     def event(t: float, y: np.ndarray) -> float:
         return y[p]
+
     event.terminal = True
     event.direction = -1.0
     return event
 
 
-def _integrate_piece(plant: _Plant, y: np.ndarray, t_start: float, t_end: float,
-                     voltages: tuple[float, ...], clamped: list[bool],
-                     solver: dict) -> np.ndarray:
+def _integrate_piece(
+    plant: _Plant,
+    y: np.ndarray,
+    t_start: float,
+    t_end: float,
+    voltages: tuple[float, ...],
+    clamped: list[bool],
+    solver: dict,
+) -> np.ndarray:
     """Integrates over one constant-voltage piece, landing on every zero-flux event."""
     for p in range(PHASES):
         if voltages[p] > 0.0:
@@ -153,8 +160,9 @@ def _integrate_piece(plant: _Plant, y: np.ndarray, t_start: float, t_end: float,
     t = t_start
     while t < t_end:
         watched = [p for p in range(PHASES) if not clamped[p] and voltages[p] <= 0.0]
-        solution = solve_ivp(plant.rhs(voltages, clamped), (t, t_end), y,
-                             events=[_zero_flux_event(p) for p in watched], **solver)
+        solution = solve_ivp(
+            plant.rhs(voltages, clamped), (t, t_end), y, events=[_zero_flux_event(p) for p in watched], **solver
+        )
         if solution.status < 0:
             raise RuntimeError(f"reference integration failed at t = {t:.9g}: {solution.message}")
         y, t = solution.y[:, -1].copy(), float(solution.t[-1])
@@ -167,12 +175,26 @@ def _integrate_piece(plant: _Plant, y: np.ndarray, t_start: float, t_end: float,
     return y
 
 
-def simulate(md: MachineData, duties: np.ndarray, *, Ts: float = 1e-4, U_dc: float = 300.0,
-             R: float = 0.9, J: float = 0.01, B: float = 0.005, theta0: float = 0.0,
-             omega0: float = 0.0, speed_mode: str = "held", pwm: str = "carrier",
-             max_step: float = 1e-6, T_load: float = 0.0,
-             psi0: tuple[float, float, float] = (0.0, 0.0, 0.0), rtol: float = 1e-10,
-             atol: float = 1e-13, method: str = "DOP853") -> dict[str, np.ndarray | float]:
+def simulate(
+    md: MachineData,
+    duties: np.ndarray,
+    *,
+    Ts: float = 1e-4,
+    U_dc: float = 300.0,
+    R: float = 0.9,
+    J: float = 0.01,
+    B: float = 0.005,
+    theta0: float = 0.0,
+    omega0: float = 0.0,
+    speed_mode: str = "held",
+    pwm: str = "carrier",
+    max_step: float = 1e-6,
+    T_load: float = 0.0,
+    psi0: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    rtol: float = 1e-10,
+    atol: float = 1e-13,
+    method: str = "DOP853",
+) -> dict[str, np.ndarray | float]:
     """Simulates the plant for len(duties) control periods of length Ts.
 
     Parameters:
@@ -205,12 +227,21 @@ def simulate(md: MachineData, duties: np.ndarray, *, Ts: float = 1e-4, U_dc: flo
         for start, end, voltages in switching_pieces(duty, Ts, U_dc, pwm):
             y = _integrate_piece(plant, y, t0 + start, t0 + end, voltages, clamped, solver)
         currents, torques, field = plant.sample(y)
-        for name, value in (("t", t0 + Ts), ("theta", y[THETA]), ("omega", y[OMEGA]),
-                            ("T_e", torques.sum()), ("E_in", y[E_IN]), ("E_cu", y[E_CU]),
-                            ("E_mech", y[E_MECH]), ("W_f", field),
-                            ("T_e_mean", (y[INT_TORQUE] - y_start[INT_TORQUE]) / Ts),
-                            ("i2_mean", (y[INT_I2] - y_start[INT_I2]) / Ts),
-                            ("psi", y[:PHASES].copy()), ("i", currents), ("T_phase", torques)):
+        for name, value in (
+            ("t", t0 + Ts),
+            ("theta", y[THETA]),
+            ("omega", y[OMEGA]),
+            ("T_e", torques.sum()),
+            ("E_in", y[E_IN]),
+            ("E_cu", y[E_CU]),
+            ("E_mech", y[E_MECH]),
+            ("W_f", field),
+            ("T_e_mean", (y[INT_TORQUE] - y_start[INT_TORQUE]) / Ts),
+            ("i2_mean", (y[INT_I2] - y_start[INT_I2]) / Ts),
+            ("psi", y[:PHASES].copy()),
+            ("i", currents),
+            ("T_phase", torques),
+        ):
             out[name].append(value)
     result: dict[str, np.ndarray | float] = {n: np.array(v) for n, v in out.items()}
     result["W_f_initial"] = W_f_initial

@@ -1,6 +1,7 @@
 """The build is reproducible: building an FMU twice from the same tree, into other build and
 output folders and from another working directory, gives byte-identical archives (fixed zip
 metadata, binaries that embed no build path, machine data regenerated identically)."""
+
 from __future__ import annotations
 
 import hashlib
@@ -21,9 +22,10 @@ pytestmark = pytest.mark.slow
 def build(model: str, base: Path, sanitize: bool, cwd: Path) -> Path:
     out = base / "out"
     command = [sys.executable, str(BUILD_FMU), model, "--build-dir", str(base / "build"), "--out-dir", str(out)]
-    env = {k: v for k, v in os.environ.items() if k != "SOURCE_DATE_EPOCH"}   # the default date
-    result = subprocess.run(command + (["--sanitize"] if sanitize else []), capture_output=True, text=True,
-                            cwd=cwd, env=env)
+    env = {k: v for k, v in os.environ.items() if k != "SOURCE_DATE_EPOCH"}  # the default date
+    result = subprocess.run(
+        command + (["--sanitize"] if sanitize else []), capture_output=True, text=True, cwd=cwd, env=env
+    )
     assert result.returncode == 0, result.stderr
     return out / f"{model}.fmu"
 

@@ -1,6 +1,7 @@
 """The build scripts: gen_model_vars follows the model description (the single source of truth)
 and refuses one whose value references, ModelStructure or names would make the C tables wrong;
 build_fmu regenerates machine data when the code that writes it changes and dates its archives."""
+
 from __future__ import annotations
 
 import re
@@ -35,23 +36,29 @@ def test_the_plant_description_generates_tables_matching_its_variables(tmp_path)
     header = (tmp_path / "gen" / "model_vars.h").read_text()
     # expectations read from the XML itself, so adding a variable does not break the test
     root = ET.fromstring(SOURCE)
-    reals = sorted(((int(v.get("valueReference")), v.get("name")) for v in root.find("ModelVariables")
-                    if v.find("Real") is not None))
+    reals = sorted(
+        (int(v.get("valueReference")), v.get("name")) for v in root.find("ModelVariables") if v.find("Real") is not None
+    )
     assert [vr for vr, _ in reals] == list(range(len(reals)))
     assert f"#define N_REAL {len(reals)}\n" in header
     (first_vr, first), (last_vr, last) = reals[0], reals[-1]
     assert f"    V_{c_name(first)} = {first_vr},\n" in header
-    assert f"    V_{c_name(last)} = {last_vr},\n}};" in header       # the last Real slot closes the enum
+    assert f"    V_{c_name(last)} = {last_vr},\n}};" in header  # the last Real slot closes the enum
     assert f'#define MODEL_GUID "{root.get("guid")}"' in header
 
 
-@pytest.mark.parametrize("change, message", [
-    (('valueReference="3" causality="input"', 'valueReference="99" causality="input"'),
-     "Real value references must be dense from 0"),
-    (('<Unknown index="6" dependencies=""/>', ''), "ModelStructure/Outputs must list the output indices"),
-    (('name="T_load"', 'name="duty_1"'), "map to the same C name 'duty_1'"),
-    (('<Real unit="V" start="300"/>', '<Real unit="V" start="inf"/>'), "start value of 'U_dc' must be finite"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (
+            ('valueReference="3" causality="input"', 'valueReference="99" causality="input"'),
+            "Real value references must be dense from 0",
+        ),
+        (('<Unknown index="6" dependencies=""/>', ""), "ModelStructure/Outputs must list the output indices"),
+        (('name="T_load"', 'name="duty_1"'), "map to the same C name 'duty_1'"),
+        (('<Real unit="V" start="300"/>', '<Real unit="V" start="inf"/>'), "start value of 'U_dc' must be finite"),
+    ],
+)
 def test_a_faulty_description_is_refused_with_the_reason(tmp_path, change, message):
     old, new = change
     assert old in SOURCE
@@ -63,7 +70,7 @@ def test_machine_data_depends_on_every_module_that_writes_it():
     writers = build_fmu.data_writers()
     assert build_fmu.GENERATOR in writers
     assert ROOT / "python_harness" / "srm_cosim" / "machine_data.py" in writers
-    assert all(ROOT in path.parents for path in writers)         # project code only, not numpy
+    assert all(ROOT in path.parents for path in writers)  # project code only, not numpy
 
 
 def test_machine_data_is_regenerated_only_when_what_writes_it_changes(tmp_path):
@@ -85,7 +92,7 @@ def test_archive_dates_follow_source_date_epoch(monkeypatch):
     assert build_fmu.zip_date_time() == (1980, 1, 1, 0, 0, 0)
     monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
     assert build_fmu.zip_date_time() == (2023, 11, 14, 22, 13, 20)
-    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")                # before zip's epoch: clamped
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")  # before zip's epoch: clamped
     assert build_fmu.zip_date_time() == (1980, 1, 1, 0, 0, 0)
 
 

@@ -1,4 +1,5 @@
 """The command line: `srm-cosim run` with its defaults, `info`, and clear errors."""
+
 from __future__ import annotations
 
 import subprocess
@@ -9,12 +10,13 @@ import pytest
 
 from srm_cosim.units import rpm_to_rad_per_s
 
-B = 0.005   # SRMPlant's default friction [N.m.s/rad]: the held speed's load torque rises by B*omega
+B = 0.005  # SRMPlant's default friction [N.m.s/rad]: the held speed's load torque rises by B*omega
 
 
 def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "srm_cosim.cli", *args], capture_output=True, text=True,
-                          timeout=600, cwd=cwd)
+    return subprocess.run(
+        [sys.executable, "-m", "srm_cosim.cli", *args], capture_output=True, text=True, timeout=600, cwd=cwd
+    )
 
 
 @pytest.fixture
@@ -38,8 +40,16 @@ def test_set_overrides_a_parameter_and_bad_names_are_errors(tmp_path, fmus, cont
     proc = cli("run", *fmus, "--output", str(tmp_path), "--quiet", "--stop-time", "0.05", "--set", "plant.nonsense=1")
     assert proc.returncode != 0
     assert "nonsense" in proc.stderr
-    proc = cli("run", "--output", str(tmp_path), "--quiet", "--plant", str(tmp_path / "missing.fmu"),
-               "--controller", str(controller_fmu))
+    proc = cli(
+        "run",
+        "--output",
+        str(tmp_path),
+        "--quiet",
+        "--plant",
+        str(tmp_path / "missing.fmu"),
+        "--controller",
+        str(controller_fmu),
+    )
     assert proc.returncode == 2 and "missing.fmu' does not exist" in proc.stderr
     proc = cli("run", "--method", "xyz")
     assert proc.returncode == 2 and "unknown method 'xyz'" in proc.stderr

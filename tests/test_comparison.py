@@ -1,5 +1,6 @@
 """`srm-cosim table` in the test suite: the paper's relations between the four methods, checked
 on our machine (see docs/comparison.md for why the margins differ from the paper's)."""
+
 from __future__ import annotations
 
 import csv
@@ -12,15 +13,30 @@ from srm_cosim.units import rpm_to_rad_per_s
 
 METHODS = ("DITC", "FCS-MPTC", "PWM-DITC", "DPTC")
 SPEEDS = (200.0, 400.0, 800.0)
-B = 0.005   # SRMPlant's default friction [N.m.s/rad]
+B = 0.005  # SRMPlant's default friction [N.m.s/rad]
 
 
 @pytest.fixture(scope="module")
 def table(tmp_path_factory, plant_fmu, controller_fmu) -> dict[tuple[str, float], dict]:
     out = tmp_path_factory.mktemp("table")
-    proc = subprocess.run([sys.executable, "-m", "srm_cosim.cli", "table", "--plant", str(plant_fmu),
-                           "--controller", str(controller_fmu), "--output", str(out), "--quiet"],
-                          capture_output=True, text=True, timeout=900)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "srm_cosim.cli",
+            "table",
+            "--plant",
+            str(plant_fmu),
+            "--controller",
+            str(controller_fmu),
+            "--output",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     print(proc.stdout)
     assert proc.returncode == 0, proc.stderr
     for name in ("table.md", "table.csv", "comparison_200rpm.png", "comparison_400rpm.png", "comparison_800rpm.png"):
@@ -39,7 +55,7 @@ def value(table, method: str, speed: float, key: str) -> float:
 @pytest.mark.parametrize("speed", SPEEDS)
 def test_every_method_holds_the_load(table, speed):
     for method in METHODS:
-        expected = 5.0 + B * rpm_to_rad_per_s(speed)    # load plus friction
+        expected = 5.0 + B * rpm_to_rad_per_s(speed)  # load plus friction
         assert value(table, method, speed, "T_avg") == pytest.approx(expected, rel=0.02)
 
 

@@ -3,6 +3,7 @@ controller states (currents, angle, speed, T_ref, previous duties, PI integrator
 state reached through a preceding period) the FMU's duties and per-phase allocations agree with
 the plain-Python implementation of torque-control.md: within 1e-9 for the continuous methods
 (PWM-DITC, DPTC), exactly for the switching-state methods (DITC, FCS-MPTC)."""
+
 from __future__ import annotations
 
 import math
@@ -11,10 +12,10 @@ from collections import Counter
 
 import pytest
 
-from controller_oracle import (DITC, DPTC, FCS_MPTC, PWM_DITC, FmuController, Inputs, Memory, Oracle, Params)
+from controller_oracle import DITC, DPTC, FCS_MPTC, PWM_DITC, FmuController, Inputs, Memory, Oracle, Params
 from srm_cosim.geometry import Geometry
 
-TRIALS = 1000          # per method; each trial is two control periods
+TRIALS = 1000  # per method; each trial is two control periods
 TOLERANCE = 1e-9
 NAMES = {DITC: "DITC", FCS_MPTC: "FCS-MPTC", PWM_DITC: "PWM-DITC", DPTC: "DPTC"}
 
@@ -55,31 +56,37 @@ def random_duty(rng: random.Random, discrete: bool) -> tuple:
 
 def random_params(rng: random.Random, method: int) -> Params:
     speed_mode = rng.random() < 0.25
-    return Params(method=method, control_mode=0 if speed_mode else 1,
-                  delay_compensation=rng.random() < 0.7,
-                  n_alloc=rng.choice([1, 2, 10, 10, 10, 40]),
-                  i_max=rng.choice([10.0, 10.0, 7.0]),
-                  lambda_sw=rng.choice([0.0, 0.0, 0.5]),
-                  T_ref_0=rng.uniform(0.0, 12.0) if speed_mode else 0.0)
+    return Params(
+        method=method,
+        control_mode=0 if speed_mode else 1,
+        delay_compensation=rng.random() < 0.7,
+        n_alloc=rng.choice([1, 2, 10, 10, 10, 40]),
+        i_max=rng.choice([10.0, 10.0, 7.0]),
+        lambda_sw=rng.choice([0.0, 0.0, 0.5]),
+        T_ref_0=rng.uniform(0.0, 12.0) if speed_mode else 0.0,
+    )
 
 
 def compare(method: int, fmu_out: dict, oracle_out) -> dict:
     """Deviations of one period; duties and allocations must agree, strategy and index exactly."""
     duty_dev = max(abs(fmu_out[f"duty[{k + 1}]"] - oracle_out.duty[k]) for k in range(3))
     alloc_dev = max(abs(fmu_out[f"T_ref_phase[{k + 1}]"] - oracle_out.T_phase_ref[k]) for k in range(3))
-    return {"duty": duty_dev, "alloc": alloc_dev,
-            "T_ref": abs(fmu_out["T_ref"] - oracle_out.T_ref),
-            "T_est": abs(fmu_out["T_est"] - oracle_out.T_est),
-            "omega_lim": abs(fmu_out["omega_lim"] - oracle_out.omega_lim) / max(1.0, oracle_out.omega_lim),
-            "strategy": fmu_out["strategy"] != oracle_out.strategy,
-            "alloc_index": fmu_out["alloc_index"] != oracle_out.alloc_index}
+    return {
+        "duty": duty_dev,
+        "alloc": alloc_dev,
+        "T_ref": abs(fmu_out["T_ref"] - oracle_out.T_ref),
+        "T_est": abs(fmu_out["T_est"] - oracle_out.T_est),
+        "omega_lim": abs(fmu_out["omega_lim"] - oracle_out.omega_lim) / max(1.0, oracle_out.omega_lim),
+        "strategy": fmu_out["strategy"] != oracle_out.strategy,
+        "alloc_index": fmu_out["alloc_index"] != oracle_out.alloc_index,
+    }
 
 
 @pytest.mark.physics
-@pytest.mark.parametrize("method", [DITC, pytest.param(FCS_MPTC, marks=pytest.mark.slow), PWM_DITC, DPTC],
-                         ids=NAMES.get)
-def test_fmu_agrees_with_the_oracle_on_random_states(method, controller_fmu, controller_tables,
-                                                     controller_geometry):
+@pytest.mark.parametrize(
+    "method", [DITC, pytest.param(FCS_MPTC, marks=pytest.mark.slow), PWM_DITC, DPTC], ids=NAMES.get
+)
+def test_fmu_agrees_with_the_oracle_on_random_states(method, controller_fmu, controller_tables, controller_geometry):
     rng = random.Random(20230000 + method)
     discrete = method in (DITC, FCS_MPTC)
     worst = Counter()
@@ -92,7 +99,7 @@ def test_fmu_agrees_with_the_oracle_on_random_states(method, controller_fmu, con
             duty_0 = random_duty(rng, discrete)
             fmu.start(params, duty_0)
             memory = Memory(integrator=params.T_ref_0, duty_prev=duty_0)
-            for _ in range(2):   # the second period starts from the memory the first one left
+            for _ in range(2):  # the second period starts from the memory the first one left
                 sampler = commutation_inputs if rng.random() < 0.5 else random_inputs
                 u = sampler(rng, params.control_mode == 0, controller_geometry)
                 got = fmu.period(u)
@@ -102,8 +109,14 @@ def test_fmu_agrees_with_the_oracle_on_random_states(method, controller_fmu, con
                 periods += 1
                 for key, value in dev.items():
                     worst[key] = max(worst[key], float(value))
-                coverage[(expected.strategy, expected.alloc_index if expected.alloc_index < 1 else
-                          ("end" if expected.alloc_index == params.n_alloc else "inner"))] += 1
+                coverage[
+                    (
+                        expected.strategy,
+                        expected.alloc_index
+                        if expected.alloc_index < 1
+                        else ("end" if expected.alloc_index == params.n_alloc else "inner"),
+                    )
+                ] += 1
                 if discrete:
                     coverage["duty", tuple(expected.duty)] += 1
                 if discrete:
@@ -111,9 +124,11 @@ def test_fmu_agrees_with_the_oracle_on_random_states(method, controller_fmu, con
                 assert dev["duty"] <= TOLERANCE and dev["alloc"] <= TOLERANCE, (trial, params, u, got, expected)
                 assert not dev["strategy"] and not dev["alloc_index"], (trial, params, u, got, expected)
                 assert dev["T_ref"] <= 1e-12 and dev["T_est"] <= TOLERANCE and dev["omega_lim"] <= 1e-12
-    print(f"\n{NAMES[method]}: {periods} periods from {TRIALS} random states; max |duty| deviation "
-          f"{worst['duty']:.2e}, max |T_ref_phase| deviation {worst['alloc']:.2e} N.m, "
-          f"T_est {worst['T_est']:.2e} N.m; strategy/index mismatches: 0")
+    print(
+        f"\n{NAMES[method]}: {periods} periods from {TRIALS} random states; max |duty| deviation "
+        f"{worst['duty']:.2e}, max |T_ref_phase| deviation {worst['alloc']:.2e} N.m, "
+        f"T_est {worst['T_est']:.2e} N.m; strategy/index mismatches: 0"
+    )
     assert periods >= 2 * TRIALS
     # The random states must reach every branch of the method, or agreement proves little.
     if method == DPTC:

@@ -1,6 +1,7 @@
 """Properties of the controller's methods that must hold for every state, checked on the FMU
 (and, for the parts the FMU does not output, such as DPTC's whole allocation set, on the oracle
 that agrees with it, tests/test_controller_oracle.py)."""
+
 from __future__ import annotations
 
 import math
@@ -33,8 +34,7 @@ def commutation_of(oracle: Oracle, u: Inputs, duty_prev):
 
 
 @pytest.mark.physics
-def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(controller_tables, controller_fmu,
-                                                             controller_geometry):
+def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(controller_tables, controller_fmu, controller_geometry):
     oracle = Oracle(controller_tables, Params(control_mode=1))
     checked = reachable = 0
     worst_sum = worst_bound = 0.0
@@ -49,8 +49,9 @@ def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(controller_tables, 
                 worst_sum = max(worst_sum, abs(T_in + T_out - T_ref))
                 if b_in["min"] + b_out["min"] <= T_ref <= b_in["max"] + b_out["max"]:
                     # reachable in one period: each candidate lies in each phase's range
-                    worst_bound = max(worst_bound, b_in["min"] - T_in, T_in - b_in["max"],
-                                      b_out["min"] - T_out, T_out - b_out["max"])
+                    worst_bound = max(
+                        worst_bound, b_in["min"] - T_in, T_in - b_in["max"], b_out["min"] - T_out, T_out - b_out["max"]
+                    )
                     reachable += 1
             # the FMU's chosen allocation sums to T_ref as well
             fmu.start(Params(control_mode=1), duty_prev)
@@ -59,8 +60,10 @@ def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(controller_tables, 
             alloc = got[f"T_ref_phase[{roles[0] + 1}]"] + got[f"T_ref_phase[{roles[1] + 1}]"]
             assert alloc == pytest.approx(got["T_ref"], abs=1e-12)
             checked += 1
-    print(f"\n{checked} commutation states, {reachable} candidates with T_ref reachable: "
-          f"max |sum - T_ref| {worst_sum:.1e} N.m, max excursion beyond a phase bound {worst_bound:.1e} N.m")
+    print(
+        f"\n{checked} commutation states, {reachable} candidates with T_ref reachable: "
+        f"max |sum - T_ref| {worst_sum:.1e} N.m, max excursion beyond a phase bound {worst_bound:.1e} N.m"
+    )
     assert checked >= 300 and reachable >= 1000
     assert worst_sum <= 1e-12
     assert worst_bound <= 1e-12
@@ -68,8 +71,9 @@ def test_every_dptc_candidate_sums_to_T_ref_and_is_reachable(controller_tables, 
 
 @pytest.mark.physics
 @pytest.mark.parametrize("method", [FCS_MPTC, pytest.param(DPTC, marks=pytest.mark.slow)], ids=["FCS-MPTC", "DPTC"])
-def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, controller_tables, controller_fmu,
-                                                                        controller_geometry):
+def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(
+    method, controller_tables, controller_fmu, controller_geometry
+):
     """The candidates do not depend on i_max, only their cost does: for each state i_max is put
     between the smallest and the largest predicted peak current of its candidates, so the limit
     always binds, and the FMU must then pick a candidate below it."""
@@ -78,7 +82,7 @@ def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, 
     with FmuController(controller_fmu) as fmu:
         for u, duty_prev in states(12, controller_geometry, 1000 if method == FCS_MPTC else 3000):
             if method == FCS_MPTC:
-                duty_prev = tuple(float(round(d)) for d in duty_prev)   # switching states only
+                duty_prev = tuple(float(round(d)) for d in duty_prev)  # switching states only
             ph = oracle.phases(u, duty_prev)
             roles = oracle.roles(ph)
             q_in, q_out = ph[roles[0]], ph[roles[1]]
@@ -89,12 +93,22 @@ def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, 
                 _, _, b_in, b_out = found
                 T_ref = min(12.0, max(0.0, u.T_ref_in))
                 cands = oracle.dptc_candidates(T_ref, b_in, b_out, 10)
-                peaks = [max(oracle.current_next(q_in, oracle.flux_target(q_in, a)),
-                             oracle.current_next(q_out, oracle.flux_target(q_out, b))) for a, b in cands]
+                peaks = [
+                    max(
+                        oracle.current_next(q_in, oracle.flux_target(q_in, a)),
+                        oracle.current_next(q_out, oracle.flux_target(q_out, b)),
+                    )
+                    for a, b in cands
+                ]
             else:
                 cands = [(a, b) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)]
-                peaks = [max(oracle.current_next(q_in, oracle.flux_next(q_in, a)),
-                             oracle.current_next(q_out, oracle.flux_next(q_out, b))) for a, b in cands]
+                peaks = [
+                    max(
+                        oracle.current_next(q_in, oracle.flux_next(q_in, a)),
+                        oracle.current_next(q_out, oracle.flux_next(q_out, b)),
+                    )
+                    for a, b in cands
+                ]
             if max(peaks) - min(peaks) < 0.05 or min(peaks) <= 0.0:
                 continue
             i_max = 0.5 * (min(peaks) + max(peaks))
@@ -112,8 +126,9 @@ def test_the_chosen_candidate_respects_i_max_when_a_feasible_one_exists(method, 
 
 @pytest.mark.physics
 @pytest.mark.slow
-def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(controller_tables, controller_fmu,
-                                                                  controller_geometry):
+def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(
+    controller_tables, controller_fmu, controller_geometry
+):
     oracle = Oracle(controller_tables, Params(control_mode=1, n_alloc=1))
     fast = slow = 0
     worst = 0.0
@@ -136,8 +151,10 @@ def test_with_n_alloc_1_the_dptc_fast_end_is_the_pwm_ditc_choice(controller_tabl
                     worst = max(worst, abs(a[key] - b[key]))
             else:
                 slow += 1
-    print(f"\nn_alloc = 1: {fast} states chose the fast end (max deviation from PWM-DITC {worst:.1e}), "
-          f"{slow} the slow end")
+    print(
+        f"\nn_alloc = 1: {fast} states chose the fast end (max deviation from PWM-DITC {worst:.1e}), "
+        f"{slow} the slow end"
+    )
     assert fast >= 50 and slow >= 50
     assert worst <= 1e-9
 
@@ -148,7 +165,7 @@ def test_fcs_mptc_returns_the_brute_force_argmin(controller_tables, controller_f
     params = Params(method=FCS_MPTC, control_mode=1, lambda_sw=0.3)
     oracle = Oracle(controller_tables, params)
     chosen_states = set()
-    pairs = {(a, b) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)}   # every switching pair
+    pairs = {(a, b) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)}  # every switching pair
     with FmuController(controller_fmu) as fmu:
         for u, duty_prev in states(14, controller_geometry):
             duty_prev = tuple(float(round(d)) for d in duty_prev)
@@ -165,16 +182,19 @@ def test_fcs_mptc_returns_the_brute_force_argmin(controller_tables, controller_f
                 psi = [oracle.flux_next(q, d) for q, d in zip(ph, duty)]
                 T = sum(oracle.torque_next(q, f) for q, f in zip(ph, psi))
                 i = [oracle.current_next(ph[k], psi[k]) for k in (inc, out)]
-                return ((T_ref - T) ** 2 + params.lambda_i * (i[0] ** 2 + i[1] ** 2)
-                        + params.lambda_sw * (abs(s_in - duty_prev[inc]) + abs(s_out - duty_prev[out]))
-                        + sum(oracle.penalty(x, params.i_max) for x in i))
+                return (
+                    (T_ref - T) ** 2
+                    + params.lambda_i * (i[0] ** 2 + i[1] ** 2)
+                    + params.lambda_sw * (abs(s_in - duty_prev[inc]) + abs(s_out - duty_prev[out]))
+                    + sum(oracle.penalty(x, params.i_max) for x in i)
+                )
 
             all_costs = {pair: cost(*pair) for pair in pairs}
             pick = (got[f"duty[{inc + 1}]"], got[f"duty[{out + 1}]"])
             assert got[f"duty[{third + 1}]"] == -1.0
             assert all_costs[pick] <= min(all_costs.values()) + 1e-12, (u, pick, all_costs)
             chosen_states.add(pick)
-    assert chosen_states == pairs    # each of the nine pairs was the argmin of some state
+    assert chosen_states == pairs  # each of the nine pairs was the argmin of some state
 
 
 def test_strategy_switches_with_hysteresis_around_omega_lim(controller_fmu, open_fmu):
@@ -195,8 +215,10 @@ def test_strategy_switches_with_hysteresis_around_omega_lim(controller_fmu, open
         fmu.do_step(1e-4)
         assert fmu.get("omega_lim") == pytest.approx(omega_lim, rel=1e-12)
         seen.append(fmu.get("strategy"))
-    print(f"\nomega_lim = {omega_lim:.3f} rad/s ({rad_per_s_to_rpm(omega_lim):.1f} rpm); strategy along "
-          f"omega/omega_lim {[round(w / omega_lim, 3) for w in up + down]}: {seen}")
+    print(
+        f"\nomega_lim = {omega_lim:.3f} rad/s ({rad_per_s_to_rpm(omega_lim):.1f} rpm); strategy along "
+        f"omega/omega_lim {[round(w / omega_lim, 3) for w in up + down]}: {seen}"
+    )
     assert seen == [4, 4, 4, 3, 3, 3] + [3, 3, 3, 3, 4, 4]
     assert any("falls back to PWM-DITC" in m for m in fmu.messages)
     assert any("resumes" in m for m in fmu.messages)

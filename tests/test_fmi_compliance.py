@@ -1,5 +1,6 @@
 """Our FMUs in the importers users have: fmpy's validator, fmu_manipulation_toolbox's checker,
 libcosim (OSP), and a rebuild from sources/ with `fmpy compile`."""
+
 from __future__ import annotations
 
 import subprocess
@@ -16,17 +17,27 @@ MODELS = ["SRMPlant", "DPTCController"]
 # inputs that make each model do something while an importer steps it
 EXERCISE = {"SRMPlant": ["speed_mode=1", "omega_set=41.9", "duty[1]=0.3", "duty[2]=-0.5"]}
 # per model: parameters, and the inputs of step k (seeded), for the rebuild comparison
-REBUILD_PARAMETERS = {"SRMPlant": {"speed_mode": 1, "omega_set": 41.9, "pwm_mode": 1},
-                      "DPTCController": {"control_mode": 1}}
-REBUILD_OUTPUTS = {"SRMPlant": ["i[1]", "i[2]", "i[3]", "T_e_mean", "E_in", "W_field"],
-                   "DPTCController": ["duty[1]", "duty[2]", "duty[3]", "T_ref_phase[1]", "T_ref_phase[2]", "T_est"]}
+REBUILD_PARAMETERS = {
+    "SRMPlant": {"speed_mode": 1, "omega_set": 41.9, "pwm_mode": 1},
+    "DPTCController": {"control_mode": 1},
+}
+REBUILD_OUTPUTS = {
+    "SRMPlant": ["i[1]", "i[2]", "i[3]", "T_e_mean", "E_in", "W_field"],
+    "DPTCController": ["duty[1]", "duty[2]", "duty[3]", "T_ref_phase[1]", "T_ref_phase[2]", "T_est"],
+}
 
 
 def rebuild_inputs(model: str, k: int, rng) -> dict:
     if model == "SRMPlant":
         return dict(zip(["duty[1]", "duty[2]", "duty[3]"], rng.uniform(-1, 1, 3)))
-    return {"i[1]": rng.uniform(0, 8), "i[2]": rng.uniform(0, 8), "i[3]": 0.0, "theta": 0.0042 * k,
-            "omega": 41.9, "T_ref_in": rng.uniform(2, 8)}
+    return {
+        "i[1]": rng.uniform(0, 8),
+        "i[2]": rng.uniform(0, 8),
+        "i[3]": 0.0,
+        "theta": 0.0042 * k,
+        "omega": 41.9,
+        "T_ref_in": rng.uniform(2, 8),
+    }
 
 
 @pytest.fixture(params=MODELS)
@@ -42,14 +53,16 @@ def model_fmu(model, plant_fmu, controller_fmu) -> Path:
 
 def test_fmpy_validation_reports_no_problem(model_fmu):
     from fmpy.validation import validate_fmu
+
     problems = validate_fmu(str(model_fmu))
     assert problems == []
 
 
 def test_fmutool_check_reports_no_problem(model_fmu):
     fmutool = Path(sys.executable).parent / "fmutool"
-    result = subprocess.run([str(fmutool), "-input", str(model_fmu), "-check"], capture_output=True,
-                            text=True, timeout=120)
+    result = subprocess.run(
+        [str(fmutool), "-input", str(model_fmu), "-check"], capture_output=True, text=True, timeout=120
+    )
     output = result.stdout + result.stderr
     assert result.returncode == 0, output
     assert "seems to be compliant with FMI-2.0" in output
@@ -76,8 +89,13 @@ def test_fmpy_compile_rebuilds_from_sources_with_the_same_outputs(model, model_f
     strip_binaries(model_fmu, rebuilt)
     with zipfile.ZipFile(rebuilt) as z:
         assert not any(n.startswith("binaries/") for n in z.namelist())
-    result = subprocess.run([sys.executable, "-m", "fmpy", "compile", str(rebuilt)], capture_output=True,
-                            text=True, timeout=600, cwd=tmp_path)
+    result = subprocess.run(
+        [sys.executable, "-m", "fmpy", "compile", str(rebuilt)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     with zipfile.ZipFile(rebuilt) as z:
         assert f"binaries/linux64/{model}.so" in z.namelist()
@@ -92,6 +110,8 @@ def test_fmpy_compile_rebuilds_from_sources_with_the_same_outputs(model, model_f
                 rows.append(fmu.get_reals(REBUILD_OUTPUTS[model]))
         runs.append(np.array(rows))
     identical = np.array_equal(runs[0], runs[1])
-    print(f"{model}: rebuilt binary gives {'bit-identical' if identical else 'different'} outputs, "
-          f"largest difference {np.max(np.abs(runs[0] - runs[1])):.3e}")
+    print(
+        f"{model}: rebuilt binary gives {'bit-identical' if identical else 'different'} outputs, "
+        f"largest difference {np.max(np.abs(runs[0] - runs[1])):.3e}"
+    )
     np.testing.assert_allclose(runs[1], runs[0], rtol=1e-12, atol=1e-12)

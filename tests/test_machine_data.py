@@ -5,6 +5,7 @@ Every tolerance is derived from the grid spacing and a derivative bound of the a
 of machine-model.md, implemented again here (independently of the generator) with the spec's
 default parameters.
 """
+
 from __future__ import annotations
 
 import importlib.util
@@ -17,9 +18,9 @@ import numpy as np
 import pytest
 
 import reference_plant
-from srm_cosim.fmu import FmuCallError
 from md_corruptions import corruption_cases
 from srm_cosim import machine_data
+from srm_cosim.fmu import FmuCallError
 from srm_cosim.machine_data import MachineDataError, fold_position, lookup
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,8 +30,8 @@ GENERATOR = ROOT / "build_scripts" / "gen_machine_data.py"
 LQ, LD, LSAT, IM, PSIM = 0.023, 0.30, 0.030, 15.0, 0.85
 K1 = PSIM - LSAT * IM
 K2 = (LD - LSAT) / K1
-S = math.pi / 8                      # half pitch of the 12/8 machine [rad]
-I_MAX = 30.0                         # generator default [A]
+S = math.pi / 8  # half pitch of the 12/8 machine [rad]
+I_MAX = 30.0  # generator default [A]
 U_DC, R_PHASE = 300.0, 0.9
 
 
@@ -44,14 +45,14 @@ def g_prime(x):
     return 6 / S * (u - u**2)
 
 
-G3 = -12 / S**3                     # g''' is constant on 0..S: g is a cubic
+G3 = -12 / S**3  # g''' is constant on 0..S: g is a cubic
 
 
-def sat_flux(i):                    # (Lsat - Lq) i + K1 (1 - e^(-K2 i))
+def sat_flux(i):  # (Lsat - Lq) i + K1 (1 - e^(-K2 i))
     return (LSAT - LQ) * i + K1 * (1 - np.exp(-K2 * i))
 
 
-def sat_coenergy(i):                # 1/2 (Lsat - Lq) i^2 + K1 (i - (1 - e^(-K2 i))/K2)
+def sat_coenergy(i):  # 1/2 (Lsat - Lq) i^2 + K1 (i - (1 - e^(-K2 i))/K2)
     return 0.5 * (LSAT - LQ) * i**2 + K1 * (i - (1 - np.exp(-K2 * i)) / K2)
 
 
@@ -87,8 +88,7 @@ def current_from_flux(x, psi):
 
 
 def run_generator(*args: str | Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(GENERATOR), *map(str, args)],
-                          capture_output=True, text=True, cwd=ROOT)
+    return subprocess.run([sys.executable, str(GENERATOR), *map(str, args)], capture_output=True, text=True, cwd=ROOT)
 
 
 def generate(*args: str | Path) -> None:
@@ -169,10 +169,12 @@ def spacing(axis: np.ndarray) -> float:
 
 def test_spec_check_values_from_the_fine_table(fine):
     # S, S/2 and 5 A, 10 A are grid nodes, so lookups return the formula to %.12g precision.
-    checks = [("psi_xi", S, 5.0, flux(S, 5.0), 0.536, 0.0005),
-              ("psi_xi", 0.0, 5.0, flux(0.0, 5.0), 0.115, 0.0005),
-              ("T_xi", S / 2, 5.0, torque(S / 2, 5.0), 5.79, 0.005),
-              ("T_xi", S / 2, 10.0, torque(S / 2, 10.0), 14.35, 0.005)]
+    checks = [
+        ("psi_xi", S, 5.0, flux(S, 5.0), 0.536, 0.0005),
+        ("psi_xi", 0.0, 5.0, flux(0.0, 5.0), 0.115, 0.0005),
+        ("T_xi", S / 2, 5.0, torque(S / 2, 5.0), 5.79, 0.005),
+        ("T_xi", S / 2, 10.0, torque(S / 2, 10.0), 14.35, 0.005),
+    ]
     for table, x, i, exact, rounded, half_digit in checks:
         value = lookup(fine, table, x, i)
         assert value == pytest.approx(exact, rel=1e-11), table
@@ -187,8 +189,8 @@ def test_spec_mean_torque_at_flat_5A(fine):
     k0, k1 = (int(round(np.radians(a) / h)) for a in (3.75, 18.75))
     column = int(np.argmin(np.abs(fine.i - 5.0)))
     assert fine.i[column] == 5.0
-    x = fine.x[k0:k1 + 1]
-    table_mean = trapezoid(fine.T_xi[k0:k1 + 1, column], x) / (x[-1] - x[0])
+    x = fine.x[k0 : k1 + 1]
+    table_mean = trapezoid(fine.T_xi[k0 : k1 + 1, column], x) / (x[-1] - x[0])
     exact_mean = (g(x[-1]) - g(x[0])) / (x[-1] - x[0]) * sat_coenergy(5.0)
     assert abs(table_mean - exact_mean) <= 1.001 * h**2 * sat_coenergy(5.0) / S**3
     # The formulas give 4.930 N.m; the spec's "about 4.92" is 0.2 % low (reported).
@@ -203,8 +205,12 @@ def test_fine_grid_interpolation_error(fine, fine_path):
     i = 0.5 * (fine.i[1:] + fine.i[:-1])[None, :]
     psi = 0.5 * (fine.psi[1:] + fine.psi[:-1])[None, :]
     i_of_psi = current_from_flux(x, psi)
-    for table, y, exact in (("psi_xi", i, flux(x, i)), ("T_xi", i, torque(x, i)),
-                            ("i_xpsi", psi, i_of_psi), ("T_xpsi", psi, torque(x, i_of_psi))):
+    for table, y, exact in (
+        ("psi_xi", i, flux(x, i)),
+        ("T_xi", i, torque(x, i)),
+        ("i_xpsi", psi, i_of_psi),
+        ("T_xpsi", psi, torque(x, i_of_psi)),
+    ):
         values = fine.table(table)
         error = np.abs(lookup(fine, table, x, y) - exact).max() / np.ptp(values)
         assert error < 1e-3, (table, error)
@@ -250,13 +256,13 @@ def test_current_table_inverts_flux_table(fine):
     bound = spacing(fine.psi) ** 2 / 8 * curvature
     error = np.abs(lookup(fine, "i_xpsi", x, fine.psi_xi) - fine.i[None, :])
     assert error.max() <= bound
-    assert error.max() > 0.1 * bound      # the bound is tight, not vacuous
+    assert error.max() > 0.1 * bound  # the bound is tight, not vacuous
 
 
 def load_generator():
     spec = importlib.util.spec_from_file_location("gen_machine_data", GENERATOR)
     module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module       # dataclasses look their module up while building
+    sys.modules[spec.name] = module  # dataclasses look their module up while building
     spec.loader.exec_module(module)
     return module
 
@@ -346,8 +352,7 @@ def test_csv_resampling_error(resampled, fine):
     # 0.5 A grid errs by (5/384) h^4 |f''''|: K1 K2^4 for psi, max|g'| K1 K2^3 for T; x3 for the
     # not-a-knot ends (the largest derivatives sit at i = 0).
     h = 0.5
-    bounds = {"psi_xi": 3 * 5 / 384 * h**4 * K1 * K2**4,
-              "T_xi": 3 * 5 / 384 * h**4 * (6 / S / 4) * K1 * K2**3}
+    bounds = {"psi_xi": 3 * 5 / 384 * h**4 * K1 * K2**4, "T_xi": 3 * 5 / 384 * h**4 * (6 / S / 4) * K1 * K2**3}
     for table, bound in bounds.items():
         error = np.abs(resampled.table(table) - fine.table(table)).max()
         assert error <= bound, (table, error, bound)
@@ -357,9 +362,9 @@ def test_csv_with_decreasing_flux_names_the_row(data_dir):
     exported = data_dir / "to_break.csv"
     generate("--grid", "coarse", "--to-csv", exported)
     lines = exported.read_text().splitlines()
-    bad_line = 200                                          # 1-based line in the CSV
+    bad_line = 200  # 1-based line in the CSV
     fields = lines[bad_line - 1].split(",")
-    fields[2] = "0.001"                                     # far below its neighbour at i - 0.5 A
+    fields[2] = "0.001"  # far below its neighbour at i - 0.5 A
     lines[bad_line - 1] = ",".join(fields)
     broken = data_dir / "broken.csv"
     broken.write_text("\n".join(lines) + "\n")
@@ -377,8 +382,7 @@ def test_csv_not_covering_the_half_pitch_is_refused(data_dir):
     assert result.returncode != 0
     assert str(exported) in result.stderr and "[0, S]" in result.stderr
     # With the matching offset the same file works.
-    generate("--grid", "coarse", "--from-csv", exported, "--theta-offset-deg", "45",
-             "-o", data_dir / "yes.txt")
+    generate("--grid", "coarse", "--from-csv", exported, "--theta-offset-deg", "45", "-o", data_dir / "yes.txt")
 
 
 def test_csv_with_a_missing_point_is_refused(data_dir):
@@ -405,9 +409,17 @@ def test_reader_header_and_geometry(fine):
     assert fine.torque[-1] == pytest.approx(fine.T_xi.max(), rel=1e-11)
 
 
-HISTORICAL_CASES = ["wrong first line", "missing table", "row with too few numbers", "NaN value",
-                    "non-monotone axis", "psi not increasing in i", "missing end", "wrong unit",
-                    "table size not matching its axes"]
+HISTORICAL_CASES = [
+    "wrong first line",
+    "missing table",
+    "row with too few numbers",
+    "NaN value",
+    "non-monotone axis",
+    "psi not increasing in i",
+    "missing end",
+    "wrong unit",
+    "table size not matching its axes",
+]
 
 
 @pytest.mark.robustness
@@ -416,7 +428,7 @@ def test_the_c_loader_names_file_line_and_expectation_of_each_fault(open_fmu, pl
     generator's file as its machine_data parameter, refuses it with "<file>:<line>: <expected>"."""
     open_fmu(plant_fmu, {"machine_data": str(coarse_path)}).close()  # the good file loads
     cases = corruption_cases(coarse_path.read_text())
-    assert [case.label for case in cases[:len(HISTORICAL_CASES)]] == HISTORICAL_CASES
+    assert [case.label for case in cases[: len(HISTORICAL_CASES)]] == HISTORICAL_CASES
     assert len({case.label for case in cases}) == len(cases) >= 40
     for number, case in enumerate(cases):
         path = data_dir / f"corrupt_{number}.txt"
@@ -424,14 +436,20 @@ def test_the_c_loader_names_file_line_and_expectation_of_each_fault(open_fmu, pl
         with pytest.raises(FmuCallError) as failure:
             open_fmu(plant_fmu, {"machine_data": str(path)})
         expected = f"invalid machine data: {path}:{case.line}: {case.expected}"
-        assert any(m.endswith(expected) for m in failure.value.messages), (case.label, expected,
-                                                                            failure.value.messages)
+        assert any(m.endswith(expected) for m in failure.value.messages), (case.label, expected, failure.value.messages)
 
 
 def test_the_reader_names_file_and_line_where_a_file_does_not_parse(coarse_path, data_dir):
     cases = {case.label: case for case in corruption_cases(coarse_path.read_text())}
-    for label in ("wrong first line", "row with too few numbers", "missing end", "axis value not a number",
-                  "file cut inside a table", "unknown record", "row with too many numbers"):
+    for label in (
+        "wrong first line",
+        "row with too few numbers",
+        "missing end",
+        "axis value not a number",
+        "file cut inside a table",
+        "unknown record",
+        "row with too many numbers",
+    ):
         path = data_dir / "unparsable.txt"
         path.write_text(cases[label].text)
         with pytest.raises(MachineDataError) as failure:
@@ -453,7 +471,7 @@ def test_reader_accepts_the_written_file_unchanged(coarse, data_dir):
     path = data_dir / "rewritten.txt"
     machine_data.write(path, coarse, comments=["rewritten by the tests"])
     again = machine_data.load(path)
-    for axis in machine_data.AXIS_UNITS:           # axes are written to round-trip exactly
+    for axis in machine_data.AXIS_UNITS:  # axes are written to round-trip exactly
         assert np.array_equal(again.axis(axis), coarse.axis(axis))
     for table in machine_data.TABLES:
         assert np.array_equal(again.table(table), coarse.table(table))
@@ -486,8 +504,7 @@ def rl_current_carrier(duty: float, periods: int, Ts: float = 1e-4) -> np.ndarra
     """Exact R-L current with centre-aligned PWM, freewheel (v = 0) outside the pulse."""
     current, samples = 0.0, []
     for _ in range(periods):
-        for length, voltage in ((0.5 * (1 - duty) * Ts, 0.0), (duty * Ts, U_DC),
-                                (0.5 * (1 - duty) * Ts, 0.0)):
+        for length, voltage in ((0.5 * (1 - duty) * Ts, 0.0), (duty * Ts, U_DC), (0.5 * (1 - duty) * Ts, 0.0)):
             steady = voltage / R_PHASE
             current = steady + (current - steady) * math.exp(-R_PHASE * length / LQ)
         samples.append(current)
@@ -500,20 +517,18 @@ def test_reference_plant_locked_unaligned_rl_current(fine, pwm):
     periods, duty = 200, 0.05
     duties = np.zeros((periods, 3))
     duties[:, 0] = duty
-    result = reference_plant.simulate(fine, duties, theta0=0.0, omega0=0.0, speed_mode="held",
-                                      pwm=pwm, max_step=1e-6)
+    result = reference_plant.simulate(fine, duties, theta0=0.0, omega0=0.0, speed_mode="held", pwm=pwm, max_step=1e-6)
     t = result["t"]
     if pwm == "carrier":
         exact = rl_current_carrier(duty, periods)
     else:
         exact = duty * U_DC / R_PHASE * (1 - np.exp(-R_PHASE * t / LQ))
     assert np.abs(result["i"][:, 0] - exact).max() <= 1e-4 * np.abs(exact).max()
-    assert np.all(result["i"][:, 1:] == 0.0)           # phases 2, 3 stay clamped at zero flux
+    assert np.all(result["i"][:, 1:] == 0.0)  # phases 2, 3 stay clamped at zero flux
     assert np.abs(result["T_e"]).max() <= 1e-9
 
 
-def commutation_duties(md, omega: float, periods: int, Ts: float = 1e-4,
-                       duty_on: float = 0.25) -> np.ndarray:
+def commutation_duties(md, omega: float, periods: int, Ts: float = 1e-4, duty_on: float = 0.25) -> np.ndarray:
     """Open-loop pattern at held speed: duty_on for 0 <= x < 12 deg, demagnetise (-1) to S."""
     duties = np.zeros((periods, 3))
     for k in range(periods):
@@ -528,23 +543,20 @@ def commutation_duties(md, omega: float, periods: int, Ts: float = 1e-4,
 def test_reference_plant_energy_balance(fine, speed_mode):
     omega = 400 * 2 * math.pi / 60
     duties = commutation_duties(fine, omega, periods=200)
-    result = reference_plant.simulate(fine, duties, omega0=omega, speed_mode=speed_mode,
-                                      pwm="carrier", max_step=1e-6)
-    assert result["i"].max() > 3.0                      # a real excitation, with demagnetisation
+    result = reference_plant.simulate(fine, duties, omega0=omega, speed_mode=speed_mode, pwm="carrier", max_step=1e-6)
+    assert result["i"].max() > 3.0  # a real excitation, with demagnetisation
     psi = result["psi"]
-    demagnetised = [np.any(psi[np.argmax(psi[:, p] > 0.1):, p] == 0.0) and psi[:, p].max() > 0.1
-                    for p in range(3)]
-    assert any(demagnetised)                            # the zero-flux clamp was hit
+    demagnetised = [np.any(psi[np.argmax(psi[:, p] > 0.1) :, p] == 0.0) and psi[:, p].max() > 0.1 for p in range(3)]
+    assert any(demagnetised)  # the zero-flux clamp was hit
     e_in = result["E_in"][-1]
-    residual = e_in - result["E_cu"][-1] - result["E_mech"][-1] - (
-        result["W_f"][-1] - result["W_f_initial"])
+    residual = e_in - result["E_cu"][-1] - result["E_mech"][-1] - (result["W_f"][-1] - result["W_f_initial"])
     # Table consistency (T_xpsi vs -dWf/dx, i_xpsi vs dWf/dpsi) is ~1e-4 on the fine grid.
     assert abs(residual) <= 1e-3 * e_in
     # Per-period means integrate to the running integrals.
-    assert np.sum(result["i2_mean"]) * 1e-4 * R_PHASE == pytest.approx(result["E_cu"][-1],
-                                                                        rel=1e-9)
+    assert np.sum(result["i2_mean"]) * 1e-4 * R_PHASE == pytest.approx(result["E_cu"][-1], rel=1e-9)
     if speed_mode == "free":
         # J d omega/dt = T_e - B omega: the speed change is the mean net torque over J.
         net = np.sum(result["T_e_mean"]) * 1e-4 - 0.005 * trapezoid(
-            np.r_[omega, result["omega"]], np.r_[0.0, result["t"]])
+            np.r_[omega, result["omega"]], np.r_[0.0, result["t"]]
+        )
         assert result["omega"][-1] - omega == pytest.approx(net / 0.01, rel=1e-3)

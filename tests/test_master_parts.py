@@ -19,10 +19,14 @@ from srm_cosim.system import build_structure, recorded_outputs
 
 
 def probes(probe_fmu, **plant_parameters) -> dict:
-    return {"fmus": {"controller": {"path": str(probe_fmu)},
-                     "plant": {"path": str(probe_fmu), "parameters": plant_parameters}},
-            "connections": {"plant.clock": "controller.u", "controller.y": "plant.u"},
-            "coupling": {"order": ["controller", "plant"]}}
+    return {
+        "fmus": {
+            "controller": {"path": str(probe_fmu)},
+            "plant": {"path": str(probe_fmu), "parameters": plant_parameters},
+        },
+        "connections": {"plant.clock": "controller.u", "controller.y": "plant.u"},
+        "coupling": {"order": ["controller", "plant"]},
+    }
 
 
 def master(data: dict, **options) -> Master:
@@ -64,8 +68,9 @@ def test_decimated_recording_equals_every_nth_point_of_a_full_run(probe_fmu, cou
     data = probes(probe_fmu)
     del data["connections"]["plant.clock"]
     full = master(data, coupling=coupling, step_size=1e-3, inputs=[InputSignal("controller", "u", u)]).run(steps * 1e-3)
-    thin = master(data, coupling=coupling, step_size=1e-3, inputs=[InputSignal("controller", "u", u)],
-                  decimation=decimation).run(steps * 1e-3)
+    thin = master(
+        data, coupling=coupling, step_size=1e-3, inputs=[InputSignal("controller", "u", u)], decimation=decimation
+    ).run(steps * 1e-3)
     np.testing.assert_array_equal(thin.time, full.time[::decimation])
     for fmu, signals in full.signals.items():
         for name, values in signals.items():

@@ -1,5 +1,6 @@
 """SRMPlant against known answers: R-L circuit, zero-flux clamp, coast-down, PWM averaging,
 energy balance, and an independent reference solution at a 100x finer step."""
+
 from __future__ import annotations
 
 import math
@@ -96,7 +97,7 @@ def test_coast_down_follows_the_exponential(plant_fmu, open_fmu):
 def test_carrier_mean_current_agrees_with_average_mode_within_the_ripple(plant_fmu, plant_geometry, open_fmu):
     """At a locked mid position (nonlinear inductance), the carrier current's mean over each
     period equals the average-mode current to within the PWM ripple measured here."""
-    theta = plant_geometry.half_pitch / 2     # midway from unaligned to aligned (11.25 deg)
+    theta = plant_geometry.half_pitch / 2  # midway from unaligned to aligned (11.25 deg)
     duty = 0.02
     fine = 100  # sub-steps per carrier period to see the ripple
     runs = {}
@@ -113,8 +114,10 @@ def test_carrier_mean_current_agrees_with_average_mode_within_the_ripple(plant_f
     period_mean_carrier = carrier.mean(axis=1)
     period_mean_average = average.mean(axis=1)
     difference = np.max(np.abs(period_mean_carrier - period_mean_average))
-    print(f"PWM current ripple {ripple * 1e3:.2f} mA peak-peak at d = {duty}; "
-          f"largest period-mean difference carrier vs average {difference * 1e3:.3f} mA")
+    print(
+        f"PWM current ripple {ripple * 1e3:.2f} mA peak-peak at d = {duty}; "
+        f"largest period-mean difference carrier vs average {difference * 1e3:.3f} mA"
+    )
     assert ripple > 0.0
     assert difference < ripple
 
@@ -130,8 +133,12 @@ def angle_duty_pattern(geometry: Geometry, theta: float) -> tuple[float, float, 
 
 @pytest.mark.parametrize("speed_mode", [1, 0])
 def test_energy_balance_closes(plant_fmu, plant_geometry, open_fmu, speed_mode):
-    params = {"speed_mode": speed_mode, "omega_set": rpm_to_rad_per_s(400), "omega_0": rpm_to_rad_per_s(400),
-              "pwm_mode": 1}
+    params = {
+        "speed_mode": speed_mode,
+        "omega_set": rpm_to_rad_per_s(400),
+        "omega_0": rpm_to_rad_per_s(400),
+        "pwm_mode": 1,
+    }
     plant = open_fmu(plant_fmu, params)
     plant.set({"T_load": 2.0})
     for _ in range(600):  # 60 ms
@@ -139,8 +146,10 @@ def test_energy_balance_closes(plant_fmu, plant_geometry, open_fmu, speed_mode):
         plant.do_step(1e-4)
     E_in, E_cu, E_mech, W = (plant.get(n) for n in ("E_in", "E_cu", "E_mech", "W_field"))
     residual = E_in - E_cu - E_mech - W
-    print(f"speed_mode {speed_mode}: E_in {E_in:.4f} J, E_cu {E_cu:.4f} J, E_mech {E_mech:.4f} J, "
-          f"W_field {W:.5f} J, residual {residual / E_in * 100:.4f} % of E_in")
+    print(
+        f"speed_mode {speed_mode}: E_in {E_in:.4f} J, E_cu {E_cu:.4f} J, E_mech {E_mech:.4f} J, "
+        f"W_field {W:.5f} J, residual {residual / E_in * 100:.4f} % of E_in"
+    )
     assert E_in > 1.0 and E_mech > 0.1
     assert abs(residual) < 0.005 * E_in
 
@@ -157,6 +166,7 @@ def varying_duties(n: int) -> np.ndarray:
 @pytest.mark.slow
 def test_carrier_run_matches_an_independent_reference_at_a_100x_finer_step(plant_fmu, plant_machine_data, open_fmu):
     from reference_plant import simulate
+
     n = 200  # 20 ms
     duties = varying_duties(n)
     omega = rpm_to_rad_per_s(400)
@@ -167,8 +177,20 @@ def test_carrier_run_matches_an_independent_reference_at_a_100x_finer_step(plant
         plant.do_step(1e-4)
         currents.append(plant.get_reals(["i[1]", "i[2]", "i[3]"]))
     currents = np.array(currents)
-    ref = simulate(plant_machine_data, duties, Ts=1e-4, U_dc=U_DC, R=R, J=J, B=B, theta0=0.05, omega0=omega,
-                   speed_mode="held", pwm="carrier", max_step=1e-6)
+    ref = simulate(
+        plant_machine_data,
+        duties,
+        Ts=1e-4,
+        U_dc=U_DC,
+        R=R,
+        J=J,
+        B=B,
+        theta0=0.05,
+        omega0=omega,
+        speed_mode="held",
+        pwm="carrier",
+        max_step=1e-6,
+    )
     ref_i = np.asarray(ref["i"])
     peak = np.max(ref_i)
     error = np.max(np.abs(currents - ref_i)) / peak
@@ -182,8 +204,7 @@ def test_step_statistics_are_exact_integrals_not_samples(plant_fmu, plant_geomet
     reported at a 100x finer communication step (the duty still changes every 100 us)."""
     omega = rpm_to_rad_per_s(400)
     # each statistic and how the 100 fine steps combine into the coarse step's value
-    combine = {"T_e_mean": np.mean, "T_e_min": np.min, "T_e_max": np.max, "T_e_sq_mean": np.mean,
-               "i_sq_mean": np.mean}
+    combine = {"T_e_mean": np.mean, "T_e_min": np.min, "T_e_max": np.max, "T_e_sq_mean": np.mean, "i_sq_mean": np.mean}
     names = list(combine)
     params = {"speed_mode": 1, "omega_set": omega, "pwm_mode": 1}
     coarse = open_fmu(plant_fmu, params, instance_name="coarse")
@@ -216,8 +237,9 @@ def test_two_phases_reaching_zero_flux_in_one_substep_are_each_clamped_at_their_
     the phases in index order instead of time order was off by 3 %."""
     runs = {}
     for substep in (2.5e-5, 1e-7):
-        plant = open_fmu(plant_fmu, {"speed_mode": 1, "omega_set": 0.0, "theta_0": 0.3, "pwm_mode": 1,
-                                     "max_substep": substep})
+        plant = open_fmu(
+            plant_fmu, {"speed_mode": 1, "omega_set": 0.0, "theta_0": 0.3, "pwm_mode": 1, "max_substep": substep}
+        )
         set_duties(plant, (1.0, 1.0, 0.0))
         for _ in range(4):
             plant.do_step(1e-4)

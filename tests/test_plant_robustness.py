@@ -1,4 +1,5 @@
 """SRMPlant under bad input: every fault is a clear error that names the thing, never a crash."""
+
 from __future__ import annotations
 
 import ctypes
@@ -50,7 +51,7 @@ def pattern(n: int, seed: int) -> np.ndarray:
 def test_non_finite_input_is_an_error_naming_the_variable(plant_fmu, open_fmu, name, value):
     plant = open_fmu(plant_fmu)
     with pytest.raises(FmuCallError) as err:
-        plant.set_reals([name], [value])   # straight to fmi2SetReal: Fmu.set refuses it before the FMU sees it
+        plant.set_reals([name], [value])  # straight to fmi2SetReal: Fmu.set refuses it before the FMU sees it
     assert err.value.function == "fmi2SetReal"
     assert any(f"'{name}'" in m and "finite" in m for m in err.value.messages)
 
@@ -62,11 +63,23 @@ def test_duty_outside_range_saturates_with_a_warning(plant_fmu, open_fmu):
     assert sum("logStatusWarning" in m and "'duty[1]'" in m for m in plant.messages) == 1
 
 
-@pytest.mark.parametrize("name, value, expected", [
-    ("R", -0.1, ">= 0"), ("J", 0.0, "> 0"), ("J", -1.0, "> 0"), ("U_dc", 0.0, "> 0"),
-    ("U_dc", -300.0, "> 0"), ("B", -1e-3, ">= 0"), ("max_substep", 0.0, "within 1e-9..1 s"),
-    ("max_substep", 1e-12, "within 1e-9..1 s"), ("T_pwm", 1e-25, "within 1e-6..1 s"), ("T_pwm", 0.0, "within 1e-6..1 s"),
-    ("pwm_mode", 2, "0 (average) or 1 (carrier)"), ("speed_mode", -1, "0 (free) or 1 (held)")])
+@pytest.mark.parametrize(
+    "name, value, expected",
+    [
+        ("R", -0.1, ">= 0"),
+        ("J", 0.0, "> 0"),
+        ("J", -1.0, "> 0"),
+        ("U_dc", 0.0, "> 0"),
+        ("U_dc", -300.0, "> 0"),
+        ("B", -1e-3, ">= 0"),
+        ("max_substep", 0.0, "within 1e-9..1 s"),
+        ("max_substep", 1e-12, "within 1e-9..1 s"),
+        ("T_pwm", 1e-25, "within 1e-6..1 s"),
+        ("T_pwm", 0.0, "within 1e-6..1 s"),
+        ("pwm_mode", 2, "0 (average) or 1 (carrier)"),
+        ("speed_mode", -1, "0 (free) or 1 (held)"),
+    ],
+)
 def test_non_physical_parameters_are_rejected_at_initialization(plant_fmu, open_fmu, name, value, expected):
     with pytest.raises(FmuCallError) as err:
         open_fmu(plant_fmu, {name: value})
@@ -93,6 +106,7 @@ def test_missing_machine_data_fails_instantiation(plant_fmu, open_fmu, tmp_path)
 
 def test_malformed_machine_data_fails_instantiation_with_file_and_line(plant_fmu, plant_dir, open_fmu, tmp_path):
     from md_corruptions import corruptions
+
     good = (Path(plant_dir) / "resources" / "machine_data.txt").read_text()
     cases = corruptions(good)
     assert len(cases) >= 7
@@ -106,6 +120,7 @@ def test_malformed_machine_data_fails_instantiation_with_file_and_line(plant_fmu
 
 def test_machine_data_parameter_with_a_bad_file_fails_initialization(plant_fmu, plant_dir, open_fmu, tmp_path):
     from md_corruptions import corruptions
+
     good = (Path(plant_dir) / "resources" / "machine_data.txt").read_text()
     label, text, line = corruptions(good)[0]
     bad = tmp_path / "user machine.txt"
@@ -171,8 +186,8 @@ def test_two_instances_in_one_process_are_independent(plant_fmu, open_fmu):
     pa, pb = pattern(40, 2), pattern(40, 3)
     interleaved = []
     for k in range(40):
-        interleaved.append(run_pattern(a, pa[k:k + 1])[0])
-        run_pattern(b, pb[k:k + 1])
+        interleaved.append(run_pattern(a, pa[k : k + 1])[0])
+        run_pattern(b, pb[k : k + 1])
     assert np.array_equal(alone, np.array(interleaved))
 
 
@@ -209,10 +224,15 @@ def test_foreign_or_truncated_state_blobs_are_rejected(plant_fmu, open_fmu):
     # another FMU's GUID of the same length: every hex digit of ours moved on by one
     other_guid = guid.encode().translate(bytes.maketrans(b"0123456789abcdef", b"123456789abcdef0"))
     assert other_guid != guid.encode() and len(other_guid) == len(guid)
-    foreign = blob[:at] + other_guid + blob[at + len(guid):]
-    cases = {"truncated": blob[:-8], "header only": blob[:at], "part of the header": blob[:at // 2],
-             "bad magic": b"XXXX" + blob[4:],    # the magic number opens the blob
-             "foreign GUID": foreign, "too long": blob + b"\0"}
+    foreign = blob[:at] + other_guid + blob[at + len(guid) :]
+    cases = {
+        "truncated": blob[:-8],
+        "header only": blob[:at],
+        "part of the header": blob[: at // 2],
+        "bad magic": b"XXXX" + blob[4:],  # the magic number opens the blob
+        "foreign GUID": foreign,
+        "too long": blob + b"\0",
+    }
     for label, bad in cases.items():
         plant.messages.clear()
         with pytest.raises(FmuCallError) as err:
@@ -244,8 +264,10 @@ def test_state_blobs_with_a_corrupt_payload_are_rejected(plant_fmu, open_fmu):
     # the payload opens with the call-sequence state, one bit of an enum: make it 0, no state at all
     phase = struct.unpack_from("<i", blob, payload)[0]
     assert phase > 0 and phase & (phase - 1) == 0, phase
-    cases = {"call-sequence state 0": blob[:payload] + struct.pack("<i", 0) + blob[payload + 4:],
-             "T_pwm = 0": blob.replace(struct.pack("<d", odd_period), struct.pack("<d", 0.0))}
+    cases = {
+        "call-sequence state 0": blob[:payload] + struct.pack("<i", 0) + blob[payload + 4 :],
+        "T_pwm = 0": blob.replace(struct.pack("<d", odd_period), struct.pack("<d", 0.0)),
+    }
     assert cases["T_pwm = 0"] != blob
     expected = {"call-sequence state 0": "the state is corrupt", "T_pwm = 0": "'T_pwm' = 0 must be within"}
     for label, bad in cases.items():
@@ -256,7 +278,7 @@ def test_state_blobs_with_a_corrupt_payload_are_rejected(plant_fmu, open_fmu):
         plant.free_state(state)
         assert err.value.function == "fmi2SetFMUstate", label
         assert any(expected[label] in m for m in plant.messages), (label, plant.messages)
-        plant.do_step(1e-4)   # the instance was left as it was
+        plant.do_step(1e-4)  # the instance was left as it was
 
 
 def test_a_state_is_not_restored_into_an_instance_with_other_machine_data(plant_fmu, plant_dir, open_fmu, tmp_path):
@@ -278,7 +300,7 @@ def test_a_state_is_not_restored_into_an_instance_with_other_machine_data(plant_
     c = open_fmu(plant_fmu, instance_name="c", initialize=False)
     own = a.deserialize_state(blob)
     with pytest.raises(FmuCallError):
-        c.set_state(own)         # c has the shipped tables, a used other ones
+        c.set_state(own)  # c has the shipped tables, a used other ones
     a.free_state(own)
     fresh = open_fmu(plant_fmu, initialize=False, instance_name="d")
     snapshot = fresh.get_state()  # legal right after instantiation

@@ -1,4 +1,5 @@
 """Scenario profiles, the machine geometry and the figures of merit against known answers."""
+
 from __future__ import annotations
 
 import math
@@ -38,13 +39,23 @@ def synthetic(n_periods: float = 10.0, steps_per_period: int = 400, T0: float = 
     mean = T0 + A * (np.cos(k * a) - np.cos(k * b)) / (k * dtheta)
     # exact mean of (T0 + A sin)^2 over the step
     sin2 = 0.5 - (np.sin(2 * k * b) - np.sin(2 * k * a)) / (4 * k * dtheta)
-    sq = T0 ** 2 + 2 * T0 * (mean - T0) + A ** 2 * sin2
+    sq = T0**2 + 2 * T0 * (mean - T0) + A**2 * sin2
     grid = np.linspace(a, b, 50)
     T = T0 + A * np.sin(k * grid)
     current = np.full(n, 3.0)
-    return {"time": theta_end / 40.0, "theta": theta_end, "omega": np.full(n, 40.0), "T_e_mean": mean,
-            "T_e_min": T.min(axis=0), "T_e_max": T.max(axis=0), "T_e_sq_mean": sq,
-            "i_sq_mean": np.full(n, 3 * 9.0), "i[1]": current, "i[2]": current * 0, "i[3]": current * 0}
+    return {
+        "time": theta_end / 40.0,
+        "theta": theta_end,
+        "omega": np.full(n, 40.0),
+        "T_e_mean": mean,
+        "T_e_min": T.min(axis=0),
+        "T_e_max": T.max(axis=0),
+        "T_e_sq_mean": sq,
+        "i_sq_mean": np.full(n, 3 * 9.0),
+        "i[1]": current,
+        "i[2]": current * 0,
+        "i[3]": current * 0,
+    }
 
 
 def test_figures_of_merit_of_a_known_sinusoidal_torque():

@@ -12,15 +12,15 @@
 /* Declares `fmi2<name>TYPE *name` and looks it up in `lib`; returns 2 from the caller if it is
  * missing. dlsym gives an object pointer, which ISO C cannot convert to a function pointer;
  * POSIX guarantees both have one representation, so the bytes are copied instead of cast. */
-#define BENCH_LOAD(lib, name)                                                 \
-    fmi2##name##TYPE *name;                                                   \
-    {                                                                         \
-        void *symbol = dlsym(lib, "fmi2" #name);                              \
-        if (!symbol) {                                                        \
-            fprintf(stderr, "missing fmi2" #name "\n");                       \
-            return 2;                                                         \
-        }                                                                     \
-        memcpy(&name, &symbol, sizeof name);                                  \
-    }
+#define BENCH_LOAD(lib, name)                           \
+    fmi2##name##TYPE *name = NULL;                      \
+    do {                                                \
+        void *symbol = dlsym(lib, "fmi2" #name);        \
+        if (!symbol) {                                  \
+            fprintf(stderr, "missing fmi2" #name "\n"); \
+            return 2;                                   \
+        }                                               \
+        memcpy(&name, &symbol, sizeof name);            \
+    } while (0)
 
 #endif

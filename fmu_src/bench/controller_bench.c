@@ -14,7 +14,7 @@
 
 #define N_INPUTS 6
 #define N_SETTINGS 3
-#define PERIOD 1e-4   /* s, the controller's sample time */
+#define PERIOD 1e-4 /* s, the controller's sample time */
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                    fmi2String message, ...)
@@ -36,7 +36,8 @@ static int read_references(FILE *f, fmi2ValueReference *inputs, fmi2ValueReferen
 int main(int argc, char **argv)
 {
     if (argc != 7) {
-        fprintf(stderr, "usage: %s <lib.so> <resources URI> <GUID> <inputs file> <method> <n_alloc>\n", argv[0]);
+        fprintf(stderr, "usage: %s <lib.so> <resources URI> <GUID> <inputs file> <method> <n_alloc>\n",
+                argv[0]);
         return 1;
     }
     void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
@@ -44,21 +45,22 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s\n", dlerror());
         return 2;
     }
-    BENCH_LOAD(lib, Instantiate)
-    BENCH_LOAD(lib, SetupExperiment)
-    BENCH_LOAD(lib, EnterInitializationMode)
-    BENCH_LOAD(lib, ExitInitializationMode)
-    BENCH_LOAD(lib, SetInteger)
-    BENCH_LOAD(lib, SetReal)
-    BENCH_LOAD(lib, DoStep)
-    BENCH_LOAD(lib, FreeInstance)
+    BENCH_LOAD(lib, Instantiate);
+    BENCH_LOAD(lib, SetupExperiment);
+    BENCH_LOAD(lib, EnterInitializationMode);
+    BENCH_LOAD(lib, ExitInitializationMode);
+    BENCH_LOAD(lib, SetInteger);
+    BENCH_LOAD(lib, SetReal);
+    BENCH_LOAD(lib, DoStep);
+    BENCH_LOAD(lib, FreeInstance);
     const fmi2CallbackFunctions callbacks = {logger, NULL, NULL, NULL, NULL};
-    fmi2Component c = Instantiate("bench", fmi2CoSimulation, argv[3], argv[2], &callbacks, fmi2False, fmi2False);
+    fmi2Component c =
+        Instantiate("bench", fmi2CoSimulation, argv[3], argv[2], &callbacks, fmi2False, fmi2False);
     if (!c) return 3;
     FILE *f = fopen(argv[4], "r");
     fmi2ValueReference inputs[N_INPUTS], settings[N_SETTINGS];
     if (!f || read_references(f, inputs, settings)) return 4;
-    const fmi2Integer values[N_SETTINGS] = {atoi(argv[5]), atoi(argv[6]), 1};   /* control_mode 1: torque */
+    const fmi2Integer values[N_SETTINGS] = {atoi(argv[5]), atoi(argv[6]), 1}; /* control_mode 1: torque */
     if (SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) || EnterInitializationMode(c) ||
         SetInteger(c, settings, N_SETTINGS, values) || ExitInitializationMode(c))
         return 5;

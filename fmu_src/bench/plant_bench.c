@@ -41,7 +41,13 @@ static double now(void)
 }
 
 #define LOAD(name) BENCH_LOAD(lib, name)
-#define CHECK(call) do { if ((call) > fmi2Warning) { fprintf(stderr, "%s failed\n", #call); return 3; } } while (0)
+#define CHECK(call)                                \
+    do {                                           \
+        if ((call) > fmi2Warning) {                \
+            fprintf(stderr, "%s failed\n", #call); \
+            return 3;                              \
+        }                                          \
+    } while (0)
 
 int main(int argc, char **argv)
 {
@@ -50,9 +56,19 @@ int main(int argc, char **argv)
         return 1;
     }
     void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-    if (!lib) { fprintf(stderr, "%s\n", dlerror()); return 2; }
-    LOAD(Instantiate) LOAD(SetupExperiment) LOAD(EnterInitializationMode) LOAD(ExitInitializationMode)
-    LOAD(SetReal) LOAD(GetReal) LOAD(SetInteger) LOAD(DoStep) LOAD(FreeInstance)
+    if (!lib) {
+        fprintf(stderr, "%s\n", dlerror());
+        return 2;
+    }
+    LOAD(Instantiate);
+    LOAD(SetupExperiment);
+    LOAD(EnterInitializationMode);
+    LOAD(ExitInitializationMode);
+    LOAD(SetReal);
+    LOAD(GetReal);
+    LOAD(SetInteger);
+    LOAD(DoStep);
+    LOAD(FreeInstance);
     int steps = atoi(argv[3]);
     const fmi2CallbackFunctions cb = {logger, NULL, NULL, NULL, NULL};
     fmi2Component c = Instantiate("bench", fmi2CoSimulation, MODEL_GUID, argv[2], &cb, fmi2False, fmi2False);
@@ -83,13 +99,16 @@ int main(int argc, char **argv)
         for (int p = 0; p < 3; p++) {
             double x = fmod(out[0] - p * 15.0 * deg, 45.0 * deg);
             if (x < 0) x += 45.0 * deg;
-            duty[p] = (x >= 0.0 && x < 20.0 * deg) ? 0.45 : -1.0;  /* on 20 deg, then demagnetise */
+            duty[p] = (x >= 0.0 && x < 20.0 * deg) ? 0.45 : -1.0; /* on 20 deg, then demagnetise */
         }
         CHECK(SetReal(c, duty_vr, 3, duty));
         double t0 = now();
         fmi2Status s = DoStep(c, (k + warmup) * h, h, fmi2True);
         double t1 = now();
-        if (s > fmi2Warning) { fprintf(stderr, "doStep failed\n"); return 3; }
+        if (s > fmi2Warning) {
+            fprintf(stderr, "doStep failed\n");
+            return 3;
+        }
         CHECK(GetReal(c, out_vr, 4, out));
         if (k >= 0) {
             cost[k] = t1 - t0;

@@ -11,8 +11,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SNAPSHOT_MAGIC 0x53524D53u   /* "SRMS" */
-#define SNAPSHOT_VERSION 1u          /* bump when FmuSnapshot's layout changes */
+#define SNAPSHOT_MAGIC 0x53524D53u /* "SRMS" */
+#define SNAPSHOT_VERSION 1u        /* bump when FmuSnapshot's layout changes */
 
 /* ---------------------------------------------------------------- call-sequence masks */
 
@@ -26,13 +26,13 @@
 #define MASK_fmi2SetupExperiment ST_INSTANTIATED
 #define MASK_fmi2EnterInitializationMode ST_INSTANTIATED
 #define MASK_fmi2ExitInitializationMode ST_INITIALIZATION
-#define MASK_fmi2Terminate (ST_STEP_COMPLETE | ST_ERROR)   /* after an error: tolerated, see there */
+#define MASK_fmi2Terminate (ST_STEP_COMPLETE | ST_ERROR) /* after an error: tolerated, see there */
 #define MASK_fmi2Reset ANY_STATE
 #define MASK_fmi2GetReal ANY_STATE
 #define MASK_fmi2GetInteger ANY_STATE
 #define MASK_fmi2GetBoolean ANY_STATE
 #define MASK_fmi2GetString ANY_STATE
-#define MASK_fmi2SetReal SET_MASK      /* which variable may be set when: resolve() */
+#define MASK_fmi2SetReal SET_MASK /* which variable may be set when: resolve() */
 #define MASK_fmi2SetInteger SET_MASK
 #define MASK_fmi2SetBoolean SET_MASK
 #define MASK_fmi2SetString SET_MASK
@@ -56,9 +56,9 @@
 /* Opens every fmi2 function that takes an instance (parameter `comp`): declares `c` and
  * `function` (the name, for messages) and rejects a NULL instance or a call in a state outside
  * MASK_<name>, with a message. */
-#define BEGIN_FUNCTION(name)                          \
-    FmuInstance *const c = comp;                      \
-    static const char function[] = #name;             \
+#define BEGIN_FUNCTION(name)              \
+    FmuInstance *const c = comp;          \
+    static const char function[] = #name; \
     if (!allowed(c, function, MASK_##name)) return fmi2Error
 
 /* ---------------------------------------------------------------- logging and call sequence */
@@ -67,8 +67,8 @@ void fmu_log(FmuInstance *c, fmi2Status status, int category, const char *fmt, .
 {
     if (!c || !c->logger) return;
     int is_error = status == fmi2Error || status == fmi2Fatal;
-    if (!is_error && (!c->logging_on || category < 0 || category >= N_LOG_CATEGORIES ||
-                      !c->category_on[category]))
+    if (!is_error &&
+        (!c->logging_on || category < 0 || category >= N_LOG_CATEGORIES || !c->category_on[category]))
         return;
     char text[1024], escaped[2048];
     va_list args;
@@ -76,8 +76,8 @@ void fmu_log(FmuInstance *c, fmi2Status status, int category, const char *fmt, .
     vsnprintf(text, sizeof text, fmt, args);
     va_end(args);
     fmu_escape_percent(text, escaped, sizeof escaped);
-    const char *name = (category >= 0 && category < N_LOG_CATEGORIES) ? LOG_CATEGORY_NAMES[category]
-                                                                       : "logStatusError";
+    const char *name =
+        (category >= 0 && category < N_LOG_CATEGORIES) ? LOG_CATEGORY_NAMES[category] : "logStatusError";
     c->logger(c->env, c->instance_name ? c->instance_name : "?", status, name, escaped);
 }
 
@@ -93,12 +93,12 @@ static int allowed(FmuInstance *c, const char *function, int mask)
 {
     if (!c) return 0;
     if (c->s.call_state & mask) return 1;
-    fmu_log(c, fmi2Error, error_category(), "%s: illegal call sequence (the FMU is in state %s)",
-            function,
-            c->s.call_state == ST_INSTANTIATED ? "instantiated" :
-            c->s.call_state == ST_INITIALIZATION ? "initialization mode" :
-            c->s.call_state == ST_STEP_COMPLETE ? "step complete" :
-            c->s.call_state == ST_TERMINATED ? "terminated" : "error");
+    fmu_log(c, fmi2Error, error_category(), "%s: illegal call sequence (the FMU is in state %s)", function,
+            c->s.call_state == ST_INSTANTIATED     ? "instantiated"
+            : c->s.call_state == ST_INITIALIZATION ? "initialization mode"
+            : c->s.call_state == ST_STEP_COMPLETE  ? "step complete"
+            : c->s.call_state == ST_TERMINATED     ? "terminated"
+                                                   : "error");
     return 0;
 }
 
@@ -122,7 +122,9 @@ fmi2Status model_instantiate(FmuInstance *c)
 #ifndef MODEL_HAS_FILTER_REAL
 fmi2Status model_filter_real(FmuInstance *c, int slot, double *value)
 {
-    (void)c; (void)slot; (void)value;
+    (void)c;
+    (void)slot;
+    (void)value;
     return fmi2OK;
 }
 #endif
@@ -173,7 +175,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
     (void)visible;
-    if (!functions || !functions->logger) return NULL;   /* nobody to tell why */
+    if (!functions || !functions->logger) return NULL; /* nobody to tell why */
     FmuInstance *c = calloc(1, sizeof *c);
     if (!c) {
         functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
@@ -224,7 +226,8 @@ fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t
 {
     BEGIN_FUNCTION(fmi2SetDebugLogging);
     if (n > 0 && !categories) {
-        fmu_log(c, fmi2Error, error_category(), "%s: %zu categories announced, but the array is NULL", function, n);
+        fmu_log(c, fmi2Error, error_category(), "%s: %zu categories announced, but the array is NULL",
+                function, n);
         return fmi2Error;
     }
     c->logging_on = loggingOn ? 1 : 0;
@@ -250,11 +253,12 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     BEGIN_FUNCTION(fmi2SetupExperiment);
-    (void)toleranceDefined; (void)tolerance;
+    (void)toleranceDefined;
+    (void)tolerance;
     if (!isfinite(startTime) || (stopTimeDefined && !(stopTime >= startTime))) {
         fmu_log(c, fmi2Error, error_category(),
-                "%s: startTime must be finite and stopTime >= startTime (got %g, %g)", function,
-                startTime, stopTime);
+                "%s: startTime must be finite and stopTime >= startTime (got %g, %g)", function, startTime,
+                stopTime);
         return fail(c, fmi2Error);
     }
     c->s.start_time = startTime;
@@ -322,14 +326,14 @@ static const char *const TYPE_NAME[] = {"Real", "Integer", "Boolean", "String"};
 static int arrays_ok(FmuInstance *c, const char *function, size_t nvr, const void *vr, const void *value)
 {
     if (nvr == 0 || (vr && value)) return 1;
-    fmu_log(c, fmi2Error, error_category(), "%s: %zu values announced, but the %s array is NULL", function, nvr,
-            vr ? "value" : "value reference");
+    fmu_log(c, fmi2Error, error_category(), "%s: %zu values announced, but the %s array is NULL", function,
+            nvr, vr ? "value" : "value reference");
     return 0;
 }
 
 /* Resolves one value reference for reading or writing; logs and returns NULL if not allowed. */
-static const VarInfo *resolve(FmuInstance *c, const char *function, VarType type,
-                              fmi2ValueReference vr, int writing, int *slot)
+static const VarInfo *resolve(FmuInstance *c, const char *function, VarType type, fmi2ValueReference vr,
+                              int writing, int *slot)
 {
     const VarInfo *v = var_info(type, vr, slot);
     if (!v) {
@@ -340,21 +344,23 @@ static const VarInfo *resolve(FmuInstance *c, const char *function, VarType type
     if (!writing) return v;
     int ok;
     switch (v->causality) {
-    case CAUS_INPUT:
-        ok = 1;
-        break;
+    case CAUS_INPUT: ok = 1; break;
     case CAUS_PARAMETER:
         ok = (c->s.call_state & (ST_INSTANTIATED | ST_INITIALIZATION)) ||
              (v->variability == VAR_TUNABLE && c->s.call_state == ST_STEP_COMPLETE);
         break;
-    default:
-        ok = 0;
+    default: ok = 0;
     }
     if (!ok) {
         fmu_log(c, fmi2Error, error_category(),
                 "%s: variable '%s' cannot be set now (causality %s, variability %s, FMU %s)", function,
-                v->name, v->causality == CAUS_OUTPUT ? "output" : v->causality == CAUS_PARAMETER ? "parameter" : "local",
-                v->variability == VAR_TUNABLE ? "tunable" : v->variability == VAR_FIXED ? "fixed" : "other",
+                v->name,
+                v->causality == CAUS_OUTPUT      ? "output"
+                : v->causality == CAUS_PARAMETER ? "parameter"
+                                                 : "local",
+                v->variability == VAR_TUNABLE ? "tunable"
+                : v->variability == VAR_FIXED ? "fixed"
+                                              : "other",
                 c->s.call_state == ST_STEP_COMPLETE ? "initialized" : "not in a settable state");
         return NULL;
     }
@@ -403,8 +409,8 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
 }
 
 /* Integer and Boolean access share one path; the caller has checked the call sequence. */
-static fmi2Status get_ints(FmuInstance *c, const char *function, VarType type,
-                           const fmi2ValueReference vr[], size_t nvr, int value[])
+static fmi2Status get_ints(FmuInstance *c, const char *function, VarType type, const fmi2ValueReference vr[],
+                           size_t nvr, int value[])
 {
     if (!arrays_ok(c, function, nvr, vr, value)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
@@ -415,15 +421,17 @@ static fmi2Status get_ints(FmuInstance *c, const char *function, VarType type,
     return fmi2OK;
 }
 
-static fmi2Status set_ints(FmuInstance *c, const char *function, VarType type,
-                           const fmi2ValueReference vr[], size_t nvr, const int value[])
+static fmi2Status set_ints(FmuInstance *c, const char *function, VarType type, const fmi2ValueReference vr[],
+                           size_t nvr, const int value[])
 {
     if (!arrays_ok(c, function, nvr, vr, value)) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         int slot;
         if (!resolve(c, function, type, vr[k], 1, &slot)) return fail(c, fmi2Error);
-        if (type == T_INTEGER) c->s.i[slot] = value[k];
-        else c->s.b[slot] = value[k] ? 1 : 0;
+        if (type == T_INTEGER)
+            c->s.i[slot] = value[k];
+        else
+            c->s.b[slot] = value[k] ? 1 : 0;
     }
     return fmi2OK;
 }
@@ -434,7 +442,8 @@ fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
     return get_ints(c, function, T_INTEGER, vr, nvr, value);
 }
 
-fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
+fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Integer value[])
 {
     BEGIN_FUNCTION(fmi2SetInteger);
     return set_ints(c, function, T_INTEGER, vr, nvr, value);
@@ -446,7 +455,8 @@ fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
     return get_ints(c, function, T_BOOLEAN, vr, nvr, value);
 }
 
-fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
+fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Boolean value[])
 {
     BEGIN_FUNCTION(fmi2SetBoolean);
     return set_ints(c, function, T_BOOLEAN, vr, nvr, value);
@@ -464,7 +474,8 @@ fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size
     return fmi2OK;
 }
 
-fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                         const fmi2String value[])
 {
     BEGIN_FUNCTION(fmi2SetString);
     if (!arrays_ok(c, function, nvr, vr, value)) return fmi2Error;
@@ -481,8 +492,8 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
 
 /* ---------------------------------------------------------------- stepping */
 
-fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint,
-                      fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     BEGIN_FUNCTION(fmi2DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
@@ -518,7 +529,10 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueRefere
                                        const fmi2Integer order[], const fmi2Real value[])
 {
     BEGIN_FUNCTION(fmi2SetRealInputDerivatives);
-    (void)vr; (void)nvr; (void)order; (void)value;
+    (void)vr;
+    (void)nvr;
+    (void)order;
+    (void)value;
     fmu_log(c, fmi2Error, error_category(), "%s: not supported (canInterpolateInputs is false)", function);
     return fmi2Error;
 }
@@ -527,17 +541,25 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueRefer
                                         const fmi2Integer order[], fmi2Real value[])
 {
     BEGIN_FUNCTION(fmi2GetRealOutputDerivatives);
-    (void)vr; (void)nvr; (void)order; (void)value;
+    (void)vr;
+    (void)nvr;
+    (void)order;
+    (void)value;
     fmu_log(c, fmi2Error, error_category(), "%s: not supported (maxOutputDerivativeOrder is 0)", function);
     return fmi2Error;
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference unknown[], size_t nu,
-                                        const fmi2ValueReference known[], size_t nk,
-                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+                                        const fmi2ValueReference known[], size_t nk, const fmi2Real dvKnown[],
+                                        fmi2Real dvUnknown[])
 {
     BEGIN_FUNCTION(fmi2GetDirectionalDerivative);
-    (void)unknown; (void)nu; (void)known; (void)nk; (void)dvKnown; (void)dvUnknown;
+    (void)unknown;
+    (void)nu;
+    (void)known;
+    (void)nk;
+    (void)dvKnown;
+    (void)dvUnknown;
     fmu_log(c, fmi2Error, error_category(), "%s: not supported", function);
     return fmi2Error;
 }
@@ -567,7 +589,8 @@ fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Rea
 fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *value)
 {
     BEGIN_FUNCTION(fmi2GetIntegerStatus);
-    (void)s; (void)value;
+    (void)s;
+    (void)value;
     return fmi2Discard;
 }
 
@@ -585,7 +608,8 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2
 fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *value)
 {
     BEGIN_FUNCTION(fmi2GetStringStatus);
-    (void)s; (void)value;
+    (void)s;
+    (void)value;
     return fmi2Discard;
 }
 
@@ -611,8 +635,8 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state)
     }
     const FmuSnapshot *snap = state;
     const int legal = ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED;
-    if ((snap->call_state & legal) == 0 || (snap->call_state & (snap->call_state - 1)) != 0 || !isfinite(snap->time) ||
-        !isfinite(snap->start_time)) {
+    if ((snap->call_state & legal) == 0 || (snap->call_state & (snap->call_state - 1)) != 0 ||
+        !isfinite(snap->time) || !isfinite(snap->start_time)) {
         fmu_log(c, fmi2Error, error_category(), "%s: the state is corrupt (call-sequence state %d, time %g)",
                 function, (int)snap->call_state, snap->time);
         return fmi2Error;
@@ -667,8 +691,8 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate state, fmi2Byt
 {
     BEGIN_FUNCTION(fmi2SerializeFMUstate);
     if (!state || !bytes || size < serialized_size()) {
-        fmu_log(c, fmi2Error, error_category(), "%s: buffer of %zu bytes, %zu needed", function,
-                size, serialized_size());
+        fmu_log(c, fmi2Error, error_category(), "%s: buffer of %zu bytes, %zu needed", function, size,
+                serialized_size());
         return fmi2Error;
     }
     SnapshotHeader h = {SNAPSHOT_MAGIC, SNAPSHOT_VERSION, (uint32_t)strlen(MODEL_GUID),
@@ -690,8 +714,10 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
         why = "shorter than its header";
     } else {
         memcpy(&h, serializedState, sizeof h);
-        if (h.magic != SNAPSHOT_MAGIC) why = "not an FMU state of this project (bad magic number)";
-        else if (h.version != SNAPSHOT_VERSION) why = "of another format version";
+        if (h.magic != SNAPSHOT_MAGIC)
+            why = "not an FMU state of this project (bad magic number)";
+        else if (h.version != SNAPSHOT_VERSION)
+            why = "of another format version";
         else if (h.guid_length != strlen(MODEL_GUID) || size < sizeof h + h.guid_length ||
                  memcmp(serializedState + sizeof h, MODEL_GUID, h.guid_length) != 0)
             why = "from another FMU (GUID differs)";

@@ -24,7 +24,7 @@ typedef enum {
 
 /* Everything an FMU state snapshot holds: plain data, copied with memcpy. */
 typedef struct {
-    FmuCallState call_state;   /* first, where a serialized state's payload begins */
+    FmuCallState call_state; /* first, where a serialized state's payload begins */
     double time;
     double start_time;
     double r[SLOTS(N_REAL)];
@@ -35,14 +35,14 @@ typedef struct {
 
 typedef struct FmuInstance {
     char *instance_name;
-    char *resource_dir;                 /* local path ending in '/', or NULL */
+    char *resource_dir; /* local path ending in '/', or NULL */
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
     int logging_on;
     int category_on[N_LOG_CATEGORIES];
     FmuSnapshot s;
-    char *str[SLOTS(N_STRING)];         /* String variables (parameters), heap copies */
-    ModelResources res;                 /* loaded data; not part of a snapshot */
+    char *str[SLOTS(N_STRING)]; /* String variables (parameters), heap copies */
+    ModelResources res;         /* loaded data; not part of a snapshot */
 } FmuInstance;
 
 /* Logs through the importer's logger. Errors are always passed on; other messages only when
@@ -55,8 +55,8 @@ void fmu_log(FmuInstance *c, fmi2Status status, int category, const char *fmt, .
 
 /* Model hooks. Each returns fmi2OK, or logs why and returns an error. Every model implements
  * these three: */
-void model_initial_outputs(FmuInstance *c);            /* outputs from parameters, in init mode */
-fmi2Status model_exit_initialization(FmuInstance *c);  /* check parameters, load data, init state */
+void model_initial_outputs(FmuInstance *c);           /* outputs from parameters, in init mode */
+fmi2Status model_exit_initialization(FmuInstance *c); /* check parameters, load data, init state */
 fmi2Status model_do_step(FmuInstance *c, double t, double h);
 
 /* Optional hooks: a model that needs one defines its feature macro in model_config.h, e.g.

@@ -36,17 +36,19 @@ char *fmu_uri_to_path(const char *uri)
 {
     if (!uri || strncmp(uri, "file:", 5) != 0) return NULL;
     const char *p = uri + 5;
-    if (strncmp(p, "///", 3) == 0) p += 2;                 /* file:///abs -> /abs */
-    else if (strncmp(p, "//localhost/", 12) == 0) p += 11; /* file://localhost/abs -> /abs */
-    else if (strncmp(p, "//", 2) == 0) return NULL;        /* a remote host is not a local file */
+    if (strncmp(p, "///", 3) == 0)
+        p += 2; /* file:///abs -> /abs */
+    else if (strncmp(p, "//localhost/", 12) == 0)
+        p += 11; /* file://localhost/abs -> /abs */
+    else if (strncmp(p, "//", 2) == 0)
+        return NULL; /* a remote host is not a local file */
     size_t n = strlen(p);
     char *path = malloc(n + 2);
     if (!path) return NULL;
     size_t k = 0;
     for (size_t j = 0; j < n; j++) {
         int hi, lo;
-        if (p[j] == '%' && j + 2 < n && (hi = hex_value(p[j + 1])) >= 0 &&
-            (lo = hex_value(p[j + 2])) >= 0) {
+        if (p[j] == '%' && j + 2 < n && (hi = hex_value(p[j + 1])) >= 0 && (lo = hex_value(p[j + 2])) >= 0) {
             path[k++] = (char)(hi * 16 + lo);
             j += 2;
         } else {

@@ -2,21 +2,17 @@
 #ifndef FMU_VARS_H
 #define FMU_VARS_H
 
-typedef enum {
-    CAUS_PARAMETER, CAUS_CALCULATED_PARAMETER, CAUS_INPUT, CAUS_OUTPUT, CAUS_LOCAL
-} Causality;
+typedef enum { CAUS_PARAMETER, CAUS_CALCULATED_PARAMETER, CAUS_INPUT, CAUS_OUTPUT, CAUS_LOCAL } Causality;
 
-typedef enum {
-    VAR_CONSTANT, VAR_FIXED, VAR_TUNABLE, VAR_DISCRETE, VAR_CONTINUOUS
-} Variability;
+typedef enum { VAR_CONSTANT, VAR_FIXED, VAR_TUNABLE, VAR_DISCRETE, VAR_CONTINUOUS } Variability;
 
 typedef struct {
-    const char *name;          /* as in the model description, e.g. "duty[1]" */
+    const char *name; /* as in the model description, e.g. "duty[1]" */
     Causality causality;
     Variability variability;
-    double real_start;         /* start of a Real */
-    int int_start;             /* start of an Integer or Boolean */
-    const char *string_start;  /* start of a String */
+    double real_start;        /* start of a Real */
+    int int_start;            /* start of an Integer or Boolean */
+    const char *string_start; /* start of a String */
 } VarInfo;
 
 #endif

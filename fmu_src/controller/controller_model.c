@@ -19,7 +19,7 @@ static const int V_I[CTRL_PHASES] = {V_i_1, V_i_2, V_i_3};
 static const int V_DUTY[CTRL_PHASES] = {V_duty_1, V_duty_2, V_duty_3};
 static const int V_DUTY_0[CTRL_PHASES] = {V_duty_0_1, V_duty_0_2, V_duty_0_3};
 static const int V_T_PHASE_REF[CTRL_PHASES] = {V_T_ref_phase_1, V_T_ref_phase_2, V_T_ref_phase_3};
-static const MethodFn METHODS[] = {method_ditc, method_fcs_mptc, method_pwm_ditc};   /* by method - 1 */
+static const MethodFn METHODS[] = {method_ditc, method_fcs_mptc, method_pwm_ditc}; /* by method - 1 */
 
 static CtrlParams params_of(const FmuInstance *c)
 {
@@ -79,7 +79,11 @@ static int check_parameters(FmuInstance *c)
     if (c->s.i[VI_control_mode] != 0 && c->s.i[VI_control_mode] != 1)
         return reject_integer(c, VI_control_mode, "0 (speed) or 1 (torque)");
     if (c->s.i[VI_n_alloc] < 1) return reject_integer(c, VI_n_alloc, ">= 1");
-    struct { int slot; int ok; const char *expected; } checks[] = {
+    struct {
+        int slot;
+        int ok;
+        const char *expected;
+    } checks[] = {
         {V_Ts, r[V_Ts] > 0.0, "> 0"},
         {V_U_dc, r[V_U_dc] > 0.0, "> 0"},
         {V_R, r[V_R] >= 0.0, ">= 0"},
@@ -138,10 +142,7 @@ static void initial_state_and_outputs(FmuInstance *c)
     c->s.i[VI_alloc_index] = -1;
 }
 
-void model_initial_outputs(FmuInstance *c)
-{
-    initial_state_and_outputs(c);
-}
+void model_initial_outputs(FmuInstance *c) { initial_state_and_outputs(c); }
 
 fmi2Status model_exit_initialization(FmuInstance *c)
 {
@@ -168,9 +169,11 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
     /* The master's step may differ from Ts by rounding only (t_(k+1) - t_k of a t0 + k*h clock). */
     if (fabs(h - Ts) > 1e-6 * Ts) {
         fmu_log(c, fmi2Error, LOG_logStatusError,
-                "fmi2DoStep: communication step %.9g s at t = %.9g s differs from the control period Ts = %.9g s: "
+                "fmi2DoStep: communication step %.9g s at t = %.9g s differs from the control period Ts = "
+                "%.9g s: "
                 "DPTCController is a sampled controller and needs h = Ts "
-                "(canHandleVariableCommunicationStepSize=\"false\")", h, t, Ts);
+                "(canHandleVariableCommunicationStepSize=\"false\")",
+                h, t, Ts);
         return fmi2Error;
     }
     ModelState *m = &c->s.model;
@@ -179,8 +182,9 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
     ControlPeriod cp;
     cp.p = &p;
     cp.omega = c->s.r[V_omega];
-    cp.T_ref = c->s.i[VI_control_mode] == 0 ? speed_pi_step(&pi, &m->integrator, c->s.r[V_omega_ref], cp.omega)
-                                             : speed_pi_clamp(&pi, c->s.r[V_T_ref_in]);
+    cp.T_ref = c->s.i[VI_control_mode] == 0
+                   ? speed_pi_step(&pi, &m->integrator, c->s.r[V_omega_ref], cp.omega)
+                   : speed_pi_clamp(&pi, c->s.r[V_T_ref_in]);
     double i[CTRL_PHASES];
     for (int k = 0; k < CTRL_PHASES; k++) {
         i[k] = c->s.r[V_I[k]];
@@ -194,11 +198,13 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
     const int method = c->s.i[VI_method];
     const int was_fallback = m->fallback;
     MethodDecision d;
-    if (method == METHOD_DPTC) method_dptc(&cp, &m->fallback, &d);
-    else METHODS[method - 1](&cp, &d);
+    if (method == METHOD_DPTC)
+        method_dptc(&cp, &m->fallback, &d);
+    else
+        METHODS[method - 1](&cp, &d);
     if (m->fallback != was_fallback)
-        fmu_log(c, fmi2OK, LOG_logEvents, "t = %.9g s: DPTC %s (omega = %.6g rad/s, omega_lim = %.6g rad/s)", t,
-                m->fallback ? "falls back to PWM-DITC" : "resumes", cp.omega, cp.omega_lim);
+        fmu_log(c, fmi2OK, LOG_logEvents, "t = %.9g s: DPTC %s (omega = %.6g rad/s, omega_lim = %.6g rad/s)",
+                t, m->fallback ? "falls back to PWM-DITC" : "resumes", cp.omega, cp.omega_lim);
 
     double T_est = 0.0;
     for (int k = 0; k < CTRL_PHASES; k++) {

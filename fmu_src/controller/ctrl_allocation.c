@@ -43,6 +43,6 @@ void alloc_single_phase(const ControlPeriod *cp, MethodDecision *out)
     double T_in = cp->T_ref - T_out;
     double psi_in = est_flux_for_torque(cp->p, &cp->ph[r->incoming], T_in);
     alloc_apply_fluxes(cp, T_in, psi_in, T_out, 0.0, out);
-    out->duty[r->outgoing] = -1.0;   /* exactly, not the rounded duty of the zero-flux target */
+    out->duty[r->outgoing] = -1.0; /* exactly, not the rounded duty of the zero-flux target */
     out->alloc_index = -1;
 }

@@ -23,7 +23,7 @@ void est_phase_states(const CtrlParams *p, const double i[CTRL_PHASES], double t
         PhaseState *s = &ph[k];
         int sign;
         s->x = est_phase_position(md, theta, k);
-        s->i = i[k] > 0.0 ? i[k] : 0.0;   /* a current cannot be negative; a reading below 0 is offset */
+        s->i = i[k] > 0.0 ? i[k] : 0.0; /* a current cannot be negative; a reading below 0 is offset */
         double xf = md_fold_position(md, s->x, &sign);
         double T;
         md_lookup2(&md->psi_xi, &md->T_xi, xf, s->i, &s->psi, &T);

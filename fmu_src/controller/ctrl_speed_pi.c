@@ -1,12 +1,9 @@
 /* DPTCController: PI speed loop with clamp, anti-windup and preload (see ctrl_speed_pi.h). */
 #include "ctrl_speed_pi.h"
 
-#define RPM_PER_RAD_S 9.549296585513721   /* 60 / (2 pi) */
+#define RPM_PER_RAD_S 9.549296585513721 /* 60 / (2 pi) */
 
-double speed_pi_clamp(const SpeedPi *pi, double T)
-{
-    return T < 0.0 ? 0.0 : T > pi->T_max ? pi->T_max : T;
-}
+double speed_pi_clamp(const SpeedPi *pi, double T) { return T < 0.0 ? 0.0 : T > pi->T_max ? pi->T_max : T; }
 
 double speed_pi_step(const SpeedPi *pi, double *integrator, double omega_ref, double omega)
 {

@@ -3,9 +3,9 @@
 #define CTRL_SPEED_PI_H
 
 typedef struct {
-    double Kp;      /* N.m per rpm */
-    double Ki;      /* N.m per rpm.s */
-    double T_max;   /* output clamp 0..T_max */
+    double Kp;    /* N.m per rpm */
+    double Ki;    /* N.m per rpm.s */
+    double T_max; /* output clamp 0..T_max */
     double Ts;
 } SpeedPi;
 

@@ -16,30 +16,30 @@ typedef struct {
     const MachineData *md;
     double Ts, U_dc, R;
     double theta_on, theta_off;
-    double dT1, dT2;             /* DITC bands */
-    double lambda_i, lambda_sw;  /* FCS-MPTC weights */
-    double i_max;                /* current limit of FCS-MPTC and DPTC */
-    double speed_hysteresis;     /* DPTC fallback release factor */
-    int n_alloc;                 /* DPTC: n_alloc + 1 candidates */
+    double dT1, dT2;            /* DITC bands */
+    double lambda_i, lambda_sw; /* FCS-MPTC weights */
+    double i_max;               /* current limit of FCS-MPTC and DPTC */
+    double speed_hysteresis;    /* DPTC fallback release factor */
+    int n_alloc;                /* DPTC: n_alloc + 1 candidates */
     int delay_compensation;
 } CtrlParams;
 
 /* One phase as the controller sees it. "Base" is the instant the new duty starts to act: t_k
  * without delay compensation, t_(k+1) with it; "next" is one period later, the planning instant. */
 typedef struct {
-    double x;            /* position at the sample, in [0, 2S) */
-    double i, psi, T;    /* sampled current, its flux LUT psi(x, i), its torque LUT T(x, i) */
-    double x_base;       /* position at the base instant, in [0, 2S) */
+    double x;         /* position at the sample, in [0, 2S) */
+    double i, psi, T; /* sampled current, its flux LUT psi(x, i), its torque LUT T(x, i) */
+    double x_base;    /* position at the base instant, in [0, 2S) */
     double i_base, psi_base, T_base;
-    double x_next_fold;  /* planning position folded into [0, S] ... */
-    int sign_next;       /* ... and the sign of torque there (+1 motoring, -1 generating) */
+    double x_next_fold; /* planning position folded into [0, S] ... */
+    int sign_next;      /* ... and the sign of torque there (+1 motoring, -1 generating) */
 } PhaseState;
 
 /* Torque a phase can reach at the planning instant: d = +1 gives psi_max, d = -1 psi_min. */
 typedef struct {
     double psi_max, psi_min;
-    double T_at_max, T_at_min;  /* LUT T(x_next, psi_max / psi_min), signed */
-    double T_const;             /* LUT T(x_next, psi_base): the flux held constant */
+    double T_at_max, T_at_min; /* LUT T(x_next, psi_max / psi_min), signed */
+    double T_const;            /* LUT T(x_next, psi_base): the flux held constant */
 } ReachableRange;
 
 /* Which phase plays which role this period (indices 0..2). */
@@ -52,10 +52,10 @@ typedef struct {
     const CtrlParams *p;
     PhaseState ph[CTRL_PHASES];
     PhaseRoles roles;
-    double T_ref;                    /* total torque reference, N.m */
-    double omega;                    /* sampled speed, rad/s */
-    double omega_lim;                /* DPTC speed limit of this period (ctrl_speed_limit.h) */
-    double duty_prev[CTRL_PHASES];   /* the duties in effect during [t_k, t_(k+1)] */
+    double T_ref;                  /* total torque reference, N.m */
+    double omega;                  /* sampled speed, rad/s */
+    double omega_lim;              /* DPTC speed limit of this period (ctrl_speed_limit.h) */
+    double duty_prev[CTRL_PHASES]; /* the duties in effect during [t_k, t_(k+1)] */
 } ControlPeriod;
 
 /* What a method decides. */

@@ -28,9 +28,10 @@ void method_fcs_mptc(const ControlPeriod *cp, MethodDecision *out)
     for (int a = 0; a < N_STATES; a++) {
         for (int b = 0; b < N_STATES; b++) {
             double e = cp->T_ref - (T_in[a] + T_out[b] + T_third);
-            double J = e * e + p->lambda_i * (i_in[a] * i_in[a] + i_out[b] * i_out[b]) +
-                       p->lambda_sw * (fabs(STATE[a] - cp->duty_prev[in]) + fabs(STATE[b] - cp->duty_prev[o])) +
-                       est_current_penalty(i_in[a], p->i_max) + est_current_penalty(i_out[b], p->i_max);
+            double J =
+                e * e + p->lambda_i * (i_in[a] * i_in[a] + i_out[b] * i_out[b]) +
+                p->lambda_sw * (fabs(STATE[a] - cp->duty_prev[in]) + fabs(STATE[b] - cp->duty_prev[o])) +
+                est_current_penalty(i_in[a], p->i_max) + est_current_penalty(i_out[b], p->i_max);
             if (best_a < 0 || J < best_J) {
                 best_J = J;
                 best_a = a;

@@ -6,9 +6,9 @@
 
 #include "ctrl_types.h"
 
-void method_ditc(const ControlPeriod *cp, MethodDecision *out);      /* method_ditc.c */
-void method_fcs_mptc(const ControlPeriod *cp, MethodDecision *out);  /* method_fcs_mptc.c */
-void method_pwm_ditc(const ControlPeriod *cp, MethodDecision *out);  /* method_pwm_ditc.c */
+void method_ditc(const ControlPeriod *cp, MethodDecision *out);     /* method_ditc.c */
+void method_fcs_mptc(const ControlPeriod *cp, MethodDecision *out); /* method_fcs_mptc.c */
+void method_pwm_ditc(const ControlPeriod *cp, MethodDecision *out); /* method_pwm_ditc.c */
 
 /* method_dptc.c. `fallback` is the speed-limit hysteresis flag (ModelState), read and updated
  * here: 1 while PWM-DITC stands in for DPTC. */

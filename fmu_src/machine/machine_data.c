@@ -16,9 +16,9 @@
 
 typedef struct {
     const char *path;
-    char *text;       /* whole file, lines terminated in place */
+    char *text; /* whole file, lines terminated in place */
     char *cursor;
-    int line;         /* number of the line last returned */
+    int line; /* number of the line last returned */
     char *err;
     size_t err_len;
 } Parser;
@@ -40,7 +40,12 @@ static char *next_line(Parser *p)
     while (p->cursor && *p->cursor) {
         char *start = p->cursor;
         char *nl = strchr(start, '\n');
-        if (nl) { *nl = '\0'; p->cursor = nl + 1; } else { p->cursor = NULL; }
+        if (nl) {
+            *nl = '\0';
+            p->cursor = nl + 1;
+        } else {
+            p->cursor = NULL;
+        }
         p->line++;
         char *hash = strchr(start, '#');
         if (hash) *hash = '\0';
@@ -92,7 +97,8 @@ static int parse_numbers(Parser *p, const char *what, int n, double *out)
         double v = strtod(s, &end);
         if (end == s || (*end && !isspace((unsigned char)*end)))
             return fault(p, "%s: value %d must be a number, found '%.*s'", what, k + 1, quoted_length(s), s);
-        if (!isfinite(v)) return fault(p, "%s: value %d must be finite, found '%.*s'", what, k + 1, quoted_length(s), s);
+        if (!isfinite(v))
+            return fault(p, "%s: value %d must be finite, found '%.*s'", what, k + 1, quoted_length(s), s);
         out[k] = v;
         s = end;
     }
@@ -109,8 +115,18 @@ static void axis_finish(MdAxis *a)
 }
 
 /* What the format expects of each axis and table; `line` is where it was read (0: not yet). */
-typedef struct { const char *name, *unit; MdAxis *axis; double scale; int line; } AxisSpec;
-typedef struct { const char *name, *unit, *y_axis; MdTable *table; int increasing; int line; } TableSpec;
+typedef struct {
+    const char *name, *unit;
+    MdAxis *axis;
+    double scale;
+    int line;
+} AxisSpec;
+typedef struct {
+    const char *name, *unit, *y_axis;
+    MdTable *table;
+    int increasing;
+    int line;
+} TableSpec;
 
 static int read_axis(Parser *p, AxisSpec *spec, int n, double half_pitch_deg)
 {
@@ -145,8 +161,8 @@ static int read_table(Parser *p, TableSpec *spec, int rows, int cols, const MdAx
     if (!x->v || !y->v)
         return fault(p, "table '%s' must come after its axes 'x' and '%s'", spec->name, spec->y_axis);
     if (rows != x->n || cols != y->n)
-        return fault(p, "table '%s' must be %d x %d (axes 'x' x '%s'), header says %d x %d", spec->name,
-                     x->n, y->n, spec->y_axis, rows, cols);
+        return fault(p, "table '%s' must be %d x %d (axes 'x' x '%s'), header says %d x %d", spec->name, x->n,
+                     y->n, spec->y_axis, rows, cols);
     t->x = x;
     t->y = y;
     t->data = malloc(sizeof(double) * (size_t)rows * (size_t)cols);
@@ -159,8 +175,8 @@ static int read_table(Parser *p, TableSpec *spec, int rows, int cols, const MdAx
         if (spec->increasing)
             for (int k = 1; k < cols; k++)
                 if (!(row[k] > row[k - 1]))
-                    return fault(p, "%s: must be strictly increasing along '%s' (value %d: %g after %g)", what,
-                                 spec->y_axis, k + 1, row[k], row[k - 1]);
+                    return fault(p, "%s: must be strictly increasing along '%s' (value %d: %g after %g)",
+                                 what, spec->y_axis, k + 1, row[k], row[k - 1]);
     }
     return 0;
 }
@@ -180,7 +196,7 @@ static int read_header_record(Parser *p, MachineData *md, int record, const char
         snprintf(md->name, sizeof md->name, "%s", rest);
         return 0;
     }
-    if (record == REC_SOURCE) {   /* informative only, but not empty */
+    if (record == REC_SOURCE) { /* informative only, but not empty */
         if (!*rest) return fault(p, "'source' needs a description of where the tables come from");
         return 0;
     }
@@ -190,9 +206,12 @@ static int read_header_record(Parser *p, MachineData *md, int record, const char
     char extra;
     if (sscanf(rest, "%d %c", &value, &extra) != 1 || value < 1)
         return fault(p, "'%s' needs one positive integer, found '%.40s'", key, rest);
-    if (record == REC_PHASES) md->phases = value;
-    else if (record == REC_STATOR_POLES) md->stator_poles = value;
-    else md->rotor_poles = value;
+    if (record == REC_PHASES)
+        md->phases = value;
+    else if (record == REC_STATOR_POLES)
+        md->stator_poles = value;
+    else
+        md->rotor_poles = value;
     return 0;
 }
 
@@ -202,8 +221,10 @@ static int parse(Parser *p, MachineData *md)
     if (!s) return fault(p, "the file is empty: the first record must be 'srm-machine-data 1'");
     if (strcmp(s, "srm-machine-data 1") != 0)
         return fault(p, "the first record must be 'srm-machine-data 1', found '%.40s'", s);
-    AxisSpec axes[] = {{"x", "deg", &md->ax_x, M_PI / 180.0, 0}, {"i", "A", &md->ax_i, 1.0, 0},
-                       {"psi", "Wb", &md->ax_psi, 1.0, 0}, {"T", "N.m", &md->ax_T, 1.0, 0}};
+    AxisSpec axes[] = {{"x", "deg", &md->ax_x, M_PI / 180.0, 0},
+                       {"i", "A", &md->ax_i, 1.0, 0},
+                       {"psi", "Wb", &md->ax_psi, 1.0, 0},
+                       {"T", "N.m", &md->ax_T, 1.0, 0}};
     TableSpec tables[] = {
         {"psi_xi", "Wb", "i", &md->psi_xi, 1, 0},    {"T_xi", "N.m", "i", &md->T_xi, 0, 0},
         {"Wc_xi", "J", "i", &md->Wc_xi, 0, 0},       {"i_xpsi", "A", "psi", &md->i_xpsi, 1, 0},
@@ -243,8 +264,10 @@ static int parse(Parser *p, MachineData *md)
             int k = 0;
             while (k < n_tables && strcmp(tables[k].name, name) != 0) k++;
             if (k == n_tables)
-                return fault(p, "unknown table '%s' (expected psi_xi, T_xi, Wc_xi, i_xpsi, T_xpsi, Wf_xpsi, "
-                             "psi_xT or i_xT)", name);
+                return fault(p,
+                             "unknown table '%s' (expected psi_xi, T_xi, Wc_xi, i_xpsi, T_xpsi, Wf_xpsi, "
+                             "psi_xT or i_xT)",
+                             name);
             if (strcmp(tables[k].unit, unit) != 0)
                 return fault(p, "table '%s' must be in %s, not %s", name, tables[k].unit, unit);
             const MdAxis *y = NULL;
@@ -255,12 +278,15 @@ static int parse(Parser *p, MachineData *md)
             if (*rest) return fault(p, "'end' must stand alone on its line, found '%.40s' after it", rest);
             end_line = p->line;
         } else {
-            return fault(p, "unknown record '%s' (expected name, phases, stator_poles, rotor_poles, source, axis, "
-                         "table or end)", key);
+            return fault(
+                p,
+                "unknown record '%s' (expected name, phases, stator_poles, rotor_poles, source, axis, "
+                "table or end)",
+                key);
         }
     }
     if (!end_line) return fault(p, "the file must close with 'end' (truncated?)");
-    p->line = end_line;   /* what is missing is found missing at 'end' */
+    p->line = end_line; /* what is missing is found missing at 'end' */
     if (!seen_line[REC_NAME]) return fault(p, "the 'name' record is missing (expected before the axes)");
     if (!seen_line[REC_PHASES]) return fault(p, "the 'phases' record is missing (expected before the axes)");
     for (int k = 0; k < n_axes; k++)
@@ -322,10 +348,9 @@ void md_free(MachineData *md)
 {
     if (!md) return;
     MdAxis *axes[] = {&md->ax_x, &md->ax_i, &md->ax_psi, &md->ax_T};
-    MdTable *tables[] = {&md->psi_xi, &md->T_xi, &md->Wc_xi, &md->i_xpsi,
+    MdTable *tables[] = {&md->psi_xi, &md->T_xi,    &md->Wc_xi,  &md->i_xpsi,
                          &md->T_xpsi, &md->Wf_xpsi, &md->psi_xT, &md->i_xT};
     for (size_t k = 0; k < sizeof axes / sizeof axes[0]; k++) free(axes[k]->v);
     for (size_t k = 0; k < sizeof tables / sizeof tables[0]; k++) free(tables[k]->data);
     free(md);
 }
-

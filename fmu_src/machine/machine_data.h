@@ -9,10 +9,10 @@
 /* One tabulated axis. Uniform axes get an O(1) cell search. */
 typedef struct {
     int n;
-    double *v;          /* n strictly increasing values, SI units (x in rad) */
-    double step;        /* (v[n-1]-v[0])/(n-1) */
+    double *v;   /* n strictly increasing values, SI units (x in rad) */
+    double step; /* (v[n-1]-v[0])/(n-1) */
     double inv_step;
-    int uniform;        /* 1 if every spacing equals step to 1e-9 relative */
+    int uniform; /* 1 if every spacing equals step to 1e-9 relative */
 } MdAxis;
 
 /* A 2-D table over (x, y): value(ix, iy) = data[ix * ny + iy]. */
@@ -25,14 +25,14 @@ typedef struct {
 typedef struct {
     char name[256];
     int phases, stator_poles, rotor_poles;
-    double half_pitch;  /* S [rad], aligned position */
-    double stroke;      /* 2*pi/(phases*rotor_poles) [rad] */
-    double inv_period;  /* 1/(2S) */
+    double half_pitch;           /* S [rad], aligned position */
+    double stroke;               /* 2*pi/(phases*rotor_poles) [rad] */
+    double inv_period;           /* 1/(2S) */
     unsigned long long checksum; /* FNV-1a of the file's bytes: which tables an FMU state was made with */
     MdAxis ax_x, ax_i, ax_psi, ax_T;
-    MdTable psi_xi, T_xi, Wc_xi;           /* over (x, i)   */
-    MdTable i_xpsi, T_xpsi, Wf_xpsi;       /* over (x, psi) */
-    MdTable psi_xT, i_xT;                  /* over (x, T)   */
+    MdTable psi_xi, T_xi, Wc_xi;     /* over (x, i)   */
+    MdTable i_xpsi, T_xpsi, Wf_xpsi; /* over (x, psi) */
+    MdTable psi_xT, i_xT;            /* over (x, T)   */
 } MachineData;
 
 /* Loads and checks a file. On failure returns NULL and writes "<file>:<line>: <reason>" into err. */
@@ -46,7 +46,7 @@ static inline double md_wrap_position(const MachineData *md, double x)
 {
     const double period = 2.0 * md->half_pitch;
     x -= period * floor(x * md->inv_period);
-    if (x < 0.0) x += period;          /* rounding at the period boundaries */
+    if (x < 0.0) x += period; /* rounding at the period boundaries */
     if (x >= period) x -= period;
     return x;
 }
@@ -71,14 +71,17 @@ static inline int md_cell(const MdAxis *a, double v, double *frac)
 {
     if (a->uniform) {
         double u = (v - a->v[0]) * a->inv_step;
-        int k = !(u > 0.0) ? 0 : u >= a->n - 2 ? a->n - 2 : (int)u;   /* NaN -> 0, never out of range */
+        int k = !(u > 0.0) ? 0 : u >= a->n - 2 ? a->n - 2 : (int)u; /* NaN -> 0, never out of range */
         *frac = u - k;
         return k;
     }
     int lo = 0, hi = a->n - 1;
-    while (hi - lo > 1) {   /* NaN compares false: stays in the first cell */
+    while (hi - lo > 1) { /* NaN compares false: stays in the first cell */
         int mid = (lo + hi) / 2;
-        if (a->v[mid] <= v) lo = mid; else hi = mid;
+        if (a->v[mid] <= v)
+            lo = mid;
+        else
+            hi = mid;
     }
     *frac = (v - a->v[lo]) / (a->v[lo + 1] - a->v[lo]);
     return lo;

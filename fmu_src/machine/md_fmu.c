@@ -24,7 +24,7 @@ static MachineData *load(FmuInstance *c, const char *path, const char *origin, i
 
 fmi2Status md_fmu_load_shipped(FmuInstance *c, int phases)
 {
-    if (!c->resource_dir) return fmi2OK;  /* machine_data must then be given as a parameter */
+    if (!c->resource_dir) return fmi2OK; /* machine_data must then be given as a parameter */
     char *path = fmu_path_join(c->resource_dir, MACHINE_DATA_RESOURCE);
     if (!path) return fmi2Error;
     c->res.shipped = load(c, path, "fmi2Instantiate", phases);
@@ -40,17 +40,18 @@ int md_fmu_select(FmuInstance *c, const char *given, int phases)
         char *path = NULL;
         if (strncmp(given, "file:", 5) == 0) {
             path = fmu_uri_to_path(given);
-            if (path) path[strlen(path) - 1] = '\0';   /* a file, not a directory */
+            if (path) path[strlen(path) - 1] = '\0'; /* a file, not a directory */
         } else if (given[0] == '/') {
             path = fmu_strdup(given);
         }
         if (!path) {
             fmu_log(c, fmi2Error, LOG_logStatusError,
                     "fmi2ExitInitializationMode: parameter 'machine_data' = '%s' must be an absolute path "
-                    "or a file: URI", given);
+                    "or a file: URI",
+                    given);
             return 0;
         }
-        c->res.md = NULL;   /* never left pointing at freed tables */
+        c->res.md = NULL; /* never left pointing at freed tables */
         md_free(c->res.user);
         c->res.user = load(c, path, "fmi2ExitInitializationMode", phases);
         free(path);

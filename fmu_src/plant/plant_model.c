@@ -102,7 +102,11 @@ void model_initial_outputs(FmuInstance *c)
 static int check_parameters(FmuInstance *c, const char *function)
 {
     const double *r = c->s.r;
-    struct { int slot; int ok; const char *expected; } checks[] = {
+    struct {
+        int slot;
+        int ok;
+        const char *expected;
+    } checks[] = {
         {V_U_dc, r[V_U_dc] > 0.0, "> 0"},
         {V_R, r[V_R] >= 0.0, ">= 0"},
         {V_J, r[V_J] > 0.0, "> 0"},
@@ -118,13 +122,15 @@ static int check_parameters(FmuInstance *c, const char *function)
         return 0;
     }
     if (c->s.i[VI_pwm_mode] != 0 && c->s.i[VI_pwm_mode] != 1) {
-        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: parameter 'pwm_mode' = %d must be 0 (average) or 1 (carrier)",
-                function, c->s.i[VI_pwm_mode]);
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "%s: parameter 'pwm_mode' = %d must be 0 (average) or 1 (carrier)", function,
+                c->s.i[VI_pwm_mode]);
         return 0;
     }
     if (c->s.i[VI_speed_mode] != 0 && c->s.i[VI_speed_mode] != 1) {
-        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: parameter 'speed_mode' = %d must be 0 (free) or 1 (held)",
-                function, c->s.i[VI_speed_mode]);
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "%s: parameter 'speed_mode' = %d must be 0 (free) or 1 (held)", function,
+                c->s.i[VI_speed_mode]);
         return 0;
     }
     return 1;
@@ -183,7 +189,7 @@ static void carrier_voltages(const FmuInstance *c, double t, double tau, double 
 {
     const double T_pwm = c->s.r[V_T_pwm], t0 = c->s.start_time, U = c->s.r[V_U_dc];
     double u = (t - t0 + tau) / T_pwm;
-    u -= floor(u);                      /* position in the carrier period, 0..1 */
+    u -= floor(u); /* position in the carrier period, 0..1 */
     for (int q = 0; q < PLANT_PHASES; q++) {
         double d = c->s.r[V_DUTY[q]], m = fabs(d);
         int on = u >= 0.5 * (1.0 - m) && u < 0.5 * (1.0 + m);
@@ -200,7 +206,7 @@ static fmi2Status integrate_step(FmuInstance *c, double t, double h, StepAccumul
     const double T_pwm = c->s.r[V_T_pwm];
     if (c->s.i[VI_pwm_mode] == 0) {
         for (int q = 0; q < PLANT_PHASES; q++) v[q] = c->s.r[V_DUTY[q]] * c->s.r[V_U_dc];
-        double done = 0.0;   /* in pieces of at most 4 carrier periods, like carrier mode */
+        double done = 0.0; /* in pieces of at most 4 carrier periods, like carrier mode */
         while (done < h) {
             double chunk = h - done > 4.0 * T_pwm ? 4.0 * T_pwm : h - done;
             plant_integrate(&p, s, v, chunk, acc);
@@ -219,7 +225,7 @@ static fmi2Status integrate_step(FmuInstance *c, double t, double h, StepAccumul
         double a = 0.0;
         for (int e = 0; e <= n; e++) {
             double b = edges[e];
-            if (b - a <= 1e-12 * T_pwm && e < n) continue;  /* coincident edges */
+            if (b - a <= 1e-12 * T_pwm && e < n) continue; /* coincident edges */
             if (b > a) {
                 carrier_voltages(c, t + done, 0.5 * (a + b), v);
                 plant_integrate(&p, s, v, b - a, acc);
@@ -246,12 +252,13 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
     if (!bad && !isfinite(s->theta)) bad = "theta";
     if (!bad && !isfinite(s->omega)) bad = "omega";
     if (bad) {
-        fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2DoStep: state '%s' diverged at t = %.9g s", bad, t + h);
+        fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2DoStep: state '%s' diverged at t = %.9g s", bad,
+                t + h);
         return fmi2Error;
     }
     if (acc.clamp_events)
-        fmu_log(c, fmi2OK, LOG_logEvents, "t = %.9g s: %d phase(s) reached zero flux and were clamped",
-                t + h, acc.clamp_events);
+        fmu_log(c, fmi2OK, LOG_logEvents, "t = %.9g s: %d phase(s) reached zero flux and were clamped", t + h,
+                acc.clamp_events);
     write_outputs(c, &acc, h);
     return fmi2OK;
 }

@@ -5,11 +5,22 @@
 
 #include <math.h>
 
-enum { Y_PSI = 0, Y_THETA = PLANT_PHASES, Y_OMEGA, Y_E_IN, Y_E_CU, Y_E_MECH, Y_INT_TE, Y_INT_TE_SQ, Y_INT_ISQ, N_Y };
+enum {
+    Y_PSI = 0,
+    Y_THETA = PLANT_PHASES,
+    Y_OMEGA,
+    Y_E_IN,
+    Y_E_CU,
+    Y_E_MECH,
+    Y_INT_TE,
+    Y_INT_TE_SQ,
+    Y_INT_ISQ,
+    N_Y
+};
 
 typedef struct {
     const PlantParams *p;
-    const double *v;          /* commanded phase voltages */
+    const double *v; /* commanded phase voltages */
     const int *clamped;
 } OdeContext;
 
@@ -81,12 +92,14 @@ static double locate_zero_flux(const OdeContext *ctx, const double y0[N_Y], doub
         rk4(ctx, y0, c, y);
         double fc = y[Y_PSI + k];
         if (fabs(fc) <= tol) return c;
-        if (fc > 0.0) {          /* root lies in (c, b] */
-            a = c; fa = fc;
+        if (fc > 0.0) { /* root lies in (c, b] */
+            a = c;
+            fa = fc;
             if (side == -1) fb *= 0.5;
             side = -1;
         } else {
-            b = c; fb = fc;
+            b = c;
+            fb = fc;
             if (side == 1) fa *= 0.5;
             side = 1;
         }
@@ -103,7 +116,7 @@ static int first_zero_flux(const OdeContext *ctx, const double y0[N_Y], const do
     for (int k = 0; k < PLANT_PHASES; k++) {
         if (!crosses(ctx, y1, k)) continue;
         double t = locate_zero_flux(ctx, y0, h, k);
-        if (!(t > 0.0)) t = h * 1e-12;   /* keep time moving forward */
+        if (!(t > 0.0)) t = h * 1e-12; /* keep time moving forward */
         if (t > h) t = h;
         if (first < 0 || t < *tau) {
             first = k;
@@ -136,8 +149,10 @@ static void note_torque(StepAccumulator *acc, double T_e)
 static void update_clamps(PlantState *s, const double v_cmd[PLANT_PHASES])
 {
     for (int k = 0; k < PLANT_PHASES; k++) {
-        if (v_cmd[k] > 0.0) s->clamped[k] = 0;
-        else if (s->psi[k] <= 0.0) s->clamped[k] = 1;
+        if (v_cmd[k] > 0.0)
+            s->clamped[k] = 0;
+        else if (s->psi[k] <= 0.0)
+            s->clamped[k] = 1;
         if (s->clamped[k]) s->psi[k] = 0.0;
     }
 }
@@ -149,7 +164,7 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
     OdeContext ctx = {p, v_cmd, s->clamped};
     update_clamps(s, v_cmd);
     pack(s, y);
-    double n = ceil(dt / p->max_substep - 1e-9);   /* a double: no overflow for any dt */
+    double n = ceil(dt / p->max_substep - 1e-9); /* a double: no overflow for any dt */
     if (n < 1.0) n = 1.0;
     /* Substep ends are fractions of dt, so the interval ends exactly at dt. */
     double done = 0.0;
@@ -176,7 +191,8 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
             for (int q = 0; q < N_Y; q++) y[q] = y1[q];
         }
     }
-    for (int k = 0; k < PLANT_PHASES; k++) s->psi[k] = s->clamped[k] ? 0.0 : (y[Y_PSI + k] > 0.0 ? y[Y_PSI + k] : 0.0);
+    for (int k = 0; k < PLANT_PHASES; k++)
+        s->psi[k] = s->clamped[k] ? 0.0 : (y[Y_PSI + k] > 0.0 ? y[Y_PSI + k] : 0.0);
     s->theta = y[Y_THETA];
     s->omega = y[Y_OMEGA];
     s->E_in = y[Y_E_IN];

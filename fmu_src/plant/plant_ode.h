@@ -10,8 +10,8 @@
 typedef struct {
     const MachineData *md;
     double R, J, B, T_load;
-    int held_speed;          /* 1: omega is imposed (dynamometer), 0: free mechanics */
-    double max_substep;      /* s */
+    int held_speed;     /* 1: omega is imposed (dynamometer), 0: free mechanics */
+    double max_substep; /* s */
 } PlantParams;
 
 typedef struct {

@@ -34,13 +34,25 @@ class FixedStepAlgorithm:
         self.int_gets: list[tuple[Any, ...]] = []  # (fmu, component, fmi2GetInteger, vrs, count, byte offset)
         for fmu, m in zip(fmus, structure.members):
             comp = fmu.component
-            self.members.append((fmu, comp, fmu.c_set_real, fmu.c_do_step, fmu.c_get_real,
-                                 value_references(m.output_vrs), len(m.output_vrs), m.column * DOUBLE))
-            self.feeds.append([(f.source, value_references(f.input_vrs), len(f.input_vrs), f.column * DOUBLE)
-                               for f in m.feeds])
+            self.members.append(
+                (
+                    fmu,
+                    comp,
+                    fmu.c_set_real,
+                    fmu.c_do_step,
+                    fmu.c_get_real,
+                    value_references(m.output_vrs),
+                    len(m.output_vrs),
+                    m.column * DOUBLE,
+                )
+            )
+            self.feeds.append(
+                [(f.source, value_references(f.input_vrs), len(f.input_vrs), f.column * DOUBLE) for f in m.feeds]
+            )
             if m.int_vrs:
-                self.int_gets.append((fmu, comp, fmu.c_get_integer, value_references(m.int_vrs), len(m.int_vrs),
-                                      m.int_column * INT32))
+                self.int_gets.append(
+                    (fmu, comp, fmu.c_get_integer, value_references(m.int_vrs), len(m.int_vrs), m.int_column * INT32)
+                )
 
     def start(self) -> None:
         """Records the outputs at the start time (point 0)."""
@@ -58,9 +70,11 @@ class FixedStepAlgorithm:
 class Jacobi(FixedStepAlgorithm):
     def advance(self, k0: int, k1: int) -> None:
         real, integer = self.observer.addresses(k0, k1)
-        sets = [(fmu, comp, set_, vrs, count, offset)
-                for (fmu, comp, set_, *_), feeds in zip(self.members, self.feeds)
-                for _, vrs, count, offset in feeds]
+        sets = [
+            (fmu, comp, set_, vrs, count, offset)
+            for (fmu, comp, set_, *_), feeds in zip(self.members, self.feeds)
+            for _, vrs, count, offset in feeds
+        ]
         steps = [(fmu, comp, step) for fmu, comp, _, step, *_ in self.members]
         gets = [(fmu, comp, get, vrs, count, offset) for fmu, comp, _, _, get, vrs, count, offset in self.members]
         int_gets, t0, h, warning = self.int_gets, self.t0, self.h, FMI2_WARNING
@@ -95,10 +109,22 @@ class GaussSeidel(FixedStepAlgorithm):
     def advance(self, k0: int, k1: int) -> None:
         real, integer = self.observer.addresses(k0, k1)
         # per FMU in order: its feeds (from t_k+1 when the source has stepped already), step, get
-        chain = [(fmu, comp, step, get, vrs, count, offset,
-                  [(set_, in_vrs, in_count, in_offset, source < position)
-                   for source, in_vrs, in_count, in_offset in self.feeds[position]])
-                 for position, (fmu, comp, set_, step, get, vrs, count, offset) in enumerate(self.members)]
+        chain = [
+            (
+                fmu,
+                comp,
+                step,
+                get,
+                vrs,
+                count,
+                offset,
+                [
+                    (set_, in_vrs, in_count, in_offset, source < position)
+                    for source, in_vrs, in_count, in_offset in self.feeds[position]
+                ],
+            )
+            for position, (fmu, comp, set_, step, get, vrs, count, offset) in enumerate(self.members)
+        ]
         int_gets, t0, h, warning = self.int_gets, self.t0, self.h, FMI2_WARNING
         j = 0
         try:

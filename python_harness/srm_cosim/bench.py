@@ -2,6 +2,7 @@
 
 Plant: SRMPlant's fmi2DoStep per 100 us step, timed one by one in a small C driver that loads
 the FMU's library with dlopen (no Python in the timed path), median over many steps."""
+
 from __future__ import annotations
 
 import importlib
@@ -35,9 +36,19 @@ def compile_driver(source: Path, gen_dir: Path | None, out: Path) -> Path:
     if build_scripts not in sys.path:
         sys.path.insert(0, build_scripts)
     import build_fmu
+
     include = [source.parent, *([gen_dir, ROOT / "fmu_src" / "common"] if gen_dir else []), build_fmu.fmi_headers()]
-    cmd = [*build_fmu.c_compiler(), *build_fmu.WARNINGS, "-O2", *(f"-I{d}" for d in include),
-           str(source), "-o", str(out), "-ldl", "-lm"]
+    cmd = [
+        *build_fmu.c_compiler(),
+        *build_fmu.WARNINGS,
+        "-O2",
+        *(f"-I{d}" for d in include),
+        str(source),
+        "-o",
+        str(out),
+        "-ldl",
+        "-lm",
+    ]
     subprocess.run(cmd, check=True)
     return out
 
@@ -51,12 +62,15 @@ def plant_step_cost(steps: int = 50000) -> list[Row]:
         driver = compile_driver(ROOT / "fmu_src" / "bench" / "plant_bench.c", gen_dir, work / "plant_bench")
         library = unzipdir / "binaries" / "linux64" / "SRMPlant.so"
         resources = (unzipdir / "resources").as_uri()
-        result = subprocess.run([str(driver), str(library), resources, str(steps)], capture_output=True, text=True,
-                                check=True)
+        result = subprocess.run(
+            [str(driver), str(library), resources, str(steps)], capture_output=True, text=True, check=True
+        )
         median, p10, p90, conducting = map(float, result.stdout.split())
-        rows = [("plant doStep, 100 us, carrier PWM, 400 rpm (median)", median, "us"),
-                ("plant doStep 10th / 90th percentile", p10, f"us / {p90:.3f} us"),
-                ("mean number of phases conducting in that run", conducting, "phases")]
+        rows = [
+            ("plant doStep, 100 us, carrier PWM, 400 rpm (median)", median, "us"),
+            ("plant doStep 10th / 90th percentile", p10, f"us / {p90:.3f} us"),
+            ("mean number of phases conducting in that run", conducting, "phases"),
+        ]
         instructions = callgrind_per_step(driver, library, resources, work)
         if instructions is not None:
             rows.append(("plant doStep, instructions per step (callgrind, deterministic)", instructions, "instr"))
@@ -71,11 +85,23 @@ def callgrind_per_step(driver: Path, library: Path, resources: str, work: Path, 
     if shutil.which("valgrind") is None:
         return None
     out = work / "callgrind.out"
-    subprocess.run(["valgrind", "--tool=callgrind", "--toggle-collect=fmi2DoStep", f"--callgrind-out-file={out}",
-                    str(driver), str(library), resources, str(steps)], capture_output=True, check=True)
+    subprocess.run(
+        [
+            "valgrind",
+            "--tool=callgrind",
+            "--toggle-collect=fmi2DoStep",
+            f"--callgrind-out-file={out}",
+            str(driver),
+            str(library),
+            resources,
+            str(steps),
+        ],
+        capture_output=True,
+        check=True,
+    )
     for line in out.read_text().splitlines():
         if line.startswith(("summary:", "totals:")):
-            return int(line.split()[1]) / (steps + 2000)   # the driver also runs 2000 warm-up steps
+            return int(line.split()[1]) / (steps + 2000)  # the driver also runs 2000 warm-up steps
     return None
 
 

@@ -16,6 +16,7 @@ commutation). Every method then replays the same sampled inputs, so all do the s
   n_alloc + 1 candidates). A C driver rather than Python keeps valgrind's run short and the
   count free of interpreter noise; the counted code is the same either way.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -38,8 +39,13 @@ Row = tuple[str, float, str]
 TS = 1e-4
 SPEED_RPM = 400.0
 INPUTS = ("i[1]", "i[2]", "i[3]", "theta", "omega", "T_ref_in")
-CONFIGS = [("DPTC n_alloc=10", {"method": 4, "n_alloc": 10}), ("DPTC n_alloc=40", {"method": 4, "n_alloc": 40}),
-           ("FCS-MPTC", {"method": 2}), ("DITC", {"method": 1}), ("PWM-DITC", {"method": 3})]
+CONFIGS = [
+    ("DPTC n_alloc=10", {"method": 4, "n_alloc": 10}),
+    ("DPTC n_alloc=40", {"method": 4, "n_alloc": 40}),
+    ("FCS-MPTC", {"method": 2}),
+    ("DITC", {"method": 1}),
+    ("PWM-DITC", {"method": 3}),
+]
 
 
 def record_trajectory(plant_fmu: Path, controller_fmu: Path, periods: int = 4) -> list[tuple[Any, ...]]:
@@ -66,8 +72,9 @@ def record_trajectory(plant_fmu: Path, controller_fmu: Path, periods: int = 4) -
     return rows
 
 
-def time_method(controller_fmu: Path, params: dict[str, int], trajectory: list[tuple[Any, ...]]
-                ) -> tuple[float, float, float]:
+def time_method(
+    controller_fmu: Path, params: dict[str, int], trajectory: list[tuple[Any, ...]]
+) -> tuple[float, float, float]:
     """Median fmi2DoStep wall time [us] over the trajectory and over its commutation periods, and
     the median of an empty FMI call timed the same way."""
     with Fmu(controller_fmu, "timed") as s:
@@ -101,6 +108,7 @@ def count_instructions(controller_fmu: Path, work: Path, trajectory: list[tuple]
     """Instructions per fmi2DoStep under callgrind (toggle-collect on fmi2DoStep), replayed by the
     C driver fmu_src/bench/controller_bench.c."""
     from srm_cosim.bench import compile_driver
+
     unzipdir = work / "cg_fmu"
     if not unzipdir.exists():
         extract(str(controller_fmu), unzipdir=str(unzipdir))
@@ -114,9 +122,19 @@ def count_instructions(controller_fmu: Path, work: Path, trajectory: list[tuple]
     inputs.write_text(header + "".join(" ".join(f"{x:.17g}" for x in row[:6]) + "\n" for row in trajectory))
     out = work / "callgrind.out"
     library = unzipdir / "binaries" / "linux64" / "DPTCController.so"
-    cmd = ["valgrind", "--tool=callgrind", "--toggle-collect=fmi2DoStep", f"--callgrind-out-file={out}",
-           str(driver), str(library), (unzipdir / "resources").as_uri(), md.guid, str(inputs),
-           str(params["method"]), str(params.get("n_alloc", 10))]
+    cmd = [
+        "valgrind",
+        "--tool=callgrind",
+        "--toggle-collect=fmi2DoStep",
+        f"--callgrind-out-file={out}",
+        str(driver),
+        str(library),
+        (unzipdir / "resources").as_uri(),
+        md.guid,
+        str(inputs),
+        str(params["method"]),
+        str(params.get("n_alloc", 10)),
+    ]
     result = subprocess.run(cmd, capture_output=True, text=True, check=True)
     periods = int(result.stdout.split()[-1])
     totals = [line for line in out.read_text().splitlines() if line.startswith(("summary:", "totals:"))]
@@ -134,17 +152,26 @@ def run() -> list[Row]:
         for label, params in CONFIGS:
             median, median_comm, empty = time_method(controller_fmu, params, trajectory)
             floor = min(floor, empty)
-            rows.append((f"controller doStep, {label}, 400 rpm: median all / commutation (ctypes)", median,
-                         f"us / {median_comm:.3f} us"))
+            rows.append(
+                (
+                    f"controller doStep, {label}, 400 rpm: median all / commutation (ctypes)",
+                    median,
+                    f"us / {median_comm:.3f} us",
+                )
+            )
         rows.append(("controller: an empty FMI call timed the same way (median)", floor, "us"))
         if shutil.which("valgrind"):
             for label, params in CONFIGS:
                 every = count_instructions(controller_fmu, work, trajectory, params)
                 comm = count_instructions(controller_fmu, work, commutation, params)
-                rows.append((f"controller doStep, {label}: instructions per period (all / commutation)", every,
-                             f"instr / {comm:.0f} instr"))
-        rows.append(("controller trajectory: periods in DPTC commutation", len(commutation),
-                     f"of {len(trajectory)}"))
+                rows.append(
+                    (
+                        f"controller doStep, {label}: instructions per period (all / commutation)",
+                        every,
+                        f"instr / {comm:.0f} instr",
+                    )
+                )
+        rows.append(("controller trajectory: periods in DPTC commutation", len(commutation), f"of {len(trajectory)}"))
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return rows

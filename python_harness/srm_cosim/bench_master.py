@@ -1,6 +1,7 @@
 """Master benchmarks for `make bench`: the master's own cost per step with two trivial FMUs,
 against a raw-ctypes floor loop making the same FMI calls; the default scenario's wall time per
 simulated second; and the full comparison table's wall time."""
+
 from __future__ import annotations
 
 import ctypes
@@ -22,16 +23,21 @@ Row = tuple[str, float, str]
 
 def ensure_probe() -> Path:
     if not PROBE.exists():
-        subprocess.run([sys.executable, str(ROOT / "build_scripts" / "build_fmu.py"), "Probe"], check=True,
-                       capture_output=True)
+        subprocess.run(
+            [sys.executable, str(ROOT / "build_scripts" / "build_fmu.py"), "Probe"], check=True, capture_output=True
+        )
     return PROBE
 
 
 def probe_map() -> ConnectionMap:
     # the probes connect a time (unit s) to a unitless input: the unit warning is expected here
     warnings.filterwarnings("ignore", category=UnitMismatchWarning)
-    return map_from_dict({"fmus": {"controller": {"path": str(ensure_probe())}, "plant": {"path": str(PROBE)}},
-                          "connections": {"plant.clock": "controller.u", "controller.y": "plant.u"}})
+    return map_from_dict(
+        {
+            "fmus": {"controller": {"path": str(ensure_probe())}, "plant": {"path": str(PROBE)}},
+            "connections": {"plant.clock": "controller.u", "controller.y": "plant.u"},
+        }
+    )
 
 
 def master_cost(steps: int) -> float:
@@ -74,9 +80,11 @@ def run() -> list[Row]:
     steps = 100_000
     floor = best_of(floor_cost, steps)
     master = best_of(master_cost, steps)
-    rows = [("master step, 2 trivial FMUs, Jacobi (best of 5)", master * 1e6, "us"),
-            ("raw ctypes floor, same 6 FMI calls (best of 5)", floor * 1e6, "us"),
-            ("master / floor", master / floor, "x")]
+    rows = [
+        ("master step, 2 trivial FMUs, Jacobi (best of 5)", master * 1e6, "us"),
+        ("raw ctypes floor, same 6 FMI calls (best of 5)", floor * 1e6, "us"),
+        ("master / floor", master / floor, "x"),
+    ]
     try:
         from .bench_scenarios import run as scenario_rows
     except ModuleNotFoundError:

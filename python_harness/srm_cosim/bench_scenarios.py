@@ -1,5 +1,6 @@
 """Wall-time benchmarks of the real FMUs for `make bench`: the default scenario (DPTC, 400 rpm,
 5 N.m) per simulated second, and the full comparison table."""
+
 from __future__ import annotations
 
 import time
@@ -26,9 +27,11 @@ def run() -> list[Row]:
     t0 = time.perf_counter()
     run_all(progress=False)
     table = time.perf_counter() - t0
-    return [("default scenario (DPTC 400 rpm 5 N.m), 1 s simulated, wall time incl. set-up", one, "s"),
-            ("  = faster than real time by", 1.0 / one, "x"),
-            ("  of which set-up (instantiate, load tables, initialize; a 10 ms run)", setup, "s"),
-            ("  steady state, wall time per simulated second (5 s run less set-up)", per_second, "s"),
-            ("  = faster than real time by", 1.0 / per_second, "x"),
-            ("full table, 4 methods x 3 speeds, 12 electrical periods each", table, "s")]
+    return [
+        ("default scenario (DPTC 400 rpm 5 N.m), 1 s simulated, wall time incl. set-up", one, "s"),
+        ("  = faster than real time by", 1.0 / one, "x"),
+        ("  of which set-up (instantiate, load tables, initialize; a 10 ms run)", setup, "s"),
+        ("  steady state, wall time per simulated second (5 s run less set-up)", per_second, "s"),
+        ("  = faster than real time by", 1.0 / per_second, "x"),
+        ("full table, 4 methods x 3 speeds, 12 electrical periods each", table, "s"),
+    ]

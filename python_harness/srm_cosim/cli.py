@@ -1,9 +1,10 @@
 """The `srm-cosim` command: a thin shell over srm_cosim's functions.
 
-    srm-cosim run [--method dptc] [--speed 400] [--load 5] [--output results] ...
-    srm-cosim table [--output results/table]
-    srm-cosim info FMU
+srm-cosim run [--method dptc] [--speed 400] [--load 5] [--output results] ...
+srm-cosim table [--output results/table]
+srm-cosim info FMU
 """
+
 from __future__ import annotations
 
 import argparse
@@ -84,16 +85,33 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not stop:
         geometry = machine_geometry(cmap or default_map(args.plant, args.controller))
         if geometry is None:
-            raise MapError("--stop-time: none of the FMUs ships machine data to derive the run length from; "
-                           "give --stop-time in seconds")
+            raise MapError(
+                "--stop-time: none of the FMUs ships machine data to derive the run length from; "
+                "give --stop-time in seconds"
+            )
         stop = run_length(speed.initial(), geometry, args.step)
-    scenario = Scenario(method=args.method, speed=speed, load=load, stop_time=stop, step_size=args.step,
-                        speed_mode=args.speed_mode, control_mode=args.control_mode, pwm=args.pwm,
-                        start_at_operating_point=not args.no_operating_point)
+    scenario = Scenario(
+        method=args.method,
+        speed=speed,
+        load=load,
+        stop_time=stop,
+        step_size=args.step,
+        speed_mode=args.speed_mode,
+        control_mode=args.control_mode,
+        pwm=args.pwm,
+        start_at_operating_point=not args.no_operating_point,
+    )
     try:
-        run = run_drive(scenario, plant=args.plant, controller=args.controller, cmap=cmap, coupling=args.coupling,
-                        overrides=parse_sets(args.sets), decimation=args.decimation,
-                        progress=False if args.quiet else None)
+        run = run_drive(
+            scenario,
+            plant=args.plant,
+            controller=args.controller,
+            cmap=cmap,
+            coupling=args.coupling,
+            overrides=parse_sets(args.sets),
+            decimation=args.decimation,
+            progress=False if args.quiet else None,
+        )
     except SimulationError as exc:
         written = exc.result.write_csv(args.output)
         print(f"srm-cosim: {exc}", file=sys.stderr)
@@ -110,22 +128,33 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_table(args: argparse.Namespace) -> int:
     from .comparison import run_table
-    run_table(args.output, plant=args.plant, controller=args.controller, speeds=args.speeds,
-              methods=args.methods, stop_periods=args.periods, progress=not args.quiet,
-              overrides=parse_sets(args.sets))
+
+    run_table(
+        args.output,
+        plant=args.plant,
+        controller=args.controller,
+        speeds=args.speeds,
+        methods=args.methods,
+        stop_periods=args.periods,
+        progress=not args.quiet,
+        overrides=parse_sets(args.sets),
+    )
     return 0
 
 
 def cmd_info(args: argparse.Namespace) -> int:
     from fmpy import read_model_description
+
     if not Path(args.fmu).is_file():
         raise FileNotFoundError(f"FMU '{args.fmu}' does not exist")
     md = read_model_description(str(args.fmu))
     print(f"{md.modelName}  (FMI {md.fmiVersion}, GUID {md.guid})")
     if md.coSimulation:
         cs = md.coSimulation
-        print(f"  Co-Simulation: modelIdentifier {cs.modelIdentifier}, variable step "
-              f"{'yes' if cs.canHandleVariableCommunicationStepSize else 'no'}")
+        print(
+            f"  Co-Simulation: modelIdentifier {cs.modelIdentifier}, variable step "
+            f"{'yes' if cs.canHandleVariableCommunicationStepSize else 'no'}"
+        )
     if md.defaultExperiment and md.defaultExperiment.stepSize:
         print(f"  default step {md.defaultExperiment.stepSize} s")
     rows = []
@@ -142,8 +171,9 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="srm-cosim", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="srm-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     add_run_parser(sub)
     t = sub.add_parser("table", help="reproduce the paper's comparison: 4 methods x 200/400/800 rpm at 5 N.m")
@@ -153,8 +183,14 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--speeds", type=float, nargs="+", default=[200.0, 400.0, 800.0])
     t.add_argument("--methods", type=method_number, nargs="+", default=[1, 2, 3, 4])
     t.add_argument("--periods", type=int, default=12, help="electrical periods simulated per run")
-    t.add_argument("--set", dest="sets", action="append", default=[], metavar="FMU.VAR=VALUE",
-                   help="a parameter for every run, e.g. controller.theta_on=0")
+    t.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        metavar="FMU.VAR=VALUE",
+        help="a parameter for every run, e.g. controller.theta_on=0",
+    )
     t.add_argument("--quiet", action="store_true")
     i = sub.add_parser("info", help="show an FMU's variables as the connection map sees them")
     i.add_argument("fmu", type=Path)

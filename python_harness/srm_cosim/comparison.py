@@ -1,5 +1,6 @@
 """The paper's comparison: DITC, FCS-MPTC, PWM-DITC and DPTC at 200/400/800 rpm and 5 N.m, as
 table.md, table.csv and one figure per speed, printed next to the paper's figures."""
+
 from __future__ import annotations
 
 import csv
@@ -21,8 +22,11 @@ from .metrics import steady_window  # noqa: E402
 from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHOD_NAMES, Profile, Scenario  # noqa: E402
 
 # torque-control.md, "What the paper reports" (simulation): K_pk [%] and I_cu [A]
-PAPER_K_PK = {1: {200: 39.1, 400: 42.9, 800: 58.4}, 2: {200: 38.2, 400: 41.8, 800: 53.2},
-              4: {200: 17.9, 400: 29.4, 800: 38.6}}
+PAPER_K_PK = {
+    1: {200: 39.1, 400: 42.9, 800: 58.4},
+    2: {200: 38.2, 400: 41.8, 800: 53.2},
+    4: {200: 17.9, 400: 29.4, 800: 38.6},
+}
 PAPER_I_CU = {3: {200: 4.6230, 400: 4.8113, 800: 5.2329}, 4: {200: 4.2109, 400: 4.4360, 800: 4.9058}}
 LOAD = 5.0
 
@@ -32,24 +36,36 @@ def plant_geometry(plant: Path) -> Geometry:
         raise FileNotFoundError(f"FMU '{plant}' does not exist")
     geometry = Geometry.of_fmu(plant)
     if geometry is None:
-        raise GeometryError(f"--plant {plant}: the table needs a plant FMU that ships its machine data "
-                            "(resources/machine_data.txt)")
+        raise GeometryError(
+            f"--plant {plant}: the table needs a plant FMU that ships its machine data (resources/machine_data.txt)"
+        )
     return geometry
 
 
-def run_all(*, plant: Path = DEFAULT_PLANT, controller: Path = DEFAULT_CONTROLLER,
-            speeds: Sequence[float] = (200.0, 400.0, 800.0), methods: Sequence[int] = (1, 2, 3, 4),
-            stop_periods: int = 12, progress: bool = True,
-            overrides: dict[str, dict[str, Any]] | None = None) -> dict[tuple[int, float], DriveRun]:
+def run_all(
+    *,
+    plant: Path = DEFAULT_PLANT,
+    controller: Path = DEFAULT_CONTROLLER,
+    speeds: Sequence[float] = (200.0, 400.0, 800.0),
+    methods: Sequence[int] = (1, 2, 3, 4),
+    stop_periods: int = 12,
+    progress: bool = True,
+    overrides: dict[str, dict[str, Any]] | None = None,
+) -> dict[tuple[int, float], DriveRun]:
     """Every (method, speed) at the paper's 5 N.m; overrides: extra parameters per FMU for every run."""
     geometry = plant_geometry(plant)
     runs = {}
     jobs = [(m, s) for s in speeds for m in methods]
     for method, speed in tqdm(jobs, desc="table", disable=not progress, leave=False):
-        scenario = Scenario(method=method, speed=Profile.constant(speed), load=Profile.constant(LOAD),
-                            stop_time=default_stop_time(geometry.period_time(speed), stop_periods))
-        runs[(method, speed)] = run_drive(scenario, plant=plant, controller=controller, progress=False,
-                                          overrides=overrides)
+        scenario = Scenario(
+            method=method,
+            speed=Profile.constant(speed),
+            load=Profile.constant(LOAD),
+            stop_time=default_stop_time(geometry.period_time(speed), stop_periods),
+        )
+        runs[(method, speed)] = run_drive(
+            scenario, plant=plant, controller=controller, progress=False, overrides=overrides
+        )
     return runs
 
 
@@ -59,15 +75,23 @@ def table_rows(runs: dict[tuple[int, float], DriveRun]) -> list[dict[str, Any]]:
         f = run.figures
         if f is None:
             raise ValueError(f"{METHOD_NAMES[method]} at {speed:g} rpm: the run is too short for figures of merit")
-        rows.append({
-            "method": METHOD_NAMES[method], "speed_rpm": speed, "T_avg": f.T_avg, "K_pk": f.K_pk, "K_rms": f.K_rms,
-            "I_cu": f.I_cu, "i_peak": f.i_peak, "speed_error_rpm": f.speed_error,
-            "T_min": _lowest_torque(run),
-            "switching_kHz": None if run.switching_hz is None else run.switching_hz / 1e3,
-            "fallback_share": run.fallback_share,
-            "paper_K_pk": PAPER_K_PK.get(method, {}).get(int(speed)),
-            "paper_I_cu": PAPER_I_CU.get(method, {}).get(int(speed)),
-        })
+        rows.append(
+            {
+                "method": METHOD_NAMES[method],
+                "speed_rpm": speed,
+                "T_avg": f.T_avg,
+                "K_pk": f.K_pk,
+                "K_rms": f.K_rms,
+                "I_cu": f.I_cu,
+                "i_peak": f.i_peak,
+                "speed_error_rpm": f.speed_error,
+                "T_min": _lowest_torque(run),
+                "switching_kHz": None if run.switching_hz is None else run.switching_hz / 1e3,
+                "fallback_share": run.fallback_share,
+                "paper_K_pk": PAPER_K_PK.get(method, {}).get(int(speed)),
+                "paper_I_cu": PAPER_I_CU.get(method, {}).get(int(speed)),
+            }
+        )
     return rows
 
 
@@ -87,21 +111,26 @@ def fmt(value: float | None, spec: str) -> str:
 
 
 def markdown(rows: list[dict[str, Any]]) -> str:
-    lines = ["| speed [rpm] | method | T_avg [N.m] | K_pk [%] | paper K_pk | K_rms [%] | I_cu [A] | paper I_cu | "
-             "peak i [A] | T_e min [N.m] | switching [kHz] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| speed [rpm] | method | T_avg [N.m] | K_pk [%] | paper K_pk | K_rms [%] | I_cu [A] | paper I_cu | "
+        "peak i [A] | T_e min [N.m] | switching [kHz] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['speed_rpm']:g} | {r['method']} | {r['T_avg']:.3f} | {r['K_pk']:.1f} | "
-                     f"{fmt(r['paper_K_pk'], '.1f')} | {r['K_rms']:.2f} | {r['I_cu']:.4f} | "
-                     f"{fmt(r['paper_I_cu'], '.4f')} | {r['i_peak']:.2f} | {r['T_min']:.2f} | "
-                     f"{fmt(r['switching_kHz'], '.2f')} |")
+        lines.append(
+            f"| {r['speed_rpm']:g} | {r['method']} | {r['T_avg']:.3f} | {r['K_pk']:.1f} | "
+            f"{fmt(r['paper_K_pk'], '.1f')} | {r['K_rms']:.2f} | {r['I_cu']:.4f} | "
+            f"{fmt(r['paper_I_cu'], '.4f')} | {r['i_peak']:.2f} | {r['T_min']:.2f} | "
+            f"{fmt(r['switching_kHz'], '.2f')} |"
+        )
     return "\n".join(lines) + "\n"
 
 
 def plot_speed(runs: dict[tuple[int, float], DriveRun], speed: float, path: Path) -> Path:
     methods = sorted(m for (m, s) in runs if s == speed)
-    fig, axes = plt.subplots(len(methods), 2, figsize=(11, 2.3 * len(methods)), sharex="col",
-                             constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(
+        len(methods), 2, figsize=(11, 2.3 * len(methods)), sharex="col", constrained_layout=True, squeeze=False
+    )
     limits = [math.inf, -math.inf]
     for row, method in enumerate(methods):
         run = runs[(method, speed)]
@@ -118,12 +147,14 @@ def plot_speed(runs: dict[tuple[int, float], DriveRun], speed: float, path: Path
         axes[row, 1].plot(t, T_ref, color="tab:red", ls="--", lw=0.7)
         axes[row, 1].set_ylabel("T_e [N.m]")
         limits = [min(limits[0], sig["T_e_min"][window].min()), max(limits[1], sig["T_e_max"][window].max())]
-    for row in range(len(methods)):   # one torque scale for all methods, so ripples compare by eye
+    for row in range(len(methods)):  # one torque scale for all methods, so ripples compare by eye
         axes[row, 1].set_ylim(limits[0] - 0.1, limits[1] + 0.1)
     axes[-1, 0].set_xlabel("time [ms]")
     axes[-1, 1].set_xlabel("time [ms]")
-    fig.suptitle(f"{speed:g} rpm, {LOAD:g} N.m load: phase currents; torque min..max (grey) and mean (black) "
-                 f"per 100 us step, T_ref dashed")
+    fig.suptitle(
+        f"{speed:g} rpm, {LOAD:g} N.m load: phase currents; torque min..max (grey) and mean (black) "
+        f"per 100 us step, T_ref dashed"
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)

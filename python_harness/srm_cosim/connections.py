@@ -15,6 +15,7 @@ before anything runs: each fault is one MapError naming the map entry.
     order = ["controller", "plant"]       # Gauss-Seidel order
     step_size = 1e-4
 """
+
 from __future__ import annotations
 
 import json
@@ -95,8 +96,12 @@ def map_from_dict(data: dict[str, Any], *, base_dir: Path = Path("."), origin: s
         if extra:
             raise MapError(f"fmus.{name}: unknown key(s) {sorted(extra)}; expected path, parameters, inputs")
         path = Path(spec["path"])
-        fmus[name] = FmuSpec(name, path if path.is_absolute() else base_dir / path,
-                             dict(spec.get("parameters") or {}), dict(spec.get("inputs") or {}))
+        fmus[name] = FmuSpec(
+            name,
+            path if path.is_absolute() else base_dir / path,
+            dict(spec.get("parameters") or {}),
+            dict(spec.get("inputs") or {}),
+        )
     if not fmus:
         raise MapError(f"{origin}: the map names no FMU ([fmus.<name>] with a path)")
     connections = []
@@ -157,11 +162,15 @@ def _check_connections(cmap: ConnectionMap, variables: Variables) -> tuple[dict[
         src = _lookup(variables, c.source_fmu, c.source, f"connections: {c.label}")
         dst = _lookup(variables, c.target_fmu, c.target, f"connections: {c.label}")
         if src.causality != "output":
-            raise MapError(f"connections: {c.label}: '{c.source}' of {c.source_fmu} has causality "
-                           f"'{src.causality}'; the left side must be an output")
+            raise MapError(
+                f"connections: {c.label}: '{c.source}' of {c.source_fmu} has causality "
+                f"'{src.causality}'; the left side must be an output"
+            )
         if dst.causality != "input":
-            raise MapError(f"connections: {c.label}: '{c.target}' of {c.target_fmu} has causality "
-                           f"'{dst.causality}'; the right side must be an input")
+            raise MapError(
+                f"connections: {c.label}: '{c.target}' of {c.target_fmu} has causality "
+                f"'{dst.causality}'; the right side must be an input"
+            )
         if src.type != dst.type:
             raise MapError(f"connections: {c.label}: type mismatch, {src.type} output to {dst.type} input")
         if src.type != "Real":
@@ -177,8 +186,9 @@ def _check_connections(cmap: ConnectionMap, variables: Variables) -> tuple[dict[
     return fed, notes
 
 
-def _check_fmu_entries(cmap: ConnectionMap, variables: Variables, fed: Mapping[tuple[str, str], str],
-                       driven: Collection[tuple[str, str]]) -> None:
+def _check_fmu_entries(
+    cmap: ConnectionMap, variables: Variables, fed: Mapping[tuple[str, str], str], driven: Collection[tuple[str, str]]
+) -> None:
     """Map parameters are parameters, map inputs are unconnected inputs, and every input of every
     FMU gets a value from somewhere."""
     for name, spec in cmap.fmus.items():
@@ -187,19 +197,23 @@ def _check_fmu_entries(cmap: ConnectionMap, variables: Variables, fed: Mapping[t
             for var_name in section:
                 var = _lookup(variables, name, var_name, f"fmus.{name}.{key}")
                 if var.causality != wanted:
-                    raise MapError(f"fmus.{name}.{key}: '{var_name}' has causality '{var.causality}', "
-                                   f"expected {wanted}")
+                    raise MapError(
+                        f"fmus.{name}.{key}: '{var_name}' has causality '{var.causality}', expected {wanted}"
+                    )
                 if key == "inputs" and (name, var_name) in fed:
                     raise MapError(f"fmus.{name}.inputs: '{var_name}' is also connected from {fed[(name, var_name)]}")
         for var in variables[name].values():
             port = (name, var.name)
             if var.causality == "input" and port not in fed and var.name not in spec.inputs and port not in driven:
-                raise MapError(f"fmus.{name}: input '{var.name}' is not connected, has no value in "
-                               f"[fmus.{name}.inputs] and is not driven by the scenario")
+                raise MapError(
+                    f"fmus.{name}: input '{var.name}' is not connected, has no value in "
+                    f"[fmus.{name}.inputs] and is not driven by the scenario"
+                )
 
 
-def validate(cmap: ConnectionMap, descriptions: Mapping[str, ModelDescription],
-             driven: Collection[tuple[str, str]] = frozenset()) -> list[str]:
+def validate(
+    cmap: ConnectionMap, descriptions: Mapping[str, ModelDescription], driven: Collection[tuple[str, str]] = frozenset()
+) -> list[str]:
     """Checks the map against the model descriptions (fmpy ModelDescription per FMU name).
 
     driven: (fmu, input) pairs a scenario sets during the run. Raises MapError at the first fault;

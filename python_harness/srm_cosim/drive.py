@@ -51,10 +51,17 @@ def run_length(speed_rpm: float, geometry: Geometry, step: float = 1e-4) -> floa
     return default_stop_time(geometry.period_time(max(abs(speed_rpm), SLOWEST_RPM_FOR_RUN_LENGTH)), step=step)
 
 
-def run_drive(scenario: Scenario, *, plant: Path | None = None, controller: Path | None = None,
-              cmap: ConnectionMap | None = None, coupling: str | None = None,
-              overrides: dict[str, dict[str, Any]] | None = None, decimation: int = 1,
-              progress: bool | None = None) -> DriveRun:
+def run_drive(
+    scenario: Scenario,
+    *,
+    plant: Path | None = None,
+    controller: Path | None = None,
+    cmap: ConnectionMap | None = None,
+    coupling: str | None = None,
+    overrides: dict[str, dict[str, Any]] | None = None,
+    decimation: int = 1,
+    progress: bool | None = None,
+) -> DriveRun:
     """Couples plant and controller (the default map, or cmap) and runs the scenario.
 
     overrides: extra parameters per FMU name, applied over the scenario's ("--set")."""
@@ -72,14 +79,22 @@ def run_drive(scenario: Scenario, *, plant: Path | None = None, controller: Path
     for name, extra in (overrides or {}).items():
         params.setdefault(name, {}).update(extra)
     params = {name: values for name, values in params.items() if name in cmap.fmus}
-    master = Master(cmap, coupling=coupling, step_size=scenario.step_size, inputs=inputs,
-                    overrides=params, decimation=decimation, progress=progress)
+    master = Master(
+        cmap,
+        coupling=coupling,
+        step_size=scenario.step_size,
+        inputs=inputs,
+        overrides=params,
+        decimation=decimation,
+        progress=progress,
+    )
     result = master.run(scenario.stop_time)
     return summarize(scenario, result, machine_geometry(cmap), decimation)
 
 
-def _applicable(cmap: ConnectionMap, inputs: list[InputSignal], params: dict[str, dict[str, Any]]
-                ) -> tuple[list[InputSignal], dict[str, dict[str, Any]]]:
+def _applicable(
+    cmap: ConnectionMap, inputs: list[InputSignal], params: dict[str, dict[str, Any]]
+) -> tuple[list[InputSignal], dict[str, dict[str, Any]]]:
     kept_inputs, kept_params = [], {}
     fed = {(c.target_fmu, c.target) for c in cmap.connections}
     for name, spec in cmap.fmus.items():
@@ -88,11 +103,19 @@ def _applicable(cmap: ConnectionMap, inputs: list[InputSignal], params: dict[str
         variables = {v.name: v for v in model_description(spec.path).modelVariables}
         for signal in inputs:
             var = variables.get(signal.variable)
-            if (signal.fmu == name and var is not None and var.causality == "input"
-                    and (name, signal.variable) not in fed and signal.variable not in spec.inputs):
+            if (
+                signal.fmu == name
+                and var is not None
+                and var.causality == "input"
+                and (name, signal.variable) not in fed
+                and signal.variable not in spec.inputs
+            ):
                 kept_inputs.append(signal)
-        kept_params[name] = {k: v for k, v in params.get(name, {}).items()
-                             if k in variables and variables[k].causality == "parameter" and k not in spec.parameters}
+        kept_params[name] = {
+            k: v
+            for k, v in params.get(name, {}).items()
+            if k in variables and variables[k].causality == "parameter" and k not in spec.parameters
+        }
     return kept_inputs, kept_params
 
 
@@ -111,17 +134,23 @@ def summarize(scenario: Scenario, result: Result, geometry: Geometry | None, dec
             switching = switching_frequency(duties, scenario.step_size * decimation)
         strategy = result.signals["controller"].get("strategy")
         if strategy is not None and scenario.method == 4:
-            fallback = float(np.mean(strategy[len(strategy) // 3:] == 3))
+            fallback = float(np.mean(strategy[len(strategy) // 3 :] == 3))
     return DriveRun(scenario, result, geometry, figures, switching, fallback)
 
 
 def run_title(run: DriveRun) -> str:
     """One line naming the run: method, speed, load, PWM, coupling."""
     s = run.scenario
-    speed = f"{s.speed.initial():g} rpm" if s.speed.is_constant else \
-        f"speed {s.speed.values[0]:g}..{s.speed.values[-1]:g} rpm (profile)"
-    load = f"{s.load.initial():g} N.m" if s.load.is_constant else \
-        f"{s.load.values[0]:g}..{s.load.values[-1]:g} N.m (profile)"
+    speed = (
+        f"{s.speed.initial():g} rpm"
+        if s.speed.is_constant
+        else f"speed {s.speed.values[0]:g}..{s.speed.values[-1]:g} rpm (profile)"
+    )
+    load = (
+        f"{s.load.initial():g} N.m"
+        if s.load.is_constant
+        else f"{s.load.values[0]:g}..{s.load.values[-1]:g} N.m (profile)"
+    )
     held = ", held speed" if s.speed_mode == "held" else ""
     return f"{run.label} at {speed}, load {load}, {s.pwm} PWM, {run.result.coupling} coupling{held}"
 
@@ -131,10 +160,12 @@ def format_figures(run: DriveRun) -> str:
     head = run_title(run)
     if f is None:
         return head + ": too short for figures of merit (needs 4 electrical periods after settling)"
-    lines = [head,
-             f"  T_avg {f.T_avg:.3f} N.m  K_pk {f.K_pk:.1f} %  K_rms {f.K_rms:.2f} %  I_cu {f.I_cu:.4f} A  "
-             f"peak current {f.i_peak:.2f} A  speed error {f.speed_error:+.2f} rpm  "
-             f"({f.periods} electrical periods, {f.window * 1e3:.1f} ms)"]
+    lines = [
+        head,
+        f"  T_avg {f.T_avg:.3f} N.m  K_pk {f.K_pk:.1f} %  K_rms {f.K_rms:.2f} %  I_cu {f.I_cu:.4f} A  "
+        f"peak current {f.i_peak:.2f} A  speed error {f.speed_error:+.2f} rpm  "
+        f"({f.periods} electrical periods, {f.window * 1e3:.1f} ms)",
+    ]
     if run.switching_hz is not None:
         lines.append(f"  mean switching frequency {run.switching_hz / 1e3:.2f} kHz per phase")
     if run.fallback_share is not None and run.fallback_share > 0:
@@ -158,5 +189,6 @@ def plot_run(run: DriveRun, path: Path) -> Path | None:
         except ValueError:
             window = None  # too short for a steady window: the whole run
     T_ref = run.result.signals.get("controller", {}).get("T_ref")
-    return plot_drive(signals, path, window=window, title=run_title(run),
-                      T_ref=float(T_ref[-1]) if T_ref is not None else None)
+    return plot_drive(
+        signals, path, window=window, title=run_title(run), T_ref=float(T_ref[-1]) if T_ref is not None else None
+    )

@@ -11,9 +11,9 @@ extended linearly outside the second axis, positions are folded with a torque si
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -105,13 +105,21 @@ class MachineData:
         return self.axis(TABLES[table_name][1])
 
 
-def make_machine_data(*, name: str, phases: int, stator_poles: int | None, rotor_poles: int,
-                      source: str | None, axes: Mapping[str, np.ndarray],
-                      tables: Mapping[str, np.ndarray]) -> MachineData:
+def make_machine_data(
+    *,
+    name: str,
+    phases: int,
+    stator_poles: int | None,
+    rotor_poles: int,
+    source: str | None,
+    axes: Mapping[str, np.ndarray],
+    tables: Mapping[str, np.ndarray],
+) -> MachineData:
     """Builds a MachineData from axes (keys of AXIS_UNITS, x in rad) and tables (keys of TABLES).
 
     Shapes are checked; values are copied into read-only float arrays.
     """
+
     def frozen(values: np.ndarray) -> np.ndarray:
         array = np.array(values, dtype=float)
         array.setflags(write=False)
@@ -122,10 +130,16 @@ def make_machine_data(*, name: str, phases: int, stator_poles: int | None, rotor
     for table_name, (_, second) in TABLES.items():
         expected = (len(axes["x"]), len(axes[second]))
         if table_arrays[table_name].shape != expected:
-            raise ValueError(f"table {table_name} has shape {table_arrays[table_name].shape}, "
-                             f"expected {expected}")
-    return MachineData(name=name, phases=phases, stator_poles=stator_poles,
-                       rotor_poles=rotor_poles, source=source, **axis_arrays, **table_arrays)
+            raise ValueError(f"table {table_name} has shape {table_arrays[table_name].shape}, expected {expected}")
+    return MachineData(
+        name=name,
+        phases=phases,
+        stator_poles=stator_poles,
+        rotor_poles=rotor_poles,
+        source=source,
+        **axis_arrays,
+        **table_arrays,
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -142,6 +156,7 @@ def _format_axis(values: np.ndarray, in_degrees: bool) -> str:
     Exact axes keep uniform steps uniform, so the C and Python lookups agree to round-off;
     x is written in degrees and must convert back to the same radians.
     """
+
     def shortest(value: float) -> str:
         written = math.degrees(value) if in_degrees else value
         for digits in range(12, 18):
@@ -150,6 +165,7 @@ def _format_axis(values: np.ndarray, in_degrees: bool) -> str:
             if read == value:
                 break
         return text
+
     return " ".join(shortest(float(v)) for v in values)
 
 
@@ -217,8 +233,7 @@ class _Records:
         try:
             values = np.array([float(token) for token in content.split()])
         except ValueError:
-            raise MachineDataError(self.path, line, f"numbers expected ({what}), "
-                                                    f"found {content[:40]!r}") from None
+            raise MachineDataError(self.path, line, f"numbers expected ({what}), found {content[:40]!r}") from None
         if len(values) != count:
             raise MachineDataError(self.path, line, f"{count} numbers expected ({what}), found {len(values)}")
         return values
@@ -245,7 +260,7 @@ def load(path: str | Path) -> MachineData:
     try:
         text = raw.decode("ascii")
     except UnicodeDecodeError as exc:
-        raise MachineDataError(path, raw[:exc.start].count(b"\n") + 1, "ASCII text expected") from None
+        raise MachineDataError(path, raw[: exc.start].count(b"\n") + 1, "ASCII text expected") from None
     records = _Records(path, text)
     line, content = records.next(f"'{FORMAT_HEADER}' expected")
     if content.split() != FORMAT_HEADER.split():
@@ -262,19 +277,25 @@ def load(path: str | Path) -> MachineData:
         if keyword in HEADER_RECORDS:
             header[keyword] = (line, rest.strip())
         elif keyword == "axis" and len(fields) == 3 and fields[0] in AXIS_UNITS:
-            axes[fields[0]] = records.numbers(records.integer(line, fields[2], "the axis length"),
-                                              f"axis {fields[0]}")
+            axes[fields[0]] = records.numbers(records.integer(line, fields[2], "the axis length"), f"axis {fields[0]}")
         elif keyword == "table" and len(fields) == 4 and fields[0] in TABLES:
             rows, cols = (records.integer(line, token, "the table size") for token in fields[2:])
-            tables[fields[0]] = np.array([records.numbers(cols, f"table {fields[0]}, row {row + 1}")
-                                          for row in range(rows)]).reshape(rows, cols)
+            tables[fields[0]] = np.array(
+                [records.numbers(cols, f"table {fields[0]}, row {row + 1}") for row in range(rows)]
+            ).reshape(rows, cols)
         else:
-            raise MachineDataError(path, line, "a record expected (name, phases, stator_poles, rotor_poles, "
-                                               "source, axis <name> <unit> <n>, table <name> <unit> <rows> "
-                                               f"<cols>, end), found {content[:40]!r}")
-    missing = ([f"a '{name}' record" for name in ("name", "phases", "rotor_poles") if name not in header]
-               + [f"axis {name}" for name in AXIS_UNITS if name not in axes]
-               + [f"table {name}" for name in TABLES if name not in tables])
+            raise MachineDataError(
+                path,
+                line,
+                "a record expected (name, phases, stator_poles, rotor_poles, "
+                "source, axis <name> <unit> <n>, table <name> <unit> <rows> "
+                f"<cols>, end), found {content[:40]!r}",
+            )
+    missing = (
+        [f"a '{name}' record" for name in ("name", "phases", "rotor_poles") if name not in header]
+        + [f"axis {name}" for name in AXIS_UNITS if name not in axes]
+        + [f"table {name}" for name in TABLES if name not in tables]
+    )
     if missing:
         raise MachineDataError(path, line, f"{missing[0]} expected before 'end'")
 
@@ -282,10 +303,14 @@ def load(path: str | Path) -> MachineData:
         return records.integer(header[name][0], header[name][1], f"'{name}'")
 
     return make_machine_data(
-        name=header["name"][1], phases=integer("phases"),
+        name=header["name"][1],
+        phases=integer("phases"),
         stator_poles=integer("stator_poles") if "stator_poles" in header else None,
-        rotor_poles=integer("rotor_poles"), source=header["source"][1] if "source" in header else None,
-        axes={**axes, "x": np.radians(axes["x"])}, tables=tables)
+        rotor_poles=integer("rotor_poles"),
+        source=header["source"][1] if "source" in header else None,
+        axes={**axes, "x": np.radians(axes["x"])},
+        tables=tables,
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -322,8 +347,7 @@ def _cell(axis: np.ndarray, value: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return index, fraction
 
 
-def lookup(md: MachineData, table_name: str, x: float | np.ndarray,
-           y: float | np.ndarray) -> np.ndarray | float:
+def lookup(md: MachineData, table_name: str, x: float | np.ndarray, y: float | np.ndarray) -> np.ndarray | float:
     """Bilinear lookup of a table at (x, y), vectorised over broadcastable x and y.
 
     x (rad) is clamped to [0, S]; outside the second axis's range the edge cell is extended

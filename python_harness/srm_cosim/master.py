@@ -57,8 +57,7 @@ def step_count(start_time: float, stop_time: float, h: float) -> int:
     """The number of steps of h from start to stop; refuses a stop time off the grid."""
     n = int(round((stop_time - start_time) / h))
     if n < 1 or abs(start_time + n * h - stop_time) > 1e-9 * max(1.0, abs(stop_time)):
-        raise ValueError(f"stop time {stop_time} s is not start time {start_time} s plus a whole number "
-                         f"of {h} s steps")
+        raise ValueError(f"stop time {stop_time} s is not start time {start_time} s plus a whole number of {h} s steps")
     return n
 
 
@@ -74,10 +73,18 @@ class Master:
     progress    show a progress bar (default: for runs of 50,000 steps or more)
     """
 
-    def __init__(self, cmap: ConnectionMap, *, coupling: str | None = None, step_size: float | None = None,
-                 record: Mapping[str, Sequence[str]] | None = None, decimation: int = 1,
-                 inputs: Sequence[InputSignal] = (), overrides: Mapping[str, Mapping[str, Any]] | None = None,
-                 progress: bool | None = None):
+    def __init__(
+        self,
+        cmap: ConnectionMap,
+        *,
+        coupling: str | None = None,
+        step_size: float | None = None,
+        record: Mapping[str, Sequence[str]] | None = None,
+        decimation: int = 1,
+        inputs: Sequence[InputSignal] = (),
+        overrides: Mapping[str, Mapping[str, Any]] | None = None,
+        progress: bool | None = None,
+    ):
         self.cmap = cmap
         self.coupling = coupling or cmap.coupling or "jacobi"
         if self.coupling not in COUPLINGS:
@@ -119,8 +126,11 @@ class Master:
                 fmu = Fmu(spec.path, name)
                 fmus.append(fmu)
                 start_inputs = {s.variable: float(np.atleast_1d(s.values)[0]) for s in self.inputs if s.fmu == name}
-                fmu.initialize({**spec.parameters, **self.overrides.get(name, {}), **spec.inputs, **start_inputs},
-                               start_time, stop_time)
+                fmu.initialize(
+                    {**spec.parameters, **self.overrides.get(name, {}), **spec.inputs, **start_inputs},
+                    start_time,
+                    stop_time,
+                )
         except BaseException:
             for fmu in fmus:
                 fmu.close()

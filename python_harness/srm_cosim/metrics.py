@@ -14,14 +14,14 @@ from .units import rad_per_s_to_rpm
 
 @dataclass(frozen=True)
 class Figures:
-    T_avg: float          # N.m, mean electromagnetic torque
-    K_pk: float           # %, (T_max - T_min) / T_avg
-    K_rms: float          # %, RMS of T_e - T_avg over T_avg
-    I_cu: float           # A, sqrt(mean(sum i^2)): copper loss = R * I_cu^2
-    i_peak: float         # A, largest phase current sample
-    speed_error: float    # rpm, mean(omega - omega_ref)
-    periods: int          # whole electrical periods in the window
-    window: float         # s
+    T_avg: float  # N.m, mean electromagnetic torque
+    K_pk: float  # %, (T_max - T_min) / T_avg
+    K_rms: float  # %, RMS of T_e - T_avg over T_avg
+    I_cu: float  # A, sqrt(mean(sum i^2)): copper loss = R * I_cu^2
+    i_peak: float  # A, largest phase current sample
+    speed_error: float  # rpm, mean(omega - omega_ref)
+    periods: int  # whole electrical periods in the window
+    window: float  # s
 
 
 def steady_window(theta: np.ndarray, period: float, settle_fraction: float = 0.3, min_periods: int = 4) -> slice:
@@ -35,8 +35,9 @@ def steady_window(theta: np.ndarray, period: float, settle_fraction: float = 0.3
     first = math.ceil(start_angle / period) * period
     n_periods = math.floor((theta[-1] - first) / period)
     if n_periods < min_periods:
-        raise ValueError(f"the run covers {n_periods} whole electrical periods after settling; "
-                         f"{min_periods} are needed (run longer)")
+        raise ValueError(
+            f"the run covers {n_periods} whole electrical periods after settling; {min_periods} are needed (run longer)"
+        )
     last = first + n_periods * period
     theta_start = np.concatenate([[theta[0] - (theta[1] - theta[0])], theta[:-1]])
     a = int(np.searchsorted(theta_start, first - 1e-12, side="left"))
@@ -44,8 +45,14 @@ def steady_window(theta: np.ndarray, period: float, settle_fraction: float = 0.3
     return slice(a, b)
 
 
-def figures_of_merit(signals: dict[str, np.ndarray], period: float, *, omega_ref: float | None = None,
-                     settle_fraction: float = 0.3, min_periods: int = 4) -> Figures:
+def figures_of_merit(
+    signals: dict[str, np.ndarray],
+    period: float,
+    *,
+    omega_ref: float | None = None,
+    settle_fraction: float = 0.3,
+    min_periods: int = 4,
+) -> Figures:
     """signals: per-step arrays 'theta', 'omega', 'T_e_mean', 'T_e_min', 'T_e_max', 'T_e_sq_mean',
     'i_sq_mean' and 'i[1]'..'i[3]' (the plant's outputs), 'time'."""
     w = steady_window(np.asarray(signals["theta"]), period, settle_fraction, min_periods)
@@ -56,7 +63,7 @@ def figures_of_merit(signals: dict[str, np.ndarray], period: float, *, omega_ref
     T_max = float(np.max(np.asarray(signals["T_e_max"])[w]))
     T_min = float(np.min(np.asarray(signals["T_e_min"])[w]))
     T_sq = float(np.mean(np.asarray(signals["T_e_sq_mean"])[w]))
-    variance = max(T_sq - T_avg ** 2, 0.0)
+    variance = max(T_sq - T_avg**2, 0.0)
     currents = np.stack([np.asarray(signals[f"i[{p}]"])[w] for p in (1, 2, 3)])
     omega = np.asarray(signals["omega"])[w]
     time = np.asarray(signals["time"])

@@ -21,14 +21,44 @@ from .plots import plot_drive
 from .results import Recorder, write_csv
 from .units import rpm_to_rad_per_s
 
-RECORDED = ["i[1]", "i[2]", "i[3]", "psi[1]", "psi[2]", "psi[3]", "T_phase[1]", "T_phase[2]", "T_phase[3]",
-            "T_e", "T_e_mean", "T_e_min", "T_e_max", "T_e_sq_mean", "i_sq_mean", "theta", "omega", "P_cu",
-            "E_in", "E_cu", "E_mech", "W_field"]
+RECORDED = [
+    "i[1]",
+    "i[2]",
+    "i[3]",
+    "psi[1]",
+    "psi[2]",
+    "psi[3]",
+    "T_phase[1]",
+    "T_phase[2]",
+    "T_phase[3]",
+    "T_e",
+    "T_e_mean",
+    "T_e_min",
+    "T_e_max",
+    "T_e_sq_mean",
+    "i_sq_mean",
+    "theta",
+    "omega",
+    "P_cu",
+    "E_in",
+    "E_cu",
+    "E_mech",
+    "W_field",
+]
 THETA_ON, THETA_OFF = math.radians(2.0), math.radians(17.0)  # conduction interval of each phase [rad]
 
 
-def hysteresis_duty(theta: float, currents: np.ndarray, previous: np.ndarray, geometry: Geometry, *,
-                    i_ref: float, band: float, theta_on: float, theta_off: float) -> np.ndarray:
+def hysteresis_duty(
+    theta: float,
+    currents: np.ndarray,
+    previous: np.ndarray,
+    geometry: Geometry,
+    *,
+    i_ref: float,
+    band: float,
+    theta_on: float,
+    theta_off: float,
+) -> np.ndarray:
     """+1 below i_ref - band, 0 above i_ref + band, inside [theta_on, theta_off); -1 outside."""
     duty = np.empty(geometry.phases)
     for p in range(geometry.phases):
@@ -66,8 +96,16 @@ def run(plant_path: Path, speed_rpm: float, i_ref: float, stop_time: float, h: f
         for k in range(n):
             values = outputs.values
             # computed from samples at t_k, applied from t_{k+1}: the computation delay
-            planned = hysteresis_duty(values[theta], values[0:3], applied, geometry, i_ref=i_ref, band=0.2,
-                                      theta_on=THETA_ON, theta_off=THETA_OFF)
+            planned = hysteresis_duty(
+                values[theta],
+                values[0:3],
+                applied,
+                geometry,
+                i_ref=i_ref,
+                band=0.2,
+                theta_on=THETA_ON,
+                theta_off=THETA_OFF,
+            )
             duty_in.values[:] = applied
             plant.write(duty_in)
             plant.do_step(h, k * h)
@@ -93,16 +131,26 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     fig = figures_of_merit(signals, period, omega_ref=rpm_to_rad_per_s(args.speed))
     E_in, E_cu, E_mech, W = (signals[n][-1] for n in ("E_in", "E_cu", "E_mech", "W_field"))
-    print(f"SRMPlant at {args.speed:g} rpm (held), current hysteresis {args.current:g} A, "
-          f"{math.degrees(THETA_ON):g}..{math.degrees(THETA_OFF):g} deg, carrier PWM")
-    print(f"  T_avg {fig.T_avg:.3f} N.m   K_pk {fig.K_pk:.1f} %   K_rms {fig.K_rms:.1f} %   "
-          f"I_cu {fig.I_cu:.3f} A   peak current {fig.i_peak:.2f} A   ({fig.periods} electrical periods)")
-    print(f"  energy: E_in {E_in:.3f} J = E_cu {E_cu:.3f} + E_mech {E_mech:.3f} + W_field {W:.4f} "
-          f"(residual {(E_in - E_cu - E_mech - W) / E_in * 100:+.4f} %)")
+    print(
+        f"SRMPlant at {args.speed:g} rpm (held), current hysteresis {args.current:g} A, "
+        f"{math.degrees(THETA_ON):g}..{math.degrees(THETA_OFF):g} deg, carrier PWM"
+    )
+    print(
+        f"  T_avg {fig.T_avg:.3f} N.m   K_pk {fig.K_pk:.1f} %   K_rms {fig.K_rms:.1f} %   "
+        f"I_cu {fig.I_cu:.3f} A   peak current {fig.i_peak:.2f} A   ({fig.periods} electrical periods)"
+    )
+    print(
+        f"  energy: E_in {E_in:.3f} J = E_cu {E_cu:.3f} + E_mech {E_mech:.3f} + W_field {W:.4f} "
+        f"(residual {(E_in - E_cu - E_mech - W) / E_in * 100:+.4f} %)"
+    )
     csv_path = write_csv(args.output / "plant_demo.csv", signals)
     window = plot_window(signals["theta"], steady_window(signals["theta"], period), period, periods=4)
-    png = plot_drive(signals, args.output / "plant_demo.png", window=window,
-                     title=f"SRMPlant, held {args.speed:g} rpm, current hysteresis {args.current:g} A")
+    png = plot_drive(
+        signals,
+        args.output / "plant_demo.png",
+        window=window,
+        title=f"SRMPlant, held {args.speed:g} rpm, current hysteresis {args.current:g} A",
+    )
     print(f"  wrote {csv_path} and {png}")
     return 0
 

@@ -1,5 +1,6 @@
 """Figures in the paper's style (its Figures 6 to 8): phase currents, per-phase and total
 torque, and speed, over a short window of the steady state. Headless (Agg), PNG."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -13,8 +14,14 @@ import numpy as np  # noqa: E402
 from .units import rad_per_s_array_to_rpm  # noqa: E402
 
 
-def plot_drive(signals: dict[str, np.ndarray], path: str | Path, *, title: str, window: slice | None = None,
-               T_ref: float | None = None) -> Path:
+def plot_drive(
+    signals: dict[str, np.ndarray],
+    path: str | Path,
+    *,
+    title: str,
+    window: slice | None = None,
+    T_ref: float | None = None,
+) -> Path:
     """Three panels sharing the time axis (ms): currents, torques, speed (rpm)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -29,8 +36,14 @@ def plot_drive(signals: dict[str, np.ndarray], path: str | Path, *, title: str, 
     axes[0].set_ylabel("phase current [A]")
     axes[0].legend(loc="upper right", ncols=3)
     T_mean = np.asarray(signals["T_e_mean"])[w]
-    axes[1].fill_between(t, np.asarray(signals["T_e_min"])[w], np.asarray(signals["T_e_max"])[w], color="0.7",
-                         step="pre", label="T_e min..max per step")
+    axes[1].fill_between(
+        t,
+        np.asarray(signals["T_e_min"])[w],
+        np.asarray(signals["T_e_max"])[w],
+        color="0.7",
+        step="pre",
+        label="T_e min..max per step",
+    )
     axes[1].plot(t, T_mean, color="k", lw=1.0, drawstyle="steps-pre", label="T_e (step mean)")
     if T_ref is not None:
         axes[1].axhline(T_ref, color="tab:red", ls="--", lw=0.8, label="T_ref")

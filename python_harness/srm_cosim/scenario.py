@@ -1,5 +1,6 @@
 """What to run: the default plant + controller wiring, the operating point (speed reference and
 load as constants, steps or a CSV profile), and the start at that operating point."""
+
 from __future__ import annotations
 
 import csv
@@ -28,16 +29,17 @@ class ProfileError(ValueError):
 class Profile:
     """A signal of time: a constant, steps ("0:200,0.1:400" = value from that time on) or a CSV file
     with columns time,value (linear between rows, held beyond the ends)."""
+
     times: tuple[float, ...]
     values: tuple[float, ...]
     interpolate: bool = False
 
     @classmethod
-    def constant(cls, value: float) -> "Profile":
+    def constant(cls, value: float) -> Profile:
         return cls((0.0,), (float(value),))
 
     @classmethod
-    def parse(cls, text: str | float, what: str) -> "Profile":
+    def parse(cls, text: str | float, what: str) -> Profile:
         if isinstance(text, (int, float)):
             return cls.constant(text)
         text = str(text).strip()
@@ -60,7 +62,7 @@ class Profile:
         return cls.from_csv(Path(text), what)
 
     @classmethod
-    def from_csv(cls, path: Path, what: str) -> "Profile":
+    def from_csv(cls, path: Path, what: str) -> Profile:
         if not path.is_file():
             raise ProfileError(f"{what}: '{path}' is neither a number, <time>:<value> steps, nor a CSV file")
         times, values = [], []
@@ -99,16 +101,17 @@ class Profile:
 @dataclass
 class Scenario:
     """One run of the drive. speed in rpm, load in N.m, times in s."""
+
     method: int = 4
     speed: Profile = field(default_factory=lambda: Profile.constant(400.0))
     load: Profile = field(default_factory=lambda: Profile.constant(5.0))
     stop_time: float = 0.2
     step_size: float = 1e-4
-    speed_mode: str = "free"          # "free": speed loop on the mechanics; "held": dynamometer
-    control_mode: str = "speed"       # "speed": PI speed loop; "torque": T_ref_in = load
+    speed_mode: str = "free"  # "free": speed loop on the mechanics; "held": dynamometer
+    control_mode: str = "speed"  # "speed": PI speed loop; "torque": T_ref_in = load
     pwm: str = "carrier"
     start_at_operating_point: bool = True
-    friction: float = 0.005           # the plant's B, for the integrator preload
+    friction: float = 0.005  # the plant's B, for the integrator preload
 
     def controller_parameters(self) -> dict[str, Any]:
         params: dict[str, Any] = {"method": self.method, "control_mode": 0 if self.control_mode == "speed" else 1}
@@ -118,7 +121,10 @@ class Scenario:
         return params
 
     def plant_parameters(self) -> dict[str, Any]:
-        params: dict[str, Any] = {"pwm_mode": 1 if self.pwm == "carrier" else 0, "speed_mode": 1 if self.speed_mode == "held" else 0}
+        params: dict[str, Any] = {
+            "pwm_mode": 1 if self.pwm == "carrier" else 0,
+            "speed_mode": 1 if self.speed_mode == "held" else 0,
+        }
         if self.start_at_operating_point:
             params["omega_0"] = rpm_to_rad_per_s(self.speed.initial())
         return params
@@ -133,19 +139,28 @@ class Scenario:
 
         omega_ref = signal(self.speed, RAD_PER_S_PER_RPM)
         load = signal(self.load)
-        signals = [InputSignal(controller, "omega_ref", omega_ref),
-                   InputSignal(controller, "T_ref_in", load if self.control_mode == "torque" else 0.0),
-                   InputSignal(plant, "omega_set", omega_ref),
-                   InputSignal(plant, "T_load", 0.0 if self.speed_mode == "held" else load)]
+        signals = [
+            InputSignal(controller, "omega_ref", omega_ref),
+            InputSignal(controller, "T_ref_in", load if self.control_mode == "torque" else 0.0),
+            InputSignal(plant, "omega_set", omega_ref),
+            InputSignal(plant, "T_load", 0.0 if self.speed_mode == "held" else load),
+        ]
         return signals
 
 
 def default_map(plant: Path = DEFAULT_PLANT, controller: Path = DEFAULT_CONTROLLER) -> ConnectionMap:
     """Our plant and controller: currents, angle and speed to the controller, duties back."""
     connections = [Connection("plant", f"i[{p}]", "controller", f"i[{p}]") for p in (1, 2, 3)]
-    connections += [Connection("plant", "theta", "controller", "theta"),
-                    Connection("plant", "omega", "controller", "omega")]
+    connections += [
+        Connection("plant", "theta", "controller", "theta"),
+        Connection("plant", "omega", "controller", "omega"),
+    ]
     connections += [Connection("controller", f"duty[{p}]", "plant", f"duty[{p}]") for p in (1, 2, 3)]
-    return ConnectionMap({"plant": FmuSpec("plant", Path(plant)), "controller": FmuSpec("controller", Path(controller))},
-                         connections, coupling="jacobi", order=["controller", "plant"], step_size=1e-4,
-                         origin="default map")
+    return ConnectionMap(
+        {"plant": FmuSpec("plant", Path(plant)), "controller": FmuSpec("controller", Path(controller))},
+        connections,
+        coupling="jacobi",
+        order=["controller", "plant"],
+        step_size=1e-4,
+        origin="default map",
+    )

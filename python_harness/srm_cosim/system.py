@@ -93,8 +93,17 @@ def build_structure(
         reals, ints = recorded[name]
         real_columns = tuple((n, column + len(outputs) + j) for j, n in enumerate(reals))
         outputs += reals
-        placed.append((name, column, tuple(refs[name][n] for n in outputs), real_columns, int_column,
-                       tuple(refs[name][n] for n in ints), tuple((n, int_column + j) for j, n in enumerate(ints))))
+        placed.append(
+            (
+                name,
+                column,
+                tuple(refs[name][n] for n in outputs),
+                real_columns,
+                int_column,
+                tuple(refs[name][n] for n in ints),
+                tuple((n, int_column + j) for j, n in enumerate(ints)),
+            )
+        )
         column += len(outputs)
         int_column += len(ints)
     members = []

@@ -28,16 +28,20 @@ fmi2Status model_exit_initialization(FmuInstance *c)
 
 fmi2Status model_do_step(FmuInstance *c, double t, double h)
 {
-    (void)t; (void)h;
+    (void)t;
+    (void)h;
     const double pitch = c->s.r[V_rotor_pitch], ref = c->s.r[V_current_ref], band = c->s.r[V_band];
     for (int p = 0; p < 3; p++) {
         double x = fmod(c->s.r[V_rotor_angle] - p * c->s.r[V_stroke], pitch);
         if (x < 0.0) x += pitch;
         double i = c->s.r[V_CURRENT[p]], g = c->s.model.gate[p];
         if (x >= c->s.r[V_angle_on] && x < c->s.r[V_angle_off]) {
-            if (i < ref - band) g = 1.0;
-            else if (i > ref + band) g = 0.0;
-            else if (g < 0.0) g = 1.0;
+            if (i < ref - band)
+                g = 1.0;
+            else if (i > ref + band)
+                g = 0.0;
+            else if (g < 0.0)
+                g = 1.0;
         } else {
             g = -1.0;
         }

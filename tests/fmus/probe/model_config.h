@@ -3,7 +3,11 @@
 #ifndef MODEL_CONFIG_H
 #define MODEL_CONFIG_H
 
-typedef struct { double held; } ModelState;
-typedef struct { int unused; } ModelResources;
+typedef struct {
+    double held;
+} ModelState;
+typedef struct {
+    int unused;
+} ModelResources;
 
 #endif
