@@ -22,6 +22,7 @@ from md_corruptions import corruption_cases
 from srm_cosim import machine_data
 from srm_cosim.fmu import FmuCallError
 from srm_cosim.machine_data import MachineDataError, fold_position, lookup
+from srm_cosim.units import rpm_to_rad_per_s
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATOR = ROOT / "build_scripts" / "gen_machine_data.py"
@@ -541,7 +542,7 @@ def commutation_duties(md, omega: float, periods: int, Ts: float = 1e-4, duty_on
 
 @pytest.mark.parametrize("speed_mode", ["held", "free"])
 def test_reference_plant_energy_balance(fine, speed_mode):
-    omega = 400 * 2 * math.pi / 60
+    omega = rpm_to_rad_per_s(400.0)
     duties = commutation_duties(fine, omega, periods=200)
     result = reference_plant.simulate(fine, duties, omega0=omega, speed_mode=speed_mode, pwm="carrier", max_step=1e-6)
     assert result["i"].max() > 3.0  # a real excitation, with demagnetisation
