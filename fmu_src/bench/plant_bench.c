@@ -41,6 +41,7 @@ static double now(void)
 }
 
 #define LOAD(name) BENCH_LOAD(lib, name)
+#define WARMUP 2000 /* untimed steps first, so the timed ones start from a running drive */
 #define CHECK(call)                                \
     do {                                           \
         if ((call) > fmi2Warning) {                \
@@ -48,6 +49,47 @@ static double now(void)
             return 3;                              \
         }                                          \
     } while (0)
+
+/* The law the bench drives the plant with: each phase on at duty 0.45 for 20 deg of its 45 deg
+ * period from the unaligned position, then demagnetised. theta [rad]. */
+static void commutation_duties(double theta, double duty[3])
+{
+    const double deg = M_PI / 180.0;
+    for (int p = 0; p < 3; p++) {
+        double x = fmod(theta - p * 15.0 * deg, 45.0 * deg);
+        if (x < 0) x += 45.0 * deg;
+        duty[p] = (x >= 0.0 && x < 20.0 * deg) ? 0.45 : -1.0;
+    }
+}
+
+/* WARMUP untimed steps, then `steps` timed fmi2DoStep calls: their wall times go to cost[], the
+ * mean number of conducting phases to *conducting. Returns 0, or the exit code of a failure. */
+static int time_steps(fmi2Component c, fmi2SetRealTYPE *SetReal, fmi2DoStepTYPE *DoStep,
+                      fmi2GetRealTYPE *GetReal, int steps, double *cost, double *conducting)
+{
+    const fmi2ValueReference duty_vr[] = {V_duty_1, V_duty_2, V_duty_3};
+    const fmi2ValueReference out_vr[] = {V_theta, V_i_1, V_i_2, V_i_3};
+    const double h = 1e-4;
+    double out[4] = {0}, duty[3];
+    for (int k = -WARMUP; k < steps; k++) {
+        commutation_duties(out[0], duty);
+        CHECK(SetReal(c, duty_vr, 3, duty));
+        double t0 = now();
+        fmi2Status s = DoStep(c, (k + WARMUP) * h, h, fmi2True);
+        double t1 = now();
+        if (s > fmi2Warning) {
+            fprintf(stderr, "doStep failed\n");
+            return 3;
+        }
+        CHECK(GetReal(c, out_vr, 4, out));
+        if (k >= 0) {
+            cost[k] = t1 - t0;
+            *conducting += (out[1] > 0) + (out[2] > 0) + (out[3] > 0);
+        }
+    }
+    *conducting /= steps;
+    return 0;
+}
 
 int main(int argc, char **argv)
 {
@@ -88,36 +130,13 @@ int main(int argc, char **argv)
     }
     CHECK(ExitInitializationMode(c));
 
-    const fmi2ValueReference duty_vr[] = {V_duty_1, V_duty_2, V_duty_3};
-    const fmi2ValueReference out_vr[] = {V_theta, V_i_1, V_i_2, V_i_3};
-    const double h = 1e-4, deg = M_PI / 180.0;
-    double *cost = malloc(sizeof(double) * (size_t)steps);
-    double out[4] = {0}, conducting = 0.0;
-    const int warmup = 2000;
-    for (int k = -warmup; k < steps; k++) {
-        double duty[3];
-        for (int p = 0; p < 3; p++) {
-            double x = fmod(out[0] - p * 15.0 * deg, 45.0 * deg);
-            if (x < 0) x += 45.0 * deg;
-            duty[p] = (x >= 0.0 && x < 20.0 * deg) ? 0.45 : -1.0; /* on 20 deg, then demagnetise */
-        }
-        CHECK(SetReal(c, duty_vr, 3, duty));
-        double t0 = now();
-        fmi2Status s = DoStep(c, (k + warmup) * h, h, fmi2True);
-        double t1 = now();
-        if (s > fmi2Warning) {
-            fprintf(stderr, "doStep failed\n");
-            return 3;
-        }
-        CHECK(GetReal(c, out_vr, 4, out));
-        if (k >= 0) {
-            cost[k] = t1 - t0;
-            conducting += (out[1] > 0) + (out[2] > 0) + (out[3] > 0);
-        }
-    }
+    double *cost = malloc(sizeof(double) * (size_t)steps), conducting = 0.0;
+    if (!cost) return 4;
+    int failed = time_steps(c, SetReal, DoStep, GetReal, steps, cost, &conducting);
+    if (failed) return failed;
     qsort(cost, (size_t)steps, sizeof cost[0], compare);
     printf("%.4f %.4f %.4f %.3f\n", cost[steps / 2] * 1e6, cost[steps / 10] * 1e6, cost[steps * 9 / 10] * 1e6,
-           conducting / steps);
+           conducting);
     FreeInstance(c);
     free(cost);
     return 0;

@@ -215,6 +215,59 @@ static int read_header_record(Parser *p, MachineData *md, int record, const char
     return 0;
 }
 
+/* An `axis <name> <unit> <n>` record (line s, after the key: rest) and the line of values after it. */
+static int axis_record(Parser *p, const MachineData *md, AxisSpec *axes, int n_axes, const char *s,
+                       const char *rest)
+{
+    char name[32] = "", unit[32] = "", extra;
+    int n = 0;
+    if (sscanf(rest, "%31s %31s %d %c", name, unit, &n, &extra) != 3)
+        return fault(p, "expected 'axis <name> <unit> <n>', found '%.60s'", s);
+    if (md->rotor_poles < 1) return fault(p, "'rotor_poles' must come before the axes");
+    int k = 0;
+    while (k < n_axes && strcmp(axes[k].name, name) != 0) k++;
+    if (k == n_axes) return fault(p, "unknown axis '%s' (expected x, i, psi or T)", name);
+    if (strcmp(axes[k].unit, unit) != 0)
+        return fault(p, "axis '%s' must be in %s, not %s", name, axes[k].unit, unit);
+    return read_axis(p, &axes[k], n, 180.0 / md->rotor_poles);
+}
+
+/* A `table <name> <unit> <rows> <cols>` record and its rows, over the x axis and its second axis. */
+static int table_record(Parser *p, MachineData *md, TableSpec *tables, int n_tables, const AxisSpec *axes,
+                        int n_axes, const char *s, const char *rest)
+{
+    char name[32] = "", unit[32] = "", extra;
+    int rows = 0, cols = 0;
+    if (sscanf(rest, "%31s %31s %d %d %c", name, unit, &rows, &cols, &extra) != 4)
+        return fault(p, "expected 'table <name> <unit> <rows> <cols>', found '%.60s'", s);
+    int k = 0;
+    while (k < n_tables && strcmp(tables[k].name, name) != 0) k++;
+    if (k == n_tables)
+        return fault(p,
+                     "unknown table '%s' (expected psi_xi, T_xi, Wc_xi, i_xpsi, T_xpsi, Wf_xpsi, "
+                     "psi_xT or i_xT)",
+                     name);
+    if (strcmp(tables[k].unit, unit) != 0)
+        return fault(p, "table '%s' must be in %s, not %s", name, tables[k].unit, unit);
+    const MdAxis *y = NULL;
+    for (int j = 0; j < n_axes; j++)
+        if (strcmp(axes[j].name, tables[k].y_axis) == 0) y = axes[j].axis;
+    return read_table(p, &tables[k], rows, cols, &md->ax_x, y);
+}
+
+/* At `end`: every required header record, axis and table was read. */
+static int check_complete(Parser *p, const int seen_line[], const AxisSpec *axes, int n_axes,
+                          const TableSpec *tables, int n_tables)
+{
+    if (!seen_line[REC_NAME]) return fault(p, "the 'name' record is missing (expected before the axes)");
+    if (!seen_line[REC_PHASES]) return fault(p, "the 'phases' record is missing (expected before the axes)");
+    for (int k = 0; k < n_axes; k++)
+        if (!axes[k].line) return fault(p, "axis '%s' is missing (expected before 'end')", axes[k].name);
+    for (int k = 0; k < n_tables; k++)
+        if (!tables[k].line) return fault(p, "table '%s' is missing (expected before 'end')", tables[k].name);
+    return 0;
+}
+
 static int parse(Parser *p, MachineData *md)
 {
     char *s = next_line(p);
@@ -235,8 +288,8 @@ static int parse(Parser *p, MachineData *md)
     int seen_line[N_HEADER_RECORDS] = {0};
     int end_line = 0;
     while ((s = next_line(p)) != NULL) {
-        char key[32] = "", name[32] = "", unit[32] = "";
-        int a = 0, b = 0, consumed = 0;
+        char key[32] = "";
+        int consumed = 0;
         if (end_line)
             return fault(p, "nothing but comments may follow 'end' (line %d), found '%.40s'", end_line, s);
         sscanf(s, "%31s%n", key, &consumed);
@@ -247,33 +300,9 @@ static int parse(Parser *p, MachineData *md)
         if (record < N_HEADER_RECORDS) {
             if (read_header_record(p, md, record, rest, seen_line)) return -1;
         } else if (strcmp(key, "axis") == 0) {
-            char extra;
-            if (sscanf(rest, "%31s %31s %d %c", name, unit, &a, &extra) != 3)
-                return fault(p, "expected 'axis <name> <unit> <n>', found '%.60s'", s);
-            if (md->rotor_poles < 1) return fault(p, "'rotor_poles' must come before the axes");
-            int k = 0;
-            while (k < n_axes && strcmp(axes[k].name, name) != 0) k++;
-            if (k == n_axes) return fault(p, "unknown axis '%s' (expected x, i, psi or T)", name);
-            if (strcmp(axes[k].unit, unit) != 0)
-                return fault(p, "axis '%s' must be in %s, not %s", name, axes[k].unit, unit);
-            if (read_axis(p, &axes[k], a, 180.0 / md->rotor_poles)) return -1;
+            if (axis_record(p, md, axes, n_axes, s, rest)) return -1;
         } else if (strcmp(key, "table") == 0) {
-            char extra;
-            if (sscanf(rest, "%31s %31s %d %d %c", name, unit, &a, &b, &extra) != 4)
-                return fault(p, "expected 'table <name> <unit> <rows> <cols>', found '%.60s'", s);
-            int k = 0;
-            while (k < n_tables && strcmp(tables[k].name, name) != 0) k++;
-            if (k == n_tables)
-                return fault(p,
-                             "unknown table '%s' (expected psi_xi, T_xi, Wc_xi, i_xpsi, T_xpsi, Wf_xpsi, "
-                             "psi_xT or i_xT)",
-                             name);
-            if (strcmp(tables[k].unit, unit) != 0)
-                return fault(p, "table '%s' must be in %s, not %s", name, tables[k].unit, unit);
-            const MdAxis *y = NULL;
-            for (int j = 0; j < n_axes; j++)
-                if (strcmp(axes[j].name, tables[k].y_axis) == 0) y = axes[j].axis;
-            if (read_table(p, &tables[k], a, b, &md->ax_x, y)) return -1;
+            if (table_record(p, md, tables, n_tables, axes, n_axes, s, rest)) return -1;
         } else if (strcmp(key, "end") == 0) {
             if (*rest) return fault(p, "'end' must stand alone on its line, found '%.40s' after it", rest);
             end_line = p->line;
@@ -287,12 +316,7 @@ static int parse(Parser *p, MachineData *md)
     }
     if (!end_line) return fault(p, "the file must close with 'end' (truncated?)");
     p->line = end_line; /* what is missing is found missing at 'end' */
-    if (!seen_line[REC_NAME]) return fault(p, "the 'name' record is missing (expected before the axes)");
-    if (!seen_line[REC_PHASES]) return fault(p, "the 'phases' record is missing (expected before the axes)");
-    for (int k = 0; k < n_axes; k++)
-        if (!axes[k].line) return fault(p, "axis '%s' is missing (expected before 'end')", axes[k].name);
-    for (int k = 0; k < n_tables; k++)
-        if (!tables[k].line) return fault(p, "table '%s' is missing (expected before 'end')", tables[k].name);
+    if (check_complete(p, seen_line, axes, n_axes, tables, n_tables)) return -1;
     md->half_pitch = M_PI / md->rotor_poles;
     md->stroke = 2.0 * M_PI / (md->phases * md->rotor_poles);
     md->inv_period = 1.0 / (2.0 * md->half_pitch);

@@ -245,6 +245,41 @@ class _Records:
             raise MachineDataError(self.path, line, f"an integer expected for {what}, found {token!r}") from None
 
 
+Header = dict[str, tuple[int, str]]  # record -> (line, text)
+
+
+def _read_records(records: _Records) -> tuple[Header, dict[str, np.ndarray], dict[str, np.ndarray], int]:
+    """Every record after the first line up to `end`: the header records, the axes and the tables
+    (as written, x in degrees), and the line of `end`."""
+    header: Header = {}
+    axes: dict[str, np.ndarray] = {}
+    tables: dict[str, np.ndarray] = {}
+    path = records.path
+    while True:
+        line, content = records.next("'end' expected")
+        keyword, _, rest = content.partition(" ")
+        fields = rest.split()
+        if keyword == "end":
+            return header, axes, tables, line
+        if keyword in HEADER_RECORDS:
+            header[keyword] = (line, rest.strip())
+        elif keyword == "axis" and len(fields) == 3 and fields[0] in AXIS_UNITS:
+            axes[fields[0]] = records.numbers(records.integer(line, fields[2], "the axis length"), f"axis {fields[0]}")
+        elif keyword == "table" and len(fields) == 4 and fields[0] in TABLES:
+            rows, cols = (records.integer(line, token, "the table size") for token in fields[2:])
+            tables[fields[0]] = np.array(
+                [records.numbers(cols, f"table {fields[0]}, row {row + 1}") for row in range(rows)]
+            ).reshape(rows, cols)
+        else:
+            raise MachineDataError(
+                path,
+                line,
+                "a record expected (name, phases, stator_poles, rotor_poles, "
+                "source, axis <name> <unit> <n>, table <name> <unit> <rows> "
+                f"<cols>, end), found {content[:40]!r}",
+            )
+
+
 def load(path: str | Path) -> MachineData:
     """Reads a srm-machine-data v1 file into a MachineData, checking only that it parses.
 
@@ -265,32 +300,7 @@ def load(path: str | Path) -> MachineData:
     line, content = records.next(f"'{FORMAT_HEADER}' expected")
     if content.split() != FORMAT_HEADER.split():
         raise MachineDataError(path, line, f"'{FORMAT_HEADER}' expected as the first line")
-    header: dict[str, tuple[int, str]] = {}
-    axes: dict[str, np.ndarray] = {}
-    tables: dict[str, np.ndarray] = {}
-    while True:
-        line, content = records.next("'end' expected")
-        keyword, _, rest = content.partition(" ")
-        fields = rest.split()
-        if keyword == "end":
-            break
-        if keyword in HEADER_RECORDS:
-            header[keyword] = (line, rest.strip())
-        elif keyword == "axis" and len(fields) == 3 and fields[0] in AXIS_UNITS:
-            axes[fields[0]] = records.numbers(records.integer(line, fields[2], "the axis length"), f"axis {fields[0]}")
-        elif keyword == "table" and len(fields) == 4 and fields[0] in TABLES:
-            rows, cols = (records.integer(line, token, "the table size") for token in fields[2:])
-            tables[fields[0]] = np.array(
-                [records.numbers(cols, f"table {fields[0]}, row {row + 1}") for row in range(rows)]
-            ).reshape(rows, cols)
-        else:
-            raise MachineDataError(
-                path,
-                line,
-                "a record expected (name, phases, stator_poles, rotor_poles, "
-                "source, axis <name> <unit> <n>, table <name> <unit> <rows> "
-                f"<cols>, end), found {content[:40]!r}",
-            )
+    header, axes, tables, line = _read_records(records)
     missing = (
         [f"a '{name}' record" for name in ("name", "phases", "rotor_poles") if name not in header]
         + [f"axis {name}" for name in AXIS_UNITS if name not in axes]
