@@ -3,6 +3,7 @@
 srm-cosim run [--method dptc] [--speed 400] [--load 5] [--output results] ...
 srm-cosim table [--output results/table]
 srm-cosim info FMU
+srm-cosim compare RESULT REFERENCE [--mode strict|tube] [--signals 'i[*]'] [--junit FILE]
 """
 
 from __future__ import annotations
@@ -170,6 +171,60 @@ def cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_compare_parser(sub: Any) -> None:
+    c = sub.add_parser(
+        "compare",
+        help="compare result traces with reference traces (CSV files or folders, FMPy layout)",
+        description="Exit code 0: every signal within tolerance; 1: some signal is not; 2: unusable input. "
+        "Tolerances come from the reference's X_ref.opt (docs/reference-traces.md).",
+    )
+    c.add_argument("result", type=Path, help="a result CSV, or a folder of them (X.csv or X_out.csv)")
+    c.add_argument("reference", type=Path, help="a reference CSV (X_ref.csv), or a folder of them")
+    c.add_argument(
+        "--mode",
+        choices=["strict", "tube"],
+        default="strict",
+        help="strict: same time grid, atol/rtol (same build); tube: bands in time and value "
+        "(another compiler, platform or importer). Default strict",
+    )
+    c.add_argument(
+        "--signals",
+        nargs="+",
+        metavar="PATTERN",
+        help="only these signals; * and ? are wildcards, brackets are literal, e.g. 'i[*]'",
+    )
+    c.add_argument("--junit", type=Path, metavar="FILE", help="write a JUnit XML report, a test case per signal")
+    c.add_argument(
+        "--plots",
+        type=Path,
+        metavar="DIR",
+        help="where to write a PNG per failing signal (default: compare-failures/ beside the result)",
+    )
+    c.add_argument("--no-plots", action="store_true", help="write no PNGs")
+    c.add_argument("--failed-only", action="store_true", help="list only the failing signals")
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import compare_paths
+    from .compare_report import failure_lines, format_table, plot_failures, write_junit
+
+    reports = compare_paths(args.result, args.reference, args.mode, args.signals)
+    print(format_table(reports, failed_only=args.failed_only))
+    for note in (n for r in reports for n in r.notes):
+        print(f"note: {note}")
+    if args.junit:
+        print(f"wrote {write_junit(reports, args.junit)}")
+    failed = [r for r in reports if not r.passed]
+    for line in failure_lines(reports):
+        print(f"srm-cosim: {line}", file=sys.stderr)
+    if failed and not args.no_plots:
+        folder = args.plots or (args.result if args.result.is_dir() else args.result.parent) / "compare-failures"
+        figures = plot_failures(failed, folder)
+        if figures:
+            print(f"wrote {len(figures)} figure(s) of the failing signals to {folder}")
+    return 1 if failed else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="srm-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -194,6 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--quiet", action="store_true")
     i = sub.add_parser("info", help="show an FMU's variables as the connection map sees them")
     i.add_argument("fmu", type=Path)
+    add_compare_parser(sub)
     return parser
 
 
@@ -202,7 +258,8 @@ def main(argv: list[str] | None = None) -> int:
     warnings.simplefilter("always", UnitMismatchWarning)
     warnings.formatwarning = lambda message, category, *a, **k: f"srm-cosim: warning: {message}\n"
     try:
-        return {"run": cmd_run, "table": cmd_table, "info": cmd_info}[args.command](args)
+        commands = {"run": cmd_run, "table": cmd_table, "info": cmd_info, "compare": cmd_compare}
+        return commands[args.command](args)
     except (MapError, ProfileError, GeometryError, FileNotFoundError, FmuCallError, ValueError) as exc:
         print(f"srm-cosim: {exc}", file=sys.stderr)
         return 2
