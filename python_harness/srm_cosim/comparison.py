@@ -42,6 +42,11 @@ def plant_geometry(plant: Path) -> Geometry:
     return geometry
 
 
+def table_scenario(method: int, speed_rpm: float, stop_time: float) -> Scenario:
+    """One scenario of the table: a method at a speed and the paper's load, from the operating point."""
+    return Scenario(method=method, speed=Profile.constant(speed_rpm), load=Profile.constant(LOAD), stop_time=stop_time)
+
+
 def run_all(
     *,
     plant: Path = DEFAULT_PLANT,
@@ -57,12 +62,7 @@ def run_all(
     runs = {}
     jobs = [(m, s) for s in speeds for m in methods]
     for method, speed in tqdm(jobs, desc="table", disable=not progress, leave=False):
-        scenario = Scenario(
-            method=method,
-            speed=Profile.constant(speed),
-            load=Profile.constant(LOAD),
-            stop_time=default_stop_time(geometry.period_time(speed), stop_periods),
-        )
+        scenario = table_scenario(method, speed, default_stop_time(geometry.period_time(speed), stop_periods))
         runs[(method, speed)] = run_drive(
             scenario, plant=plant, controller=controller, progress=False, overrides=overrides
         )

@@ -3,6 +3,7 @@ the function behind `srm-cosim run`, importable for scripted sweeps."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -61,10 +62,12 @@ def run_drive(
     overrides: dict[str, dict[str, Any]] | None = None,
     decimation: int = 1,
     progress: bool | None = None,
+    record: Mapping[str, Sequence[str]] | None = None,
 ) -> DriveRun:
     """Couples plant and controller (the default map, or cmap) and runs the scenario.
 
-    overrides: extra parameters per FMU name, applied over the scenario's ("--set")."""
+    overrides: extra parameters per FMU name, applied over the scenario's ("--set").
+    record: per FMU name, the outputs to record (default: every output)."""
     user_map = cmap is not None
     if cmap is None:
         kwargs = {k: v for k, v in (("plant", plant), ("controller", controller)) if v is not None}
@@ -87,6 +90,7 @@ def run_drive(
         overrides=params,
         decimation=decimation,
         progress=progress,
+        record=record,
     )
     result = master.run(scenario.stop_time)
     return summarize(scenario, result, machine_geometry(cmap), decimation)
