@@ -4,6 +4,8 @@ srm-cosim run [--method dptc] [--speed 400] [--load 5] [--output results] ...
 srm-cosim table [--output results/table]
 srm-cosim info FMU
 srm-cosim compare RESULT REFERENCE [--mode strict|tube] [--signals 'i[*]'] [--junit FILE]
+srm-cosim reference [--update] [--output DIR]
+srm-cosim verify [FMU ...] [--mode strict|tube] [--case PATTERN] [--junit FILE]
 """
 
 from __future__ import annotations
@@ -225,6 +227,64 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def add_reference_parsers(sub: Any) -> None:
+    r = sub.add_parser(
+        "reference",
+        help="list the shipped reference cases, or regenerate them all from the current FMUs (--update)",
+    )
+    r.add_argument("--update", action="store_true", help="regenerate every case (deterministic: same FMUs, same bytes)")
+    r.add_argument("--output", type=Path, default=None, help="where to write (default: the package's references/)")
+    r.add_argument("--plant", type=Path, default=DEFAULT_PLANT)
+    r.add_argument("--controller", type=Path, default=DEFAULT_CONTROLLER)
+    v = sub.add_parser(
+        "verify",
+        help="run the shipped reference cases on FMUs (default: ours) and compare with the references",
+        description="Exit code 0: every case passes; 1: some case fails; 2: unusable input. A given FMU takes "
+        "the plant or controller role of a case when it declares that role's inputs and recorded outputs; "
+        "closed-loop cases run ours in the other role.",
+    )
+    v.add_argument(
+        "fmus", nargs="*", type=Path, metavar="FMU", help="FMUs to verify (default: dist/ or SRM_COSIM_FMU_DIR)"
+    )
+    v.add_argument(
+        "--mode",
+        choices=["strict", "tube"],
+        default="strict",
+        help="strict (default): the same build and platform; tube: another compiler or platform",
+    )
+    v.add_argument("--references", type=Path, default=None, help="a folder of cases (default: the shipped ones)")
+    v.add_argument("--case", metavar="PATTERN", help="only the cases whose name matches, e.g. 'drive/*' or 'dptc_*'")
+    v.add_argument("--junit", type=Path, metavar="FILE", help="write a JUnit XML report, a test case per signal")
+
+
+def cmd_reference(args: argparse.Namespace) -> int:
+    from .reference import REFERENCES, find_cases, update
+
+    out = args.output or REFERENCES
+    if args.update:
+        written, unchanged, removed = update(out, args.plant, args.controller)
+        print(f"reference: {written} file(s) written, {unchanged} unchanged, {removed} removed in {out}")
+        return 0
+    for case in find_cases(out):
+        files = ", ".join(p.name for p in sorted(case.folder.iterdir()))
+        print(f"{case.name}: {files}")
+    return 0
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    from .compare_report import write_junit
+    from .reference import REFERENCES
+    from .verify import junit_reports, outcome_line, summary, verify
+
+    outcomes = verify(args.fmus, args.references or REFERENCES, args.mode, args.case)
+    for outcome in outcomes:
+        print(outcome_line(outcome))
+    print(summary(outcomes, args.mode))
+    if args.junit:
+        print(f"wrote {write_junit(junit_reports(outcomes, args.mode), args.junit)}")
+    return 0 if all(o.passed for o in outcomes) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="srm-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -250,6 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="show an FMU's variables as the connection map sees them")
     i.add_argument("fmu", type=Path)
     add_compare_parser(sub)
+    add_reference_parsers(sub)
     return parser
 
 
@@ -258,7 +319,14 @@ def main(argv: list[str] | None = None) -> int:
     warnings.simplefilter("always", UnitMismatchWarning)
     warnings.formatwarning = lambda message, category, *a, **k: f"srm-cosim: warning: {message}\n"
     try:
-        commands = {"run": cmd_run, "table": cmd_table, "info": cmd_info, "compare": cmd_compare}
+        commands = {
+            "run": cmd_run,
+            "table": cmd_table,
+            "info": cmd_info,
+            "compare": cmd_compare,
+            "reference": cmd_reference,
+            "verify": cmd_verify,
+        }
         return commands[args.command](args)
     except (MapError, ProfileError, GeometryError, FileNotFoundError, FmuCallError, ValueError) as exc:
         print(f"srm-cosim: {exc}", file=sys.stderr)

@@ -1,0 +1,292 @@
+"""The reference cases users gate CI on, defined once: the plant alone at held speed under a
+prescribed commutation law, the controller alone replaying a closed loop's plant outputs, and the
+closed loop itself. Each case knows its folder, its inputs, its tolerances and its scenario;
+reference.py runs them and writes or checks the files (docs/reference-traces.md)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .compare import Options
+from .geometry import Geometry
+from .scenario import METHODS, Profile, Scenario
+from .units import rpm_to_rad_per_s
+
+PLANT_MODEL = "SRMPlant"
+CONTROLLER_MODEL = "DPTCController"
+DRIVE = "drive"  # the folder of the closed-loop cases
+STEP = 1e-4  # 10 kHz, the drive's control period and the plant's carrier period
+LOAD = 5.0  # N.m, the paper's operating point
+METHOD_KEYS = {number: key for key, number in METHODS.items()}
+# What the FMUs ignore but the FMI cross-check layout asks for: both are fixed-step.
+REL_TOL = 1e-6
+
+# ---------------------------------------------------------------------------------- tolerances
+# Per signal: (pattern, strict atol, strict rtol, tube dt [s], tube dy [signal unit]). The strict
+# numbers allow nothing but last-bit noise: the same build on the same platform is deterministic.
+# The tube numbers are measured against -O0, -O3 and FMA builds (docs/reference-traces.md,
+# "Tolerances"); a tube must stay narrower than what R +1 % does to the signal.
+STRICT_ATOL = 1e-12
+STRICT_RTOL = 1e-12
+Tolerance = tuple[str, float, float, float, float]
+PLANT_TOLERANCES: tuple[Tolerance, ...] = (
+    ("i[*]", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
+    ("psi[*]", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-7),
+    ("T_phase[*]", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
+    ("v_mean[*]", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
+    ("T_e*", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
+    ("i_sq_mean", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-5),
+    ("theta", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-9),
+    ("omega", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-9),
+    ("P_cu", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-5),
+    ("E_*", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-7),
+    ("W_field", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-7),
+)
+CONTROLLER_TOLERANCES: tuple[Tolerance, ...] = (
+    ("duty[*]", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
+    ("T_ref", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
+    ("T_ref_phase[*]", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
+    ("T_est", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
+    ("omega_lim", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
+    # integer outputs: a method or an allocation index is either the same or not
+    ("strategy", 0.0, 0.0, 0.0, 0.0),
+    ("alloc_index", 0.0, 0.0, 0.0, 0.0),
+)
+
+
+def options_for(
+    tolerances: Sequence[Tolerance], start: float, stop: float, step: float, start_values: dict[str, Any] | None = None
+) -> Options:
+    return Options(
+        start_time=start,
+        stop_time=stop,
+        step_size=step,
+        rel_tol=REL_TOL,
+        strict=[(p, a, r) for p, a, r, _, _ in tolerances],
+        tube=[(p, t, y) for p, _, _, t, y in tolerances],
+        start_values=dict(start_values or {}),
+    )
+
+
+def grid_stop(duration: float, step: float = STEP) -> float:
+    """A duration rounded to the step grid (k*h, so the master's and fmpy's clocks hit it)."""
+    return round(duration / step) * step
+
+
+# ---------------------------------------------------------------------------------- the plant alone
+# The commutation law: each phase at a fixed positive duty for the first 20 of its 45 deg from
+# unaligned, then -1 for the rest (its flux falls to zero and the diode clamp holds it there).
+CONDUCTION_SHARE = 20.0 / 45.0
+# The volt-seconds over the conduction angle, the same at every speed so that each case reaches
+# the same flux (about 0.6 Wb, a 5.5 to 7 A peak: the drive's working range, into saturation).
+CONDUCTION_FLUX = 0.6  # Wb
+PLANT_PERIODS = 1.5  # every phase conducts and is demagnetised; phase 1 conducts again
+
+
+@dataclass(frozen=True)
+class PlantCase:
+    """SRMPlant alone at a held speed under the commutation law, carrier or average PWM."""
+
+    speed_rpm: float
+    pwm: str  # "carrier" or "average"
+    model: str = PLANT_MODEL
+    tolerances: tuple[Tolerance, ...] = PLANT_TOLERANCES
+
+    @property
+    def name(self) -> str:
+        return f"held_{self.speed_rpm:g}rpm_{self.pwm}"
+
+    @property
+    def folder(self) -> str:
+        return f"{self.model}/{self.name}"
+
+    @property
+    def omega(self) -> float:
+        return rpm_to_rad_per_s(self.speed_rpm)
+
+    def stop_time(self, geometry: Geometry) -> float:
+        return grid_stop(PLANT_PERIODS * geometry.period_time(self.speed_rpm))
+
+    def duty_on(self, geometry: Geometry, U_dc: float) -> float:
+        """The fixed duty that applies CONDUCTION_FLUX volt-seconds over the conduction angle."""
+        return CONDUCTION_FLUX / (U_dc * CONDUCTION_SHARE * geometry.period_time(self.speed_rpm))
+
+    def start_values(self) -> dict[str, Any]:
+        # omega_0 too, so a tool that starts the held mechanics from omega_0 agrees
+        return {"speed_mode": 1, "pwm_mode": 1 if self.pwm == "carrier" else 0, "omega_0": self.omega}
+
+    def inputs(self, geometry: Geometry, U_dc: float) -> dict[str, np.ndarray]:
+        """time and the FMU's inputs at every communication point t_0..t_N (the value at t_k is
+        applied over [t_k, t_k+h]); the angle of the law is the held speed times t_k."""
+        n = int(round(self.stop_time(geometry) / STEP))
+        t = np.arange(n + 1) * STEP
+        theta = self.omega * t
+        signals: dict[str, np.ndarray] = {"time": t}
+        d = self.duty_on(geometry, U_dc)
+        for p in range(geometry.phases):
+            x = np.mod(theta - p * geometry.stroke, geometry.electrical_period)
+            signals[f"duty[{p + 1}]"] = np.where(x < CONDUCTION_SHARE * geometry.electrical_period, d, -1.0)
+        signals["T_load"] = np.zeros_like(t)
+        signals["omega_set"] = np.full_like(t, self.omega)
+        return signals
+
+    def describe(self, geometry: Geometry, U_dc: float) -> str:
+        return (
+            f"{self.model} alone at a held {self.speed_rpm:g} rpm, {self.pwm} PWM: each phase at duty "
+            f"{self.duty_on(geometry, U_dc):.6g} for {CONDUCTION_SHARE * 45:g} of its 45 deg from unaligned, then -1"
+        )
+
+
+PLANT_CASES = tuple(PlantCase(rpm, pwm) for pwm in ("carrier", "average") for rpm in (200.0, 400.0, 800.0))
+
+
+# ---------------------------------------------------------------------------------- scenarios
+def profile_text(profile: Profile) -> str | float:
+    """A profile as the command line writes it: a number, or <time>:<value> steps."""
+    if profile.interpolate:
+        raise ValueError("a reference case cannot use a CSV profile: write it as steps")
+    if profile.is_constant and profile.times == (0.0,):
+        return profile.values[0]
+    return ",".join(f"{t!r}:{v!r}" for t, v in zip(profile.times, profile.values))
+
+
+@dataclass(frozen=True)
+class DriveCase:
+    """A closed loop of plant and controller through run_drive, recorded at `decimation`."""
+
+    name: str
+    scenario: Scenario
+    coupling: str = "jacobi"
+    decimation: int = 1
+    plant_outputs: tuple[str, ...] = ()
+    controller_outputs: tuple[str, ...] = ()
+    note: str = ""
+
+    @property
+    def folder(self) -> str:
+        return f"{DRIVE}/{self.name}"
+
+    def record(self) -> dict[str, list[str]]:
+        """The master's `record`: an FMU with no list here records every output."""
+        chosen = {"plant": self.plant_outputs, "controller": self.controller_outputs}
+        return {name: list(outputs) for name, outputs in chosen.items() if outputs}
+
+    def describe(self) -> str:
+        s = self.scenario
+        return (
+            f"closed loop {METHOD_KEYS[s.method]}, speed {profile_text(s.speed)} rpm, load {profile_text(s.load)} N.m, "
+            f"{s.speed_mode} mechanics, {s.pwm} PWM, {self.coupling} coupling, {s.stop_time:g} s"
+            + (f", every {self.decimation}th point" if self.decimation > 1 else "")
+        )
+
+
+# The closed loop records what a regression would show in: the states (currents, fluxes, angle,
+# speed), the exact per-step torque and copper-loss statistics the figures of merit come from,
+# and the controller's decisions (duties, torque reference and estimate, speed limit, strategy).
+# Left out: what follows from these within one step (phase torques, v_mean, P_cu, energies).
+DRIVE_PLANT_OUTPUTS = (
+    "i[1]",
+    "i[2]",
+    "i[3]",
+    "psi[1]",
+    "psi[2]",
+    "psi[3]",
+    "T_e_mean",
+    "T_e_min",
+    "T_e_max",
+    "i_sq_mean",
+    "theta",
+    "omega",
+)
+DRIVE_CONTROLLER_OUTPUTS = ("duty[1]", "duty[2]", "duty[3]", "T_ref", "T_est", "omega_lim", "strategy", "alloc_index")
+DRIVE_PERIODS = 1.5  # from the operating point: every phase commutates, half of them twice
+
+
+def table_case(method: int, speed_rpm: float, geometry: Geometry) -> DriveCase:
+    """One of the paper's table scenarios (comparison.table_scenario), cut to DRIVE_PERIODS."""
+    from .comparison import table_scenario  # matplotlib comes with comparison: only when used
+
+    scenario = table_scenario(method, speed_rpm, grid_stop(DRIVE_PERIODS * geometry.period_time(speed_rpm)))
+    return DriveCase(
+        f"{METHOD_KEYS[method]}_{speed_rpm:g}rpm",
+        scenario,
+        plant_outputs=DRIVE_PLANT_OUTPUTS,
+        controller_outputs=DRIVE_CONTROLLER_OUTPUTS,
+    )
+
+
+# A speed step and a load step on free mechanics: the speed loop saturates (T_ref at T_max),
+# DPTC falls back to PWM-DITC during the acceleration, and the load step pulls the speed down.
+# Recorded every DYNAMIC_DECIMATION-th point: the PI loop acts over tens of ms, and with free
+# mechanics theta and omega integrate every torque difference of the skipped steps, so a
+# deviation there still shows at the next kept point.
+DYNAMIC_DECIMATION = 5
+DYNAMIC_CASE = DriveCase(
+    "dptc_speed_and_load_steps",
+    Scenario(
+        method=4,
+        speed=Profile.parse("0:300,0.05:500", "--speed"),
+        load=Profile.parse("0:2,0.1:5", "--load"),
+        stop_time=0.15,
+        step_size=STEP,
+    ),
+    decimation=DYNAMIC_DECIMATION,
+    plant_outputs=("i[1]", "i[2]", "i[3]", "psi[1]", "psi[2]", "psi[3]", "theta", "omega"),
+    controller_outputs=("duty[1]", "duty[2]", "duty[3]", "T_ref", "strategy"),
+)
+
+
+def drive_cases(geometry: Geometry) -> list[DriveCase]:
+    cases = [table_case(m, rpm, geometry) for rpm in (200.0, 400.0, 800.0) for m in (1, 2, 3, 4)]
+    return [*cases, DYNAMIC_CASE]
+
+
+# ---------------------------------------------------------------------------------- the controller alone
+CONTROLLER_DURATION = 0.0375  # s: two electrical periods at 400 rpm (6 commutations), four at 800
+
+
+@dataclass(frozen=True)
+class ControllerCase:
+    """DPTCController alone, fed the plant outputs recorded in a closed loop (speed loop, Jacobi)
+    that starts at its operating point: with Jacobi coupling the controller's inputs at t_k are
+    the plant's outputs at t_k, so the replay reproduces the loop's controller outputs exactly."""
+
+    method: int
+    speed_rpm: float
+    model: str = CONTROLLER_MODEL
+    tolerances: tuple[Tolerance, ...] = CONTROLLER_TOLERANCES
+
+    @property
+    def name(self) -> str:
+        return f"{METHOD_KEYS[self.method]}_{self.speed_rpm:g}rpm"
+
+    @property
+    def folder(self) -> str:
+        return f"{self.model}/{self.name}"
+
+    def drive(self) -> DriveCase:
+        """The closed loop whose plant outputs drive the case, every controller output recorded."""
+        from .comparison import table_scenario
+
+        return DriveCase(
+            self.name,
+            table_scenario(self.method, self.speed_rpm, CONTROLLER_DURATION),
+            plant_outputs=("i[1]", "i[2]", "i[3]", "theta", "omega"),
+            controller_outputs=(),  # () records every output
+        )
+
+    def start_values(self) -> dict[str, Any]:
+        return self.drive().scenario.controller_parameters()
+
+    def describe(self) -> str:
+        return (
+            f"{self.model} alone, {METHOD_KEYS[self.method]} (speed loop), fed the plant outputs of the closed loop "
+            f"at {self.speed_rpm:g} rpm and {LOAD:g} N.m (Jacobi, from the operating point)"
+        )
+
+
+CONTROLLER_CASES = (*(ControllerCase(m, 400.0) for m in (1, 2, 3, 4)), ControllerCase(4, 800.0))
