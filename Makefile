@@ -25,16 +25,19 @@ ASAN_RUNTIME = $(shell $(CC) -print-file-name=libasan.so)
 # What each FMU is built from: the build scripts, the shared C folders it compiles, its own
 # folder and model description, the docs it ships and, for the FMUs that ship machine data,
 # the code that writes it (the generator and the project modules it imports, as build_fmu.py
-# finds them; build_fmu.py also keeps a content hash of them next to the data).
+# finds them; build_fmu.py also keeps a content hash of them next to the data), and the
+# single-FMU reference cases it ships in documentation/references/.
 BUILD_SCRIPTS := $(wildcard build_scripts/*.py)
 COMMON_C      := $(wildcard fmu_src/common/*)
 MACHINE_C     := $(wildcard fmu_src/machine/*)
 DATA_WRITERS  := $(shell $(PYTHON) build_scripts/build_fmu.py --list-data-writers)
 MACHINE_DOCS  := docs/machine-data-format.md
+REFERENCES    := python_harness/srm_cosim/references
 SRMPlant_INPUTS := $(COMMON_C) $(MACHINE_C) $(wildcard fmu_src/plant/*) modelDescription/SRMPlant.xml \
-                   docs/plant.md $(MACHINE_DOCS) $(DATA_WRITERS)
+                   docs/plant.md $(MACHINE_DOCS) $(DATA_WRITERS) $(wildcard $(REFERENCES)/SRMPlant/*/*)
 DPTCController_INPUTS := $(COMMON_C) $(MACHINE_C) $(wildcard fmu_src/controller/*) \
-                   modelDescription/DPTCController.xml docs/controller.md $(MACHINE_DOCS) $(DATA_WRITERS)
+                   modelDescription/DPTCController.xml docs/controller.md $(MACHINE_DOCS) $(DATA_WRITERS) \
+                   $(wildcard $(REFERENCES)/DPTCController/*/*)
 Probe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/probe/*) tests/fmus/Probe.xml
 HysteresisController_INPUTS := $(COMMON_C) $(wildcard tests/fmus/hysteresis/*) tests/fmus/HysteresisController.xml
 

@@ -5,6 +5,7 @@ tree gives byte-identical FMUs, whatever the build directory or checkout path.
 
     python build_scripts/build_fmu.py SRMPlant                 -> dist/SRMPlant.fmu
     python build_scripts/build_fmu.py SRMPlant --sanitize      -> build/sanitize/SRMPlant.fmu
+    python build_scripts/build_fmu.py SRMPlant --extra-cflags='-O3'  -> build/cflags-<hash>/SRMPlant.fmu
     python build_scripts/build_fmu.py --list-data-writers      (the files machine data depends on)
 
 The C compiler is $CC (default gcc); SOURCE_DATE_EPOCH, if set, dates the archive entries.
@@ -35,6 +36,9 @@ WARNINGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wshadow",
 CFLAGS = ["-O2", "-fPIC", "-fvisibility=hidden", *WARNINGS]
 SANITIZE_FLAGS = ["-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
 GENERATOR = ROOT / "build_scripts" / "gen_machine_data.py"
+# the single-FMU reference cases of each model (srm-cosim reference --update writes them), shipped
+# in documentation/references/<case>/: FMI 2.0 has no folder for them, documentation is free-form
+REFERENCES = ROOT / "python_harness" / "srm_cosim" / "references"
 # zip stores local time from 1980 on; a fixed stamp keeps rebuilt archives byte-identical
 ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 ZIP_LEVEL = 9
@@ -48,14 +52,19 @@ class FmuRecipe:
     test_only: bool = False  # built into build/test_fmus/, not shipped in dist/
     doc: str | None = None  # docs/<doc> shipped in documentation/
     shared: tuple[str, ...] = ("common", "machine")  # folders of fmu_src/ it compiles
+    references: bool = False  # ships its reference cases (REFERENCES/<model>/<case>/)
 
 
 RECIPES = {
     "SRMPlant": FmuRecipe(
-        ROOT / "fmu_src" / "plant", ROOT / "modelDescription" / "SRMPlant.xml", "fine", doc="plant.md"
+        ROOT / "fmu_src" / "plant", ROOT / "modelDescription" / "SRMPlant.xml", "fine", doc="plant.md", references=True
     ),
     "DPTCController": FmuRecipe(
-        ROOT / "fmu_src" / "controller", ROOT / "modelDescription" / "DPTCController.xml", "coarse", doc="controller.md"
+        ROOT / "fmu_src" / "controller",
+        ROOT / "modelDescription" / "DPTCController.xml",
+        "coarse",
+        doc="controller.md",
+        references=True,
     ),
     # small FMUs the tests build to check the master against known answers and FMU swapping
     "Probe": FmuRecipe(
@@ -215,10 +224,26 @@ def pack(fmu: Path, entries: dict[str, Path]) -> None:
     os.replace(partial, fmu)  # an interrupted build never leaves a truncated FMU behind
 
 
-def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path:
+def reference_entries(model_id: str) -> dict[str, Path]:
+    """documentation/references/<case>/<file> for every file of the model's reference cases."""
+    folder = REFERENCES / model_id
+    files = sorted(p for p in folder.glob("*/*") if p.is_file()) if folder.is_dir() else []
+    return {f"documentation/references/{p.parent.name}/{p.name}": p for p in files}
+
+
+def variant(sanitize: bool, extra_cflags: list[str]) -> str:
+    """The build's folder name: release, sanitize, or cflags-<hash> for extra compiler flags (so
+    a study build never overwrites the release objects)."""
+    if extra_cflags:
+        return "cflags-" + hashlib.sha256(" ".join(extra_cflags).encode()).hexdigest()[:10]
+    return "sanitize" if sanitize else "release"
+
+
+def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool, extra_cflags: list[str] | None = None) -> Path:
     recipe = RECIPES[model_id]
     xml_path = recipe.xml
-    work = build_dir / ("sanitize" if sanitize else "release") / model_id
+    extra_cflags = extra_cflags or []
+    work = build_dir / variant(sanitize, extra_cflags) / model_id
     gen_dir = work / "gen"
     gen_model_vars.generate(xml_path, gen_dir)
     src_dirs = [ROOT / "fmu_src" / d for d in recipe.shared] + [recipe.model_dir, gen_dir]
@@ -226,7 +251,8 @@ def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path
     headers = sorted({h for d in src_dirs for h in d.glob("*.h")})
     staged = work / "src"
     stage(sources + headers, staged)
-    flags = CFLAGS + (SANITIZE_FLAGS if sanitize else [])
+    # extra flags come last: gcc takes the last -O, so '-O0' or '-O3' replaces the default -O2
+    flags = CFLAGS + (SANITIZE_FLAGS if sanitize else []) + extra_cflags
     # -z defs: an undefined symbol (a model hook announced in model_config.h but not written) is
     # a link error here, not a load error in the user's tool. The sanitizer build leaves the
     # runtime's symbols to the process that preloads it, so it cannot use it.
@@ -240,6 +266,8 @@ def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path
         entries["documentation/machine-data-format.md"] = ROOT / "docs" / "machine-data-format.md"
     if recipe.doc:
         entries[f"documentation/{recipe.doc}"] = ROOT / "docs" / recipe.doc
+    if recipe.references:
+        entries.update(reference_entries(model_id))
     out_dir.mkdir(parents=True, exist_ok=True)
     fmu = out_dir / f"{model_id}.fmu"
     pack(fmu, entries)
@@ -253,6 +281,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out-dir", type=Path, default=None)
     parser.add_argument("--build-dir", type=Path, default=ROOT / "build")
     parser.add_argument(
+        "--extra-cflags",
+        default="",
+        help="compiler flags appended to the project's (e.g. '-O3' or '-mfma -ffp-contract=fast'); the FMU goes "
+        "to build/cflags-<hash>/ unless --out-dir is given",
+    )
+    parser.add_argument(
         "--list-data-writers",
         action="store_true",
         help="print the files machine data is regenerated from (for the Makefile) and exit",
@@ -263,10 +297,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.model is None:
         parser.error("the model to build is required")
+    extra = shlex.split(args.extra_cflags)
     default_dir = ROOT / "dist" if not RECIPES[args.model].test_only else args.build_dir / "test_fmus"
-    out_dir = args.out_dir or (args.build_dir / "sanitize" if args.sanitize else default_dir)
+    if extra or args.sanitize:
+        default_dir = args.build_dir / variant(args.sanitize, extra)
+    out_dir = args.out_dir or default_dir
     try:
-        fmu = build(args.model, out_dir, args.build_dir.resolve(), args.sanitize)
+        fmu = build(args.model, out_dir, args.build_dir.resolve(), args.sanitize, extra)
     except gen_model_vars.ModelDescriptionError as exc:
         print(f"build_fmu: {exc}", file=sys.stderr)
         return 1
