@@ -32,6 +32,8 @@ from .reference_cases import (
     CONTROLLER_CASES,
     CONTROLLER_MODEL,
     DRIVE,
+    DRIVE_CONTROLLER_TOLERANCES,
+    DRIVE_PLANT_TOLERANCES,
     PLANT_CASES,
     PLANT_MODEL,
     STEP,
@@ -42,8 +44,6 @@ from .reference_cases import (
     options_for,
     profile_text,
 )
-from .reference_cases import CONTROLLER_TOLERANCES as _CT
-from .reference_cases import PLANT_TOLERANCES as _PT
 from .results import write_csv
 from .scenario import METHODS, Profile, Scenario, default_map
 
@@ -465,7 +465,7 @@ def write_drive_case(out: Path, case: DriveCase, plant: Path, controller: Path) 
     written = [folder / SCENARIO_FILE]
     folder.mkdir(parents=True, exist_ok=True)
     written[0].write_text(scenario_text(case))
-    tolerances = {"plant": _PT, "controller": _CT}
+    tolerances = {"plant": DRIVE_PLANT_TOLERANCES, "controller": DRIVE_CONTROLLER_TOLERANCES}
     for role in ("plant", "controller"):
         # StepSize is the coupling step; the rows are every decimation-th point of it
         options = options_for(tolerances[role], 0.0, s.stop_time, s.step_size)

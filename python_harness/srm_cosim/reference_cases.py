@@ -26,35 +26,65 @@ METHOD_KEYS = {number: key for key, number in METHODS.items()}
 REL_TOL = 1e-6
 
 # ---------------------------------------------------------------------------------- tolerances
-# Per signal: (pattern, strict atol, strict rtol, tube dt [s], tube dy [signal unit]). The strict
-# numbers allow nothing but last-bit noise: the same build on the same platform is deterministic.
-# The tube numbers are measured against -O0, -O3 and FMA builds (docs/reference-traces.md,
-# "Tolerances"); a tube must stay narrower than what R +1 % does to the signal.
+# Per signal: (pattern, strict atol, strict rtol, tube dt [s], tube dy [signal unit]).
+# Strict allows last-bit noise only: the same build on the same platform is deterministic.
+# Tube: dy is the power of ten at or above 1000 times the largest deviation of a -O0, -O3 or
+# fused-multiply-add build from the -O2 references over the case family (build_scripts/
+# reference_spread.py; docs/reference-traces.md, "Tolerances"), and stays at least 1e5 times
+# below what R +1 % does to every signal R acts on. dt is 0: the FMUs run on the reference's own
+# grid, and a tube one step wide would pass a duty applied one step late.
 STRICT_ATOL = 1e-12
 STRICT_RTOL = 1e-12
 Tolerance = tuple[str, float, float, float, float]
+
+
+def _real(pattern: str, dy: float) -> Tolerance:
+    return (pattern, STRICT_ATOL, STRICT_RTOL, 0.0, dy)
+
+
+def _exact(pattern: str) -> Tolerance:
+    """An integer output (a method, an allocation index): the same or not."""
+    return (pattern, 0.0, 0.0, 0.0, 0.0)
+
+
 PLANT_TOLERANCES: tuple[Tolerance, ...] = (
-    ("i[*]", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
-    ("psi[*]", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-7),
-    ("T_phase[*]", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
-    ("v_mean[*]", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
-    ("T_e*", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
-    ("i_sq_mean", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-5),
-    ("theta", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-9),
-    ("omega", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-9),
-    ("P_cu", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-5),
-    ("E_*", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-7),
-    ("W_field", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-7),
+    _real("i[*]", 1e-11),
+    _real("psi[*]", 1e-12),
+    _real("T_phase[*]", 1e-10),
+    _real("v_mean[*]", 1e-8),
+    _real("T_e*", 1e-10),
+    _real("i_sq_mean", 1e-10),
+    _real("theta", 1e-12),
+    _real("omega", 1e-12),
+    _real("P_cu", 1e-10),
+    _real("E_*", 1e-11),
+    _real("W_field", 1e-11),
 )
 CONTROLLER_TOLERANCES: tuple[Tolerance, ...] = (
-    ("duty[*]", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
-    ("T_ref", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
-    ("T_ref_phase[*]", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
-    ("T_est", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
-    ("omega_lim", STRICT_ATOL, STRICT_RTOL, 0.0, 1e-6),
-    # integer outputs: a method or an allocation index is either the same or not
-    ("strategy", 0.0, 0.0, 0.0, 0.0),
-    ("alloc_index", 0.0, 0.0, 0.0, 0.0),
+    _real("duty[*]", 1e-11),
+    _real("T_ref_phase[*]", 1e-11),
+    _real("T_ref", 1e-12),
+    _real("T_est", 1e-12),
+    _real("omega_lim", 1e-10),
+    _exact("strategy"),
+    _exact("alloc_index"),
+)
+# In the closed loop a last-bit difference is fed back and grows over the run.
+DRIVE_PLANT_TOLERANCES: tuple[Tolerance, ...] = (
+    _real("i[*]", 1e-9),
+    _real("psi[*]", 1e-10),
+    _real("T_e*", 1e-9),
+    _real("i_sq_mean", 1e-8),
+    _real("theta", 1e-10),
+    _real("omega", 1e-10),
+)
+DRIVE_CONTROLLER_TOLERANCES: tuple[Tolerance, ...] = (
+    _real("duty[*]", 1e-9),
+    _real("T_ref", 1e-10),
+    _real("T_est", 1e-9),
+    _real("omega_lim", 1e-4),  # a quotient with the outgoing flux: DPTC's spread is 2.2e-8 rad/s
+    _exact("strategy"),
+    _exact("alloc_index"),
 )
 
 
