@@ -66,7 +66,8 @@ def write_csv(path: str | Path, signals: dict[str, np.ndarray]) -> Path:
     names = ["time"] + [n for n in signals if n != "time"]
     columns = np.column_stack([np.asarray(signals[n], dtype=float) for n in names])
     with path.open("w", newline="") as f:
-        writer = csv.writer(f, quoting=csv.QUOTE_NONNUMERIC)
+        # LF like the rows below (csv's default header end is CRLF, which mixed the two)
+        writer = csv.writer(f, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\n")
         writer.writerow(names)
         for row in columns:
             f.write(",".join(repr(float(v)) for v in row) + "\n")
