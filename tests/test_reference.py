@@ -256,9 +256,14 @@ def test_dptc_swapped_for_pwm_ditc_is_caught(ours):
     assert (name, when) == ("strategy", 0.0)  # the method in effect shows from the start
     failed = {s.name for r in outcome.reports for s in r.failed}
     assert {"duty[1]", "duty[2]", "duty[3]", "alloc_index"} <= failed
-    # in the closed loop too, where the plant's currents show it
+    # in the closed loop the plant's states show it one step after the first differing duty:
+    # the duty output at t_k is applied over [t_k, t_k+1]
     loop = check_case(case_named("drive/dptc_400rpm"), ours, overrides={"controller": {"method": 3}})
-    assert "i[1]" in {s.name for r in loop.reports for s in r.failed} or not loop.passed
+    reports = {r.label.rsplit("/", 1)[-1]: r for r in loop.reports}
+    duty = min(s.first_violation for s in reports["controller"].failed if s.name.startswith("duty["))
+    plant = {s.name: s.first_violation for s in reports["plant"].failed}
+    assert min(plant.values()) == pytest.approx(duty + 1e-4, abs=1e-12)
+    assert {"i[1]", "i[2]", "i[3]", "theta", "omega"} <= set(plant)
 
 
 def test_gauss_seidel_against_a_jacobi_reference_is_caught_at_the_first_step(ours):
