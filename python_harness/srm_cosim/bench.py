@@ -79,30 +79,23 @@ def plant_step_cost(steps: int = 50000) -> list[Row]:
     return rows
 
 
+def instructions_in_do_step(command: list[str], work: Path) -> tuple[int, str]:
+    """Runs a bench driver under valgrind's callgrind, counting only the instructions inside
+    fmi2DoStep (repeatable where wall time on a shared machine is not): the count and what the
+    driver printed."""
+    out = work / "callgrind.out"
+    cmd = ["valgrind", "--tool=callgrind", "--toggle-collect=fmi2DoStep", f"--callgrind-out-file={out}", *command]
+    result = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    totals = [line for line in out.read_text().splitlines() if line.startswith(("summary:", "totals:"))]
+    return int(totals[-1].split()[1]), result.stdout
+
+
 def callgrind_per_step(driver: Path, library: Path, resources: str, work: Path, steps: int = 3000) -> float | None:
-    """Instructions inside fmi2DoStep per step, counted by valgrind's callgrind (repeatable where
-    wall time on a shared machine is not). None when valgrind is not installed."""
+    """Instructions inside fmi2DoStep per plant step; None when valgrind is not installed."""
     if shutil.which("valgrind") is None:
         return None
-    out = work / "callgrind.out"
-    subprocess.run(
-        [
-            "valgrind",
-            "--tool=callgrind",
-            "--toggle-collect=fmi2DoStep",
-            f"--callgrind-out-file={out}",
-            str(driver),
-            str(library),
-            resources,
-            str(steps),
-        ],
-        capture_output=True,
-        check=True,
-    )
-    for line in out.read_text().splitlines():
-        if line.startswith(("summary:", "totals:")):
-            return int(line.split()[1]) / (steps + 2000)  # the driver also runs 2000 warm-up steps
-    return None
+    total, _ = instructions_in_do_step([str(driver), str(library), resources, str(steps)], work)
+    return total / (steps + 2000)  # the driver also runs 2000 warm-up steps
 
 
 def optional_rows(module: str) -> list[Row]:

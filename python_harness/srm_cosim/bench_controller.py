@@ -22,7 +22,6 @@ from __future__ import annotations
 import ctypes
 import shutil
 import statistics
-import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -107,7 +106,7 @@ def time_method(
 def count_instructions(controller_fmu: Path, work: Path, trajectory: list[tuple], params: dict) -> float:
     """Instructions per fmi2DoStep under callgrind (toggle-collect on fmi2DoStep), replayed by the
     C driver fmu_src/bench/controller_bench.c."""
-    from srm_cosim.bench import compile_driver
+    from srm_cosim.bench import compile_driver, instructions_in_do_step
 
     unzipdir = work / "cg_fmu"
     if not unzipdir.exists():
@@ -120,13 +119,8 @@ def count_instructions(controller_fmu: Path, work: Path, trajectory: list[tuple]
     inputs = work / "inputs.txt"
     header = " ".join(str(vr[n]) for n in INPUTS) + f" {vr['method']} {vr['n_alloc']} {vr['control_mode']}\n"
     inputs.write_text(header + "".join(" ".join(f"{x:.17g}" for x in row[:6]) + "\n" for row in trajectory))
-    out = work / "callgrind.out"
     library = unzipdir / "binaries" / "linux64" / "DPTCController.so"
-    cmd = [
-        "valgrind",
-        "--tool=callgrind",
-        "--toggle-collect=fmi2DoStep",
-        f"--callgrind-out-file={out}",
+    command = [
         str(driver),
         str(library),
         (unzipdir / "resources").as_uri(),
@@ -135,10 +129,8 @@ def count_instructions(controller_fmu: Path, work: Path, trajectory: list[tuple]
         str(params["method"]),
         str(params.get("n_alloc", 10)),
     ]
-    result = subprocess.run(cmd, capture_output=True, text=True, check=True)
-    periods = int(result.stdout.split()[-1])
-    totals = [line for line in out.read_text().splitlines() if line.startswith(("summary:", "totals:"))]
-    return int(totals[-1].split()[1]) / periods
+    total, printed = instructions_in_do_step(command, work)
+    return total / int(printed.split()[-1])  # the driver prints the number of periods it ran
 
 
 def run() -> list[Row]:
