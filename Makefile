@@ -4,6 +4,7 @@
 #   make test-fast  the quick tier for the inner loop (under a minute): every test not marked slow
 #   make lint   text hygiene, ruff (lint and format), mypy on the harness, clang-format on the C
 #   make format ruff format and clang-format in place
+#   make tolerances  the measurements behind the reference traces' tolerances (about 15 s)
 #   make bench  cost figures: plant step, controller period, master overhead, scenario wall times
 #   make table  the paper's comparison: 4 methods x 200/400/800 rpm, written to results/table/
 PYTHON ?= python3
@@ -41,7 +42,7 @@ HysteresisController_INPUTS := $(COMMON_C) $(wildcard tests/fmus/hysteresis/*) t
 PY_SOURCES := python_harness tests build_scripts
 C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h)
 
-.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table clean
+.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table tolerances clean
 all: fmus
 
 $(STAMP): pyproject.toml
@@ -92,6 +93,9 @@ format: $(STAMP)
 
 bench: fmus $(TEST_FMUS)
 	$(PY) -m srm_cosim.bench
+
+tolerances: fmus
+	$(PY) build_scripts/measure_spreads.py
 
 table: fmus
 	$(VENV)/bin/srm-cosim table --output results/table

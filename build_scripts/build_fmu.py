@@ -23,6 +23,7 @@ import sys
 import time
 import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -215,7 +216,7 @@ def pack(fmu: Path, entries: dict[str, Path]) -> None:
     os.replace(partial, fmu)  # an interrupted build never leaves a truncated FMU behind
 
 
-def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path:
+def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool, extra_cflags: Sequence[str] = ()) -> Path:
     recipe = RECIPES[model_id]
     xml_path = recipe.xml
     work = build_dir / ("sanitize" if sanitize else "release") / model_id
@@ -226,7 +227,7 @@ def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool) -> Path
     headers = sorted({h for d in src_dirs for h in d.glob("*.h")})
     staged = work / "src"
     stage(sources + headers, staged)
-    flags = CFLAGS + (SANITIZE_FLAGS if sanitize else [])
+    flags = CFLAGS + (SANITIZE_FLAGS if sanitize else []) + list(extra_cflags)  # later flags win (-O3)
     # -z defs: an undefined symbol (a model hook announced in model_config.h but not written) is
     # a link error here, not a load error in the user's tool. The sanitizer build leaves the
     # runtime's symbols to the process that preloads it, so it cannot use it.
@@ -253,6 +254,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out-dir", type=Path, default=None)
     parser.add_argument("--build-dir", type=Path, default=ROOT / "build")
     parser.add_argument(
+        "--extra-cflags",
+        default="",
+        metavar="FLAGS",
+        help="C flags after the project's, e.g. '-O0' or '-mfma -ffp-contract=fast' (the tolerance study's variants); "
+        "use with --build-dir and --out-dir, so the normal build is not overwritten",
+    )
+    parser.add_argument(
         "--list-data-writers",
         action="store_true",
         help="print the files machine data is regenerated from (for the Makefile) and exit",
@@ -266,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
     default_dir = ROOT / "dist" if not RECIPES[args.model].test_only else args.build_dir / "test_fmus"
     out_dir = args.out_dir or (args.build_dir / "sanitize" if args.sanitize else default_dir)
     try:
-        fmu = build(args.model, out_dir, args.build_dir.resolve(), args.sanitize)
+        fmu = build(args.model, out_dir, args.build_dir.resolve(), args.sanitize, args.extra_cflags.split())
     except gen_model_vars.ModelDescriptionError as exc:
         print(f"build_fmu: {exc}", file=sys.stderr)
         return 1
