@@ -71,8 +71,15 @@ def add_run_parser(sub: Any) -> None:
     p.add_argument("--decimation", type=int, default=1, help="record every n-th step")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="FMU.VAR=VALUE")
     p.add_argument("--output", type=Path, default=Path("results"))
-    p.add_argument("--plot", dest="plot", action="store_true", default=True)
-    p.add_argument("--no-plot", dest="plot", action="store_false")
+    p.add_argument(
+        "--plot",
+        choices=["overview", "steady", "both"],
+        default=None,
+        help="the figures to write: the whole run (drive_overview.png), two electrical periods of "
+        "the steady state (drive.png), or both (default: steady for a constant operating point, "
+        "overview when the speed or load changes)",
+    )
+    p.add_argument("--no-plot", action="store_true", help="write no figure")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -120,9 +127,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         return 1
     print(format_figures(run))
     written = run.result.write_csv(args.output)
-    figure = plot_run(run, args.output / "drive.png") if args.plot else None
-    if figure is not None:
-        written.append(figure)
+    if not args.no_plot:
+        written += plot_run(run, args.output, args.plot)
     print("wrote " + ", ".join(map(str, written)))
     return 0
 

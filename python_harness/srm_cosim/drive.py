@@ -173,22 +173,51 @@ def format_figures(run: DriveRun) -> str:
     return "\n".join(lines)
 
 
-def plot_run(run: DriveRun, path: Path) -> Path | None:
-    """The drive figure of a run (plots.plot_drive) over two electrical periods of its steady
-    window, or None when the run recorded no plant signals to plot."""
-    from .plots import plot_drive  # matplotlib is imported only when a figure is drawn
+PLOT_KINDS = ("overview", "steady", "both")
+PLOT_FILES = {"overview": "drive_overview.png", "steady": "drive.png"}
+
+
+def default_plot(scenario: Scenario) -> str:
+    """The steady detail for a constant operating point, the overview when something changes."""
+    return "steady" if scenario.speed.is_constant and scenario.load.is_constant else "overview"
+
+
+def plot_run(run: DriveRun, folder: Path, kind: str | None = None) -> list[Path]:
+    """The run's figures in `folder` (PLOT_FILES): the overview of the whole run, the steady
+    detail over two electrical periods of its figures-of-merit window, or both (kind None: the
+    default for the scenario). Nothing when the run recorded no plant signals."""
+    from .plots import plot_overview, plot_steady  # matplotlib is imported only when a figure is drawn
 
     if "plant" not in run.result.signals:
-        return None
-    signals = run.result.of("plant")
-    window = None
-    if run.geometry is not None:
-        period = run.geometry.electrical_period
-        try:
-            window = plot_window(signals["theta"], steady_window(signals["theta"], period), period)
-        except ValueError:
-            window = None  # too short for a steady window: the whole run
-    T_ref = run.result.signals.get("controller", {}).get("T_ref")
-    return plot_drive(
-        signals, path, window=window, title=run_title(run), T_ref=float(T_ref[-1]) if T_ref is not None else None
-    )
+        return []
+    kind = kind or default_plot(run.scenario)
+    if kind not in PLOT_KINDS:
+        raise ValueError(f"--plot: expected one of {', '.join(PLOT_KINDS)}, got '{kind}'")
+    plant = run.result.of("plant")
+    controller = run.result.of("controller") if "controller" in run.result.signals else None
+    written = []
+    if kind in ("overview", "both"):
+        s = run.scenario
+        load = s.load.sample(plant["time"]) if s.speed_mode == "free" else None
+        written.append(
+            plot_overview(
+                folder / PLOT_FILES["overview"],
+                plant,
+                controller,
+                title=run_title(run),
+                speed_ref_rpm=s.speed.sample(plant["time"]),
+                load=load,
+            )
+        )
+    if kind in ("steady", "both"):
+        window = slice(None)
+        if run.geometry is not None:
+            period = run.geometry.electrical_period
+            try:
+                window = plot_window(plant["theta"], steady_window(plant["theta"], period), period)
+            except ValueError:
+                window = slice(None)  # too short for a steady window: the whole run
+        written.append(
+            plot_steady(folder / PLOT_FILES["steady"], plant, controller, title=run_title(run), window=window)
+        )
+    return written
