@@ -12,75 +12,125 @@ import argparse
 import sys
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
+from fmpy.model_description import ModelDescription
+
+from .compare import CompareInputError
 from .connections import MapError, UnitMismatchWarning, load_map
-from .fmu import FmuCallError
+from .fmu import FmuCallError, FmuFileError, model_description
 from .geometry import GeometryError
 from .master import SimulationError
-from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHODS, Profile, ProfileError, Scenario, default_map
+from .options import check_sets, method_number, parse_sets, positive
+from .scenario import (
+    DEFAULT_CONTROLLER,
+    DEFAULT_PLANT,
+    METHOD_NAMES,
+    METHODS,
+    Profile,
+    ProfileError,
+    Scenario,
+    check_operating_point,
+    default_map,
+)
+
+USER_ERRORS = (MapError, ProfileError, GeometryError, CompareInputError, FmuFileError, FileNotFoundError, ValueError)
 
 
-def parse_value(text: str) -> int | float | bool | str:
-    for cast in (int, float):
-        try:
-            return cast(text)
-        except ValueError:
-            pass
-    if text.lower() in ("true", "false"):
-        return text.lower() == "true"
-    return text
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: `srm-cosim run: argument --step: expected ...` and exit 2."""
 
-
-def parse_sets(items: list[str]) -> dict[str, dict[str, Any]]:
-    """--set FMU.var=value, repeatable."""
-    out: dict[str, dict[str, Any]] = {}
-    for item in items:
-        if "=" not in item or "." not in item.split("=", 1)[0]:
-            raise MapError(f"--set {item}: expected <fmu>.<variable>=<value>")
-        key, value = item.split("=", 1)
-        fmu, var = key.split(".", 1)
-        out.setdefault(fmu, {})[var] = parse_value(value)
-    return out
-
-
-def method_number(text: str) -> int:
-    key = text.lower()
-    if key in METHODS:
-        return METHODS[key]
-    if key.isdigit() and int(key) in METHODS.values():
-        return int(key)
-    raise argparse.ArgumentTypeError(f"unknown method '{text}': expected one of {', '.join(METHODS)} or 1..4")
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: {message}\n")
 
 
 def add_run_parser(sub: Any) -> None:
-    p = sub.add_parser("run", help="co-simulate one scenario and print its figures of merit")
-    p.add_argument("--method", type=method_number, default=4, help="ditc, fcs-mptc, pwm-ditc or dptc (default)")
-    p.add_argument("--speed", default="400", help="speed reference [rpm]: a number, steps t:v,... or a CSV")
-    p.add_argument("--load", default="5", help="load torque [N.m]: a number, steps t:v,... or a CSV")
-    p.add_argument("--stop-time", type=float, default=None, help="[s] (default: 12 electrical periods, >= 0.2 s)")
-    p.add_argument("--step", type=float, default=1e-4, help="communication step [s] (default 1e-4, 10 kHz)")
-    p.add_argument("--plant", type=Path, default=DEFAULT_PLANT)
-    p.add_argument("--controller", type=Path, default=DEFAULT_CONTROLLER)
+    p = sub.add_parser(
+        "run",
+        help="co-simulate one scenario and print its figures of merit",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument(
+        "--method",
+        type=method_number,
+        default=None,
+        help="torque control of our controller: ditc, fcs-mptc, pwm-ditc or dptc; when not given, dptc "
+        "for a controller that has the 'method' parameter",
+    )
+    p.add_argument(
+        "--speed",
+        default="400",
+        help="speed reference [rpm]: a number, steps t:v,... (t in s) or a CSV of time [s], speed [rpm]",
+    )
+    p.add_argument(
+        "--load", default="5", help="load torque [N.m], opposing the rotation: a number, steps t:v,... or a CSV"
+    )
+    p.add_argument(
+        "--stop-time",
+        type=positive("seconds"),
+        default=None,
+        help="simulated time [s]; when not given 12 electrical periods at the initial speed, at least 0.2 s",
+    )
+    p.add_argument("--step", type=positive("seconds"), default=1e-4, help="communication step [s] (10 kHz)")
+    p.add_argument("--plant", type=Path, default=DEFAULT_PLANT, help="the plant FMU (without --connections)")
+    p.add_argument(
+        "--controller", type=Path, default=DEFAULT_CONTROLLER, help="the controller FMU (without --connections)"
+    )
     p.add_argument("--connections", type=Path, help="a TOML/JSON connection map instead of the default wiring")
-    p.add_argument("--coupling", choices=["jacobi", "gauss-seidel"], default=None)
-    p.add_argument("--pwm", choices=["carrier", "average"], default="carrier")
-    p.add_argument("--speed-mode", choices=["free", "held"], default="free")
-    p.add_argument("--control-mode", choices=["speed", "torque"], default="speed")
-    p.add_argument("--no-operating-point", action="store_true", help="start from standstill, integrator at 0")
-    p.add_argument("--decimation", type=int, default=1, help="record every n-th step")
-    p.add_argument("--set", dest="sets", action="append", default=[], metavar="FMU.VAR=VALUE")
-    p.add_argument("--output", type=Path, default=Path("results"))
+    p.add_argument(
+        "--coupling",
+        choices=["jacobi", "gauss-seidel"],
+        default=None,
+        help="jacobi: the one-period delay of a real drive; gauss-seidel: ideal, no delay (default: the "
+        "map's, else jacobi)",
+    )
+    p.add_argument(
+        "--pwm",
+        choices=["carrier", "average"],
+        default="carrier",
+        help="the plant's converter: 10 kHz carrier with exact edges, or the average voltage",
+    )
+    p.add_argument(
+        "--speed-mode",
+        choices=["free", "held"],
+        default="free",
+        help="free: the mechanics integrate the torque; held: a dynamometer holds the reference speed",
+    )
+    p.add_argument(
+        "--control-mode",
+        choices=["speed", "torque"],
+        default="speed",
+        help="speed: the PI speed loop makes T_ref; torque: T_ref = the load value",
+    )
+    p.add_argument(
+        "--no-operating-point",
+        action="store_true",
+        help="start from standstill with the speed integrator at 0, not at the operating point",
+    )
+    p.add_argument("--decimation", type=positive("steps", integer=True), default=1, help="record every n-th step")
+    p.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        metavar="FMU.VAR=VALUE",
+        help="a parameter or start value of an FMU of the run, repeatable, e.g. plant.U_dc=280",
+    )
+    p.add_argument("--output", type=Path, default=Path("results"), help="folder for the CSVs and figures")
     p.add_argument(
         "--plot",
         choices=["overview", "steady", "both"],
         default=None,
-        help="the figures to write: the whole run (drive_overview.png), two electrical periods of "
-        "the steady state (drive.png), or both (default: steady for a constant operating point, "
-        "overview when the speed or load changes)",
+        help="the figures to write: the whole run (drive_overview.png), two electrical periods of the "
+        "steady state (drive.png), or both; when not given, steady for a constant operating point, "
+        "overview when the speed or load changes",
     )
     p.add_argument("--no-plot", action="store_true", help="write no figure")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _has_parameter(md: ModelDescription, name: str) -> bool:
+    return any(v.name == name and v.causality == "parameter" for v in md.modelVariables)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -88,10 +138,18 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     speed = Profile.parse(args.speed, "--speed")
     load = Profile.parse(args.load, "--load")
-    cmap = load_map(args.connections) if args.connections else None
+    check_operating_point(speed, load)
+    cmap = load_map(args.connections) if args.connections else default_map(args.plant, args.controller)
+    descriptions = {name: model_description(spec.path) for name, spec in cmap.fmus.items()}
+    sets = parse_sets(args.sets)
+    check_sets(sets, descriptions)
+    controller = descriptions.get("controller")
+    if args.method is not None and (controller is None or not _has_parameter(controller, "method")):
+        who = f"the controller ({controller.modelName})" if controller else "no FMU named 'controller'"
+        raise MapError(f"--method {METHOD_NAMES[args.method].lower()}: {who} has no 'method' parameter to select")
     stop = args.stop_time
-    if not stop:
-        geometry = machine_geometry(cmap or default_map(args.plant, args.controller))
+    if stop is None:
+        geometry = machine_geometry(cmap)
         if geometry is None:
             raise MapError(
                 "--stop-time: none of the FMUs ships machine data to derive the run length from; "
@@ -99,7 +157,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             )
         stop = run_length(speed.initial(), geometry, args.step)
     scenario = Scenario(
-        method=args.method,
+        method=args.method or METHODS["dptc"],
         speed=speed,
         load=load,
         stop_time=stop,
@@ -116,7 +174,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             controller=args.controller,
             cmap=cmap,
             coupling=args.coupling,
-            overrides=parse_sets(args.sets),
+            overrides=sets,
             decimation=args.decimation,
             progress=False if args.quiet else None,
         )
@@ -136,6 +194,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_table(args: argparse.Namespace) -> int:
     from .comparison import run_table
 
+    sets = parse_sets(args.sets)
+    cmap = default_map(args.plant, args.controller)
+    check_sets(sets, {name: model_description(spec.path) for name, spec in cmap.fmus.items()})
     run_table(
         args.output,
         plant=args.plant,
@@ -144,17 +205,13 @@ def cmd_table(args: argparse.Namespace) -> int:
         methods=args.methods,
         stop_periods=args.periods,
         progress=not args.quiet,
-        overrides=parse_sets(args.sets),
+        overrides=sets,
     )
     return 0
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    from fmpy import read_model_description
-
-    if not Path(args.fmu).is_file():
-        raise FileNotFoundError(f"FMU '{args.fmu}' does not exist")
-    md = read_model_description(str(args.fmu))
+    md = model_description(args.fmu)
     print(f"{md.modelName}  (FMI {md.fmiVersion}, GUID {md.guid})")
     if md.coSimulation:
         cs = md.coSimulation
@@ -231,19 +288,31 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="srm-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+def add_table_parser(sub: Any) -> None:
+    t = sub.add_parser(
+        "table",
+        help="reproduce the paper's comparison: 4 methods x 200/400/800 rpm at 5 N.m",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_run_parser(sub)
-    t = sub.add_parser("table", help="reproduce the paper's comparison: 4 methods x 200/400/800 rpm at 5 N.m")
-    t.add_argument("--output", type=Path, default=Path("results") / "table")
-    t.add_argument("--plant", type=Path, default=DEFAULT_PLANT)
-    t.add_argument("--controller", type=Path, default=DEFAULT_CONTROLLER)
-    t.add_argument("--speeds", type=float, nargs="+", default=[200.0, 400.0, 800.0])
-    t.add_argument("--methods", type=method_number, nargs="+", default=[1, 2, 3, 4])
-    t.add_argument("--periods", type=int, default=12, help="electrical periods simulated per run")
+    t.add_argument("--output", type=Path, default=Path("results") / "table", help="folder for the table and figures")
+    t.add_argument("--plant", type=Path, default=DEFAULT_PLANT, help="the plant FMU")
+    t.add_argument("--controller", type=Path, default=DEFAULT_CONTROLLER, help="the controller FMU")
+    t.add_argument(
+        "--speeds", type=positive("rpm"), nargs="+", default=[200.0, 400.0, 800.0], help="speed references [rpm]"
+    )
+    t.add_argument(
+        "--methods",
+        type=method_number,
+        nargs="+",
+        default=[1, 2, 3, 4],
+        help="ditc, fcs-mptc, pwm-ditc, dptc (or 1..4)",
+    )
+    t.add_argument(
+        "--periods",
+        type=positive("electrical periods", integer=True),
+        default=12,
+        help="electrical periods simulated per run (at least 0.2 s)",
+    )
     t.add_argument(
         "--set",
         dest="sets",
@@ -252,23 +321,57 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FMU.VAR=VALUE",
         help="a parameter for every run, e.g. controller.theta_on=0",
     )
-    t.add_argument("--quiet", action="store_true")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = Parser(prog="srm-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_run_parser(sub)
+    add_table_parser(sub)
     i = sub.add_parser("info", help="show an FMU's variables as the connection map sees them")
     i.add_argument("fmu", type=Path)
     add_compare_parser(sub)
     return parser
 
 
+COMMANDS = {"run": cmd_run, "table": cmd_table, "info": cmd_info, "compare": cmd_compare}
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Exit codes: 0 done, 1 a run or comparison failed (what was recorded is kept), 2 the input
+    cannot be used (one line on stderr names it), 3 an internal error (--debug shows where)."""
     args = build_parser().parse_args(argv)
     warnings.simplefilter("always", UnitMismatchWarning)
     warnings.formatwarning = lambda message, category, *a, **k: f"srm-cosim: warning: {message}\n"
     try:
-        commands = {"run": cmd_run, "table": cmd_table, "info": cmd_info, "compare": cmd_compare}
-        return commands[args.command](args)
-    except (MapError, ProfileError, GeometryError, FileNotFoundError, FmuCallError, ValueError) as exc:
-        print(f"srm-cosim: {exc}", file=sys.stderr)
+        return COMMANDS[args.command](args)
+    except FmuCallError as exc:
+        if args.debug:
+            raise
+        print(f"srm-cosim: {exc.brief}", file=sys.stderr)
         return 2
+    except USER_ERRORS as exc:
+        if args.debug:
+            raise
+        print(f"srm-cosim: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # the reader went away (srm-cosim ... | head): nothing left to say
+        sys.stderr.close()
+        return 0
+    except KeyboardInterrupt:
+        print("srm-cosim: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if args.debug:
+            raise
+        print(
+            f"srm-cosim: internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback, and "
+            "please report it)",
+            file=sys.stderr,
+        )
+        return 3
 
 
 if __name__ == "__main__":

@@ -65,17 +65,15 @@ def run_drive(
     """Couples plant and controller (the default map, or cmap) and runs the scenario.
 
     overrides: extra parameters per FMU name, applied over the scenario's ("--set")."""
-    user_map = cmap is not None
     if cmap is None:
         kwargs = {k: v for k, v in (("plant", plant), ("controller", controller)) if v is not None}
         cmap = default_map(**kwargs)
     params = {"plant": scenario.plant_parameters(), "controller": scenario.controller_parameters()}
     if coupling == "gauss-seidel":
         params["controller"]["delay_compensation"] = False  # the ideal coupling has no delay
-    inputs = scenario.inputs()
-    if user_map:
-        # a user's FMUs take the scenario's signals and settings only where they have them
-        inputs, params = _applicable(cmap, inputs, params)
+    # each FMU takes the scenario's signals and settings only where it has them (a swapped-in
+    # controller may have no `method`); what the user sets by name (overrides) is checked by name
+    inputs, params = _applicable(cmap, scenario.inputs(), params)
     for name, extra in (overrides or {}).items():
         params.setdefault(name, {}).update(extra)
     params = {name: values for name, values in params.items() if name in cmap.fmus}

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import zipfile
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,22 +33,75 @@ def _file_key(path: Path) -> tuple[str, int, int]:
     return str(path.resolve()), stat.st_size, stat.st_mtime_ns
 
 
+class FmuFileError(ValueError):
+    """A file that is not a readable FMU (no such file, not a zip, no valid model description)."""
+
+
+def _readable(path: Path) -> Path:
+    if not path.is_file():
+        raise FmuFileError(f"FMU '{path}' does not exist (expected a .fmu file)")
+    if not zipfile.is_zipfile(path):
+        raise FmuFileError(f"FMU '{path}' is not a zip archive (expected an FMI 2.0 .fmu file)")
+    return path
+
+
 def unpacked(path: str | Path) -> str:
     """The folder an FMU is extracted to: once per process and file version (read-only after)."""
-    key = _file_key(Path(path))
+    path = _readable(Path(path))
+    key = _file_key(path)
     folder = _UNPACKED.get(key)
     if folder is None or not Path(folder, "modelDescription.xml").exists():
-        folder = _UNPACKED[key] = extract(str(path))
+        try:
+            folder = _UNPACKED[key] = extract(str(path))
+        except (zipfile.BadZipFile, OSError, RuntimeError) as exc:
+            raise FmuFileError(f"FMU '{path}' cannot be extracted: {exc}") from None
     return folder
 
 
 def model_description(path: str | Path) -> ModelDescription:
     """An FMU's model description, read once per process and file version."""
-    key = _file_key(Path(path))
+    path = _readable(Path(path))
+    key = _file_key(path)
     md = _DESCRIBED.get(key)
     if md is None:
-        md = _DESCRIBED[key] = read_model_description(str(path))
+        try:
+            md = _DESCRIBED[key] = read_model_description(str(path))
+        except Exception as exc:  # fmpy raises plain Exceptions, lxml its own, zipfile KeyError
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise FmuFileError(f"FMU '{path}' has no valid modelDescription.xml: {reason}") from None
     return md
+
+
+def coerce(var: ScalarVariable, value: Any, owner: str = "") -> float | int | bool | str:
+    """A value for a variable, as its declared type takes it; a value that is not of that type
+    (a word for a Real, 2.5 for an Integer, NaN) is a ValueError naming the variable."""
+    label = f"{owner}.{var.name}" if owner else var.name
+    kind = var.type
+    try:
+        if kind == "Real" and not isinstance(value, bool):
+            number = float(value)
+            if math.isfinite(number):
+                return number
+        elif kind in ("Integer", "Enumeration") and not isinstance(value, bool):
+            number = float(value)
+            if number.is_integer():
+                return int(number)
+        elif kind == "Boolean":
+            if isinstance(value, bool) or value in (0, 1):
+                return bool(value)
+            if str(value).lower() in ("true", "false"):
+                return str(value).lower() == "true"
+        elif kind == "String":
+            return str(value)
+    except (TypeError, ValueError):
+        pass
+    expected = {
+        "Real": "a finite number",
+        "Integer": "a whole number",
+        "Enumeration": "a whole number",
+        "Boolean": "true or false",
+    }.get(kind, "a value")
+    raise ValueError(f"{label}: expected {expected} ({kind}), got {value!r}")
 
 
 class FmuCallError(RuntimeError):
@@ -62,6 +116,17 @@ class FmuCallError(RuntimeError):
         super().__init__(text)
         self.instance, self.function, self.status, self.time = instance, function, status, time
         self.messages = list(messages)
+        self.label = label
+
+    @property
+    def brief(self) -> str:
+        """One line: what the FMU said last (its reason), then which call failed."""
+        when = f" at t = {self.time:.9g} s" if self.time is not None else ""
+        reason = next(
+            (m.split(": ", 1)[-1] for m in reversed(self.messages) if m.startswith(("[Error]", "[Fatal]"))), None
+        )
+        call = f"{self.function} returned fmi2{self.label}{when}"
+        return f"{self.instance}: {reason} ({call})" if reason else f"{self.instance}: {call}"
 
 
 @dataclass
@@ -118,8 +183,6 @@ class Fmu:
     ):
         self.path = Path(path)
         self.name = instance_name
-        if not self.path.is_file():
-            raise FileNotFoundError(f"FMU '{self.path}' does not exist (expected a .fmu file)")
         self.model_description = model_description(self.path)
         md = self.model_description
         if md.fmiVersion != "2.0" or md.coSimulation is None:
@@ -219,20 +282,18 @@ class Fmu:
     # ------------------------------------------------------------------ values by name
     def set(self, values: Mapping[str, Any]) -> None:
         """Sets variables of any type by name; a Real must be a finite number."""
-        for name, value in values.items():
+        for name, given in values.items():
             var = self.variable(name)
             vr = [var.valueReference]
+            value = coerce(var, given, self.name)
             if var.type == "Real":
-                value = float(value)
-                if not math.isfinite(value):
-                    raise ValueError(f"{self.name}.{name}: expected a finite number, got {value}")
                 self._call(f"fmi2SetReal({name})", self.fmpy.setReal, vr, [value])
             elif var.type in ("Integer", "Enumeration"):
-                self._call(f"fmi2SetInteger({name})", self.fmpy.setInteger, vr, [int(value)])
+                self._call(f"fmi2SetInteger({name})", self.fmpy.setInteger, vr, [value])
             elif var.type == "Boolean":
-                self._call(f"fmi2SetBoolean({name})", self.fmpy.setBoolean, vr, [bool(value)])
+                self._call(f"fmi2SetBoolean({name})", self.fmpy.setBoolean, vr, [value])
             else:
-                self._call(f"fmi2SetString({name})", self.fmpy.setString, vr, [str(value)])
+                self._call(f"fmi2SetString({name})", self.fmpy.setString, vr, [value])
 
     def get(self, name: str) -> Any:
         """One variable's value, typed as declared (a String comes back as bytes, as from fmpy)."""

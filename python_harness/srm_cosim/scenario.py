@@ -98,6 +98,15 @@ class Profile:
         return float(self.sample(np.array([0.0]))[0])
 
 
+def check_operating_point(speed: Profile, load: Profile) -> None:
+    """The drive turns forward against a braking load: speeds and loads of a scenario are >= 0."""
+    for option, profile, unit in (("--speed", speed, "rpm"), ("--load", load, "N.m")):
+        low = min(profile.values)
+        if low < 0:
+            what = "the drive turns forward only" if option == "--speed" else "the load opposes the rotation"
+            raise ProfileError(f"{option}: {what}: expected values >= 0 {unit}, got {low:g} {unit}")
+
+
 @dataclass
 class Scenario:
     """One run of the drive. speed in rpm, load in N.m, times in s."""

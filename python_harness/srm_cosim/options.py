@@ -1,0 +1,95 @@
+"""The command's option values, checked before anything runs: numbers that must be positive,
+methods by name, and `--set FMU.VAR=VALUE` against the FMUs' model descriptions. Every fault
+is one message that names the option, the value given and what is expected."""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+from fmpy.model_description import ModelDescription
+
+from .connections import MapError
+from .fmu import coerce
+from .scenario import METHODS
+
+SETTABLE = ("parameter", "input")
+
+
+def positive(unit: str, integer: bool = False) -> Callable[[str], float]:
+    """An argparse type: a finite number > 0 (a whole one if integer); unit for the message."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number of {unit} > 0, got '{text}'") from None
+        if not (math.isfinite(value) and value > 0) or (integer and not value.is_integer()):
+            kind = "a whole number" if integer else "a number"
+            raise argparse.ArgumentTypeError(f"expected {kind} of {unit} > 0, got '{text}'")
+        return int(value) if integer else value
+
+    parse.__name__ = f"positive {unit}"  # argparse names the type in its messages
+    return parse
+
+
+def method_number(text: str) -> int:
+    key = text.lower()
+    if key in METHODS:
+        return METHODS[key]
+    if key.isdigit() and int(key) in METHODS.values():
+        return int(key)
+    raise argparse.ArgumentTypeError(f"unknown method '{text}': expected one of {', '.join(METHODS)} or 1..4")
+
+
+def parse_value(text: str) -> int | float | bool | str:
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    return text
+
+
+def parse_sets(items: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """--set FMU.VAR=VALUE, repeatable; the names are checked by check_sets."""
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, equals, value = item.partition("=")
+        fmu, dot, var = key.partition(".")
+        if not (equals and dot and fmu and var):
+            raise MapError(f"--set {item}: expected <fmu>.<variable>=<value>, e.g. plant.U_dc=300")
+        out.setdefault(fmu, {})[var] = parse_value(value)
+    return out
+
+
+def check_sets(sets: Mapping[str, Mapping[str, Any]], descriptions: Mapping[str, ModelDescription]) -> None:
+    """Every --set names an FMU of the run, a parameter or input of it, and a value of its type."""
+    for fmu, values in sets.items():
+        if fmu not in descriptions:
+            raise MapError(
+                f"--set {fmu}.{next(iter(values))}: no FMU named '{fmu}' in this run "
+                f"(FMUs: {', '.join(sorted(descriptions))})"
+            )
+        md = descriptions[fmu]
+        variables = {v.name: v for v in md.modelVariables}
+        for name, value in values.items():
+            given = f"--set {fmu}.{name}={value}"
+            var = variables.get(name)
+            if var is None:
+                near = difflib.get_close_matches(name, [v for v in variables if variables[v].causality in SETTABLE])
+                hint = f"; did you mean {' or '.join(near)}?" if near else ""
+                raise MapError(f"{given}: {fmu} ({md.modelName}) has no variable '{name}'{hint}")
+            if var.causality not in SETTABLE:
+                raise MapError(
+                    f"{given}: '{name}' is an {var.causality} of {fmu}; only parameters and inputs can be set"
+                )
+            try:
+                coerce(var, value, fmu)
+            except ValueError as exc:
+                raise MapError(f"--set {exc}") from None
