@@ -4,6 +4,7 @@ load as constants, steps or a CSV profile), and the start at that operating poin
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,13 @@ class Profile:
 
     @classmethod
     def parse(cls, text: str | float, what: str) -> Profile:
+        profile = cls._parse(text, what)
+        if not all(math.isfinite(v) for v in (*profile.times, *profile.values)):
+            raise ProfileError(f"{what}: expected finite times and values, got {text}")
+        return profile
+
+    @classmethod
+    def _parse(cls, text: str | float, what: str) -> Profile:
         if isinstance(text, (int, float)):
             return cls.constant(text)
         text = str(text).strip()
