@@ -5,7 +5,6 @@ tree gives byte-identical FMUs, whatever the build directory or checkout path.
 
     python build_scripts/build_fmu.py SRMPlant                 -> dist/SRMPlant.fmu
     python build_scripts/build_fmu.py SRMPlant --sanitize      -> build/sanitize/SRMPlant.fmu
-    python build_scripts/build_fmu.py SRMPlant --extra-cflags='-O3'  -> build/cflags-<hash>/SRMPlant.fmu
     python build_scripts/build_fmu.py --list-data-writers      (the files machine data depends on)
 
 The C compiler is $CC (default gcc); SOURCE_DATE_EPOCH, if set, dates the archive entries.
@@ -24,6 +23,7 @@ import sys
 import time
 import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -231,19 +231,10 @@ def reference_entries(model_id: str) -> dict[str, Path]:
     return {f"documentation/references/{p.parent.name}/{p.name}": p for p in files}
 
 
-def variant(sanitize: bool, extra_cflags: list[str]) -> str:
-    """The build's folder name: release, sanitize, or cflags-<hash> for extra compiler flags (so
-    a study build never overwrites the release objects)."""
-    if extra_cflags:
-        return "cflags-" + hashlib.sha256(" ".join(extra_cflags).encode()).hexdigest()[:10]
-    return "sanitize" if sanitize else "release"
-
-
-def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool, extra_cflags: list[str] | None = None) -> Path:
+def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool, extra_cflags: Sequence[str] = ()) -> Path:
     recipe = RECIPES[model_id]
     xml_path = recipe.xml
-    extra_cflags = extra_cflags or []
-    work = build_dir / variant(sanitize, extra_cflags) / model_id
+    work = build_dir / ("sanitize" if sanitize else "release") / model_id
     gen_dir = work / "gen"
     gen_model_vars.generate(xml_path, gen_dir)
     src_dirs = [ROOT / "fmu_src" / d for d in recipe.shared] + [recipe.model_dir, gen_dir]
@@ -251,8 +242,7 @@ def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool, extra_c
     headers = sorted({h for d in src_dirs for h in d.glob("*.h")})
     staged = work / "src"
     stage(sources + headers, staged)
-    # extra flags come last: gcc takes the last -O, so '-O0' or '-O3' replaces the default -O2
-    flags = CFLAGS + (SANITIZE_FLAGS if sanitize else []) + extra_cflags
+    flags = CFLAGS + (SANITIZE_FLAGS if sanitize else []) + list(extra_cflags)  # later flags win (-O3)
     # -z defs: an undefined symbol (a model hook announced in model_config.h but not written) is
     # a link error here, not a load error in the user's tool. The sanitizer build leaves the
     # runtime's symbols to the process that preloads it, so it cannot use it.
@@ -283,8 +273,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--extra-cflags",
         default="",
-        help="compiler flags appended to the project's (e.g. '-O3' or '-mfma -ffp-contract=fast'); the FMU goes "
-        "to build/cflags-<hash>/ unless --out-dir is given",
+        metavar="FLAGS",
+        help="C flags after the project's, e.g. '-O0' or '-mfma -ffp-contract=fast' (the tolerance study's variants); "
+        "use with --build-dir and --out-dir, so the normal build is not overwritten",
     )
     parser.add_argument(
         "--list-data-writers",
@@ -297,13 +288,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.model is None:
         parser.error("the model to build is required")
-    extra = shlex.split(args.extra_cflags)
     default_dir = ROOT / "dist" if not RECIPES[args.model].test_only else args.build_dir / "test_fmus"
-    if extra or args.sanitize:
-        default_dir = args.build_dir / variant(args.sanitize, extra)
-    out_dir = args.out_dir or default_dir
+    out_dir = args.out_dir or (args.build_dir / "sanitize" if args.sanitize else default_dir)
     try:
-        fmu = build(args.model, out_dir, args.build_dir.resolve(), args.sanitize, extra)
+        fmu = build(args.model, out_dir, args.build_dir.resolve(), args.sanitize, args.extra_cflags.split())
     except gen_model_vars.ModelDescriptionError as exc:
         print(f"build_fmu: {exc}", file=sys.stderr)
         return 1

@@ -4,7 +4,7 @@ family and signal, the largest deviation from the shipped (-O2) references of FM
 other compiler flags, and of a physically different plant (R +1 %). The numbers behind
 docs/reference-traces.md, "Tolerances".
 
-    python build_scripts/reference_spread.py                 builds the variants, prints a table
+    python build_scripts/reference_spread.py                 builds the variants, prints a table (~10 s)
     python build_scripts/reference_spread.py --markdown      the same as a markdown table
 """
 
@@ -23,6 +23,7 @@ MODELS = ("SRMPlant", "DPTCController")
 
 
 def build_variant(flags: str, out: Path) -> dict[str, Path]:
+    """Both FMUs with extra C flags into out/, built in out/build (not over the release objects)."""
     for model in MODELS:
         subprocess.run(
             [
@@ -32,6 +33,8 @@ def build_variant(flags: str, out: Path) -> dict[str, Path]:
                 f"--extra-cflags={flags}",
                 "--out-dir",
                 str(out),
+                "--build-dir",
+                str(out / "build"),
             ],
             check=True,
             capture_output=True,

@@ -4,6 +4,7 @@ load as constants, steps or a CSV profile), and the start at that operating poin
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,13 @@ class Profile:
 
     @classmethod
     def parse(cls, text: str | float, what: str) -> Profile:
+        profile = cls._parse(text, what)
+        if not all(math.isfinite(v) for v in (*profile.times, *profile.values)):
+            raise ProfileError(f"{what}: expected finite times and values, got {text}")
+        return profile
+
+    @classmethod
+    def _parse(cls, text: str | float, what: str) -> Profile:
         if isinstance(text, (int, float)):
             return cls.constant(text)
         text = str(text).strip()
@@ -96,6 +104,15 @@ class Profile:
 
     def initial(self) -> float:
         return float(self.sample(np.array([0.0]))[0])
+
+
+def check_operating_point(speed: Profile, load: Profile) -> None:
+    """The drive turns forward against a braking load: speeds and loads of a scenario are >= 0."""
+    for option, profile, unit in (("--speed", speed, "rpm"), ("--load", load, "N.m")):
+        low = min(profile.values)
+        if low < 0:
+            what = "the drive turns forward only" if option == "--speed" else "the load opposes the rotation"
+            raise ProfileError(f"{option}: {what}: expected values >= 0 {unit}, got {low:g} {unit}")
 
 
 @dataclass
