@@ -350,6 +350,22 @@ def test_verify_with_only_the_plant_runs_its_cases_and_the_closed_loops(ours, tm
     assert all(o.passed for o in outcomes)
 
 
+def test_an_fmu_takes_a_role_by_its_interface_whatever_its_model_name(ours, tmp_path):
+    renamed = tmp_path / "SomeoneElsesMotor.fmu"
+    with zipfile.ZipFile(ours["plant"]) as zin, zipfile.ZipFile(renamed, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'modelName="SRMPlant"', b'modelName="SomeoneElsesMotor"')
+            zout.writestr(item, data)
+    outcomes = verify([renamed], pattern="*400rpm*")
+    roles = {o.case.name: o.fmus for o in outcomes}
+    assert roles["SRMPlant/held_400rpm_carrier"] == {"plant": renamed}
+    assert roles["drive/dptc_400rpm"] == {"plant": renamed, "controller": ours["controller"]}
+    assert not any(name.startswith("DPTCController/") for name in roles)
+    assert all(o.passed for o in outcomes)
+
+
 def test_verify_fails_with_exit_1_naming_the_case_signal_and_time(ours, tmp_path):
     case = copy_case(case_named("SRMPlant/held_400rpm_average"), tmp_path)
     opt = case.folder / "SRMPlant_ref.opt"
