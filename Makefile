@@ -21,7 +21,9 @@ MODELS := SRMPlant DPTCController
 FMUS   := $(MODELS:%=dist/%.fmu)
 SANITIZED := $(MODELS:%=build/sanitize/%.fmu)
 TEST_FMUS := build/test_fmus/Probe.fmu build/test_fmus/HysteresisController.fmu
-ASAN_RUNTIME = $(shell $(CC) -print-file-name=libasan.so)
+# libstdc++ too: ASan's __cxa_throw interceptor needs the real one loaded up front, or the first
+# C++ exception in an extension module (matplotlib's ft2font at import) aborts the process
+ASAN_RUNTIME = $(shell $(CC) -print-file-name=libasan.so) $(shell $(CC) -print-file-name=libstdc++.so)
 
 # What each FMU is built from: the build scripts, the shared C folders it compiles, its own
 # folder and model description, the docs it ships and, for the FMUs that ship machine data,
@@ -79,7 +81,7 @@ test-fast: fmus $(TEST_FMUS)
 
 # The physics and bad-input tests again, loading the ASan+UBSan FMUs into this Python process.
 test-sanitize: sanitize
-	SRM_COSIM_FMU_DIR=build/sanitize LD_PRELOAD=$(ASAN_RUNTIME) ASAN_OPTIONS=detect_leaks=0 \
+	SRM_COSIM_FMU_DIR=build/sanitize LD_PRELOAD="$(ASAN_RUNTIME)" ASAN_OPTIONS=detect_leaks=0 \
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(PY) -m pytest -m 'physics or robustness' -p no:cacheprovider tests
 
 lint: $(STAMP)
