@@ -4,7 +4,7 @@
 #   make test-fast  the quick tier for the inner loop (under a minute): every test not marked slow
 #   make lint   text hygiene, ruff (lint and format), mypy on the harness, clang-format on the C
 #   make format ruff format and clang-format in place
-#   make tolerances  the measurements behind the reference traces' tolerances (about 15 s)
+#   make tolerances  the measurements behind the reference traces' tolerances (about 30 s)
 #   make bench  cost figures: plant step, controller period, master overhead, scenario wall times
 #   make table  the paper's comparison: 4 methods x 200/400/800 rpm, written to results/table/
 PYTHON ?= python3
@@ -100,6 +100,7 @@ bench: fmus $(TEST_FMUS)
 	$(PY) -m srm_cosim.bench
 
 tolerances: fmus
+	$(PY) build_scripts/reference_spread.py --markdown
 	$(PY) build_scripts/measure_spreads.py
 
 table: fmus

@@ -26,8 +26,9 @@ from srm_cosim.comparison import run_all  # noqa: E402
 from srm_cosim.drive import DriveRun  # noqa: E402
 from srm_cosim.locations import fmu_path  # noqa: E402
 
-MODELS = ("SRMPlant", "DPTCController")
-BUILDS = {"-O0": "-O0", "-O3": "-O3", "FMA (-mfma -ffp-contract=fast)": "-mfma -ffp-contract=fast"}
+sys.path.insert(0, str(ROOT / "build_scripts"))
+from reference_spread import MODELS, VARIANTS, build_variant  # noqa: E402
+
 PHYSICAL = {
     "max_substep 25 -> 5 us": {"plant": {"max_substep": 5e-6}},
     "R +1 %": {"plant": {"R": 0.909}},
@@ -43,26 +44,6 @@ FAMILIES = {
     "controller omega_lim": ("controller", "omega_lim"),
 }
 Runs = dict[tuple[int, float], DriveRun]
-
-
-def build_variant(flags: str, work: Path) -> Path:
-    """Both FMUs built with extra C flags into work/dist."""
-    for model in MODELS:
-        subprocess.run(
-            [
-                sys.executable,
-                str(ROOT / "build_scripts" / "build_fmu.py"),
-                model,
-                "--build-dir",
-                str(work / "build"),
-                "--out-dir",
-                str(work / "dist"),
-                f"--extra-cflags={flags}",
-            ],
-            check=True,
-            capture_output=True,
-        )
-    return work / "dist"
 
 
 def fmpy_rebuild(work: Path) -> Path:
@@ -101,9 +82,8 @@ def deviations(base: Runs, other: Runs, weakest: bool) -> dict[str, tuple[float,
 def measure(work: Path) -> list[tuple[str, dict[str, tuple[float, float]]]]:
     base = run_all(progress=False)
     changes: list[tuple[str, Callable[[], Runs]]] = [("re-run, same build", lambda: run_all(progress=False))]
-    for label, flags in BUILDS.items():
-        folder = work / label.split()[0].strip("-")
-        changes.append((f"gcc {label}", lambda f=flags, d=folder: _run_with(build_variant(f, d))))
+    for label, flags in VARIANTS.items():
+        changes.append((f"gcc {flags}", lambda f=flags, d=work / label: _run_with(build_variant(f, d)["plant"].parent)))
     changes.append(("fmpy compile rebuild", lambda: _run_with(fmpy_rebuild(work / "fmpy"))))
     rows = [(label, deviations(base, make(), weakest=False)) for label, make in changes]
     for label, overrides in PHYSICAL.items():
