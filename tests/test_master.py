@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from srm_cosim.connections import MapError, UnitMismatchWarning, load_map, map_from_dict
+from srm_cosim.connections import MapError, load_map, map_from_dict
 from srm_cosim.master import InputSignal, Master, SimulationError
 from srm_cosim.units import rad_per_s_to_rpm
 
@@ -29,9 +29,7 @@ def probe_pair(probe: Path, **coupling) -> dict:
 
 
 def run_probes(probe: Path, mode: str, steps: int = 50, h: float = 1e-3, t0: float = 0.0, **kwargs):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UnitMismatchWarning)
-        master = Master(map_from_dict(probe_pair(probe)), coupling=mode, step_size=h, progress=False, **kwargs)
+    master = Master(map_from_dict(probe_pair(probe)), coupling=mode, step_size=h, progress=False, **kwargs)
     return master.run(t0 + steps * h, start_time=t0)
 
 
@@ -167,9 +165,7 @@ def probe_map(probe: Path, **changes) -> dict:
 def test_each_map_error_names_the_entry(probe_fmu, make, message):
     data = make(probe_fmu)
     with pytest.raises(MapError) as err:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UnitMismatchWarning)
-            Master(map_from_dict(data), progress=False)
+        Master(map_from_dict(data), progress=False)
     assert message in str(err.value)
 
 
@@ -183,17 +179,22 @@ def test_type_mismatch_is_an_error(plant_fmu, controller_fmu):
     assert '"ctrl.strategy" = "plant.duty[1]": type mismatch, Integer output to Real input' in str(err.value)
 
 
-def test_unit_mismatch_is_a_warning_naming_the_entry(probe_fmu):
-    with pytest.warns(UnitMismatchWarning, match=r'"plant.clock" = "controller.u": unit mismatch, \'s\' to \'none\''):
-        Master(map_from_dict(probe_pair(probe_fmu)), progress=False)
+def test_a_unit_into_an_input_without_one_is_a_note_of_the_run_not_a_warning(probe_fmu):
+    """The probe's clock [s] feeds u, which declares no unit: nothing to check, so it runs, and the
+    run's notes say so once (no warning on every run of the pair)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        master = Master(map_from_dict(probe_pair(probe_fmu)), step_size=1e-3, progress=False)
+        result = master.run(0.01)
+    note = '"plant.clock" = "controller.u": \'s\' [s] to no unit, passed as it is (the input declares no unit)'
+    assert master.notes == [f"connections: {note}"] and result.notes == master.notes
+    assert master.conversions == {}
 
 
 def test_a_failing_fmu_stops_the_run_and_keeps_what_was_recorded(probe_fmu):
     data = probe_pair(probe_fmu)
     data["fmus"]["plant"]["parameters"] = {"fail_at": 0.0255}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UnitMismatchWarning)
-        master = Master(map_from_dict(data), step_size=1e-3, progress=False)
+    master = Master(map_from_dict(data), step_size=1e-3, progress=False)
     with pytest.raises(SimulationError) as err:
         master.run(0.1)
     text = str(err.value)

@@ -4,13 +4,11 @@ model descriptions read once, and the FMU wrapper's life cycle."""
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import pytest
 
 import srm_cosim.fmu as fmu_module
-from srm_cosim.connections import UnitMismatchWarning, map_from_dict
+from srm_cosim.connections import map_from_dict
 from srm_cosim.drive import run_drive
 from srm_cosim.fmu import Fmu, FmuCallError
 from srm_cosim.master import CHUNK, InputSignal, Master, SimulationError
@@ -30,9 +28,7 @@ def probes(probe_fmu, **plant_parameters) -> dict:
 
 
 def master(data: dict, **options) -> Master:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UnitMismatchWarning)  # a time (s) feeds a unitless input
-        return Master(map_from_dict(data), progress=False, **options)
+    return Master(map_from_dict(data), progress=False, **options)
 
 
 def test_the_default_drive_layout_feeds_each_input_block_from_its_source_columns(plant_fmu, controller_fmu):

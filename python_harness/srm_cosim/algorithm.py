@@ -10,16 +10,52 @@ range of steps on the observer's rows (see docs/master.md).
 Speed: each step is the FMI calls and little else: the ctypes entry points, value-reference
 arrays and row offsets are bound once into flat tuples; statuses are checked with one compare
 per call and turned into FmuCallError by the FMU wrapper only when a call fails. Time is
-t0 + k*h, never accumulated."""
+t0 + k*h, never accumulated.
+
+Unit conversions are part of the source FMU's get: an FMU with outputs that feed inputs in
+another unit has its fmi2GetReal wrapped (ConvertingGet), which converts them into the row right
+after the FMU has written it, in both algorithms. The loops are the same with or without; an FMU
+without conversions keeps its bare ctypes entry point, so a map without any costs nothing extra."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
+
+import numpy as np
 
 from .fmu import FMI2_WARNING, Fmu, value_references
 from .observer import DOUBLE, INT32, Observer
-from .system import SystemStructure
+from .system import Conversion, SystemStructure
+
+
+class ConvertingGet:
+    """An FMU's fmi2GetReal followed by the conversion of its outputs that feed inputs in another
+    unit: y = factor * x + offset, vectorised over the FMU's converted columns of the same row.
+
+    Called like the bare entry point (component, value references, count, address), so the
+    coupling loops need no second path: the row is the one the address falls into."""
+
+    def __init__(self, get: Callable[..., int], matrix: np.ndarray, conversion: Conversion):
+        self.get = get
+        self.base = matrix.ctypes.data
+        self.row_bytes = matrix.strides[0]
+        n = len(conversion.factor)
+        self.source = matrix[:, conversion.source_column : conversion.source_column + n]
+        self.target = matrix[:, conversion.column : conversion.column + n]
+        self.factor = np.array(conversion.factor)
+        # most conversions are a pure factor (deg <- rad): no second pass over the row for them
+        self.offset = np.array(conversion.offset) if any(conversion.offset) else None
+
+    def __call__(self, component: Any, vrs: Any, count: int, address: int) -> int:
+        status = self.get(component, vrs, count, address)
+        if status <= FMI2_WARNING:
+            row = (address - self.base) // self.row_bytes
+            target = self.target[row]
+            np.multiply(self.source[row], self.factor, out=target)
+            if self.offset is not None:
+                np.add(target, self.offset, out=target)
+        return status
 
 
 class FixedStepAlgorithm:
@@ -28,19 +64,21 @@ class FixedStepAlgorithm:
     def __init__(self, fmus: Sequence[Fmu], structure: SystemStructure, observer: Observer, t0: float, h: float):
         self.observer, self.t0, self.h = observer, t0, h
         self.completed = 0  # the last communication point whose outputs are recorded
-        # per FMU: (fmu, component, fmi2SetReal, fmi2DoStep, fmi2GetReal, output vrs, count, byte offset)
+        # per FMU: (fmu, component, fmi2SetReal, fmi2DoStep, fmi2GetReal or its ConvertingGet, output vrs,
+        # count, byte offset)
         self.members: list[tuple[Any, ...]] = []
         self.feeds: list[list[tuple[Any, ...]]] = []  # per FMU: (source index, vrs, count, byte offset)
         self.int_gets: list[tuple[Any, ...]] = []  # (fmu, component, fmi2GetInteger, vrs, count, byte offset)
         for fmu, m in zip(fmus, structure.members):
             comp = fmu.component
+            get = fmu.c_get_real if m.conversion is None else ConvertingGet(fmu.c_get_real, observer.real, m.conversion)
             self.members.append(
                 (
                     fmu,
                     comp,
                     fmu.c_set_real,
                     fmu.c_do_step,
-                    fmu.c_get_real,
+                    get,
                     value_references(m.output_vrs),
                     len(m.output_vrs),
                     m.column * DOUBLE,

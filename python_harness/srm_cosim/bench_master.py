@@ -8,11 +8,10 @@ import ctypes
 import subprocess
 import sys
 import time
-import warnings
 from collections.abc import Callable
 from pathlib import Path
 
-from .connections import ConnectionMap, UnitMismatchWarning, map_from_dict
+from .connections import ConnectionMap, map_from_dict
 from .fmu import Fmu
 from .locations import ROOT, test_fmu_path
 from .master import Master
@@ -30,8 +29,6 @@ def ensure_probe() -> Path:
 
 
 def probe_map() -> ConnectionMap:
-    # the probes connect a time (unit s) to a unitless input: the unit warning is expected here
-    warnings.filterwarnings("ignore", category=UnitMismatchWarning)
     return map_from_dict(
         {
             "fmus": {"controller": {"path": str(ensure_probe())}, "plant": {"path": str(PROBE)}},

@@ -14,7 +14,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from .connections import MapError, UnitMismatchWarning, load_map
+from .connections import MapError, load_map
 from .fmu import FmuCallError
 from .geometry import GeometryError
 from .master import SimulationError
@@ -255,7 +255,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    warnings.simplefilter("always", UnitMismatchWarning)
     warnings.formatwarning = lambda message, category, *a, **k: f"srm-cosim: warning: {message}\n"
     try:
         commands = {"run": cmd_run, "table": cmd_table, "info": cmd_info, "compare": cmd_compare}

@@ -1,6 +1,7 @@
 """The connection map: which FMUs take part, their parameters and constant inputs, and which
 output feeds which input. Read from TOML or JSON, and validated against every model description
-before anything runs: each fault is one MapError naming the map entry.
+before anything runs: each fault is one MapError naming the map entry. Validation also settles
+each connection's units (fmi_units.py): the conversions the master applies, and the notes.
 
     [fmus.plant]
     path = "dist/SRMPlant.fmu"            # relative to the map file
@@ -20,13 +21,14 @@ from __future__ import annotations
 
 import json
 import sys
-import warnings
 from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from fmpy.model_description import ModelDescription, ScalarVariable
+
+from .fmi_units import Linear, declared_unit, judge, unit_table
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -38,10 +40,6 @@ COUPLINGS = ("jacobi", "gauss-seidel")
 
 class MapError(ValueError):
     """A connection map that cannot run; the message names the entry."""
-
-
-class UnitMismatchWarning(UserWarning):
-    """A connection joins variables declared with different units."""
 
 
 @dataclass
@@ -136,12 +134,6 @@ def load_map(path: str | Path) -> ConnectionMap:
     return map_from_dict(data, base_dir=path.parent, origin=str(path))
 
 
-def _unit(var: ScalarVariable) -> str | None:
-    if var.unit:
-        return var.unit
-    return var.declaredType.unit if var.declaredType is not None else None
-
-
 Variables = Mapping[str, Mapping[str, ScalarVariable]]
 
 
@@ -153,11 +145,23 @@ def _lookup(variables: Variables, fmu: str, var: str, label: str) -> ScalarVaria
     return variables[fmu][var]
 
 
-def _check_connections(cmap: ConnectionMap, variables: Variables) -> tuple[dict[tuple[str, str], str], list[str]]:
-    """Each connection joins a Real output to a Real input of another FMU, each input fed once.
-    Returns who feeds each connected input, and the unit-mismatch notes."""
-    notes: list[str] = []
+@dataclass
+class Checked:
+    """What validate found besides faults: the run's notes, and the connections whose values the
+    master converts on the way (their units differ only in factor or offset)."""
+
+    notes: list[str] = field(default_factory=list)
+    conversions: dict[Connection, Linear] = field(default_factory=dict)
+
+
+def _check_connections(
+    cmap: ConnectionMap, descriptions: Mapping[str, ModelDescription], variables: Variables, allow_unit_mismatch: bool
+) -> tuple[dict[tuple[str, str], str], Checked]:
+    """Each connection joins a Real output to a Real input of another FMU, each input fed once, in
+    units that agree. Returns who feeds each connected input, and the notes and conversions."""
+    checked = Checked()
     fed: dict[tuple[str, str], str] = {}
+    units = {name: unit_table(md) for name, md in descriptions.items()}
     for c in cmap.connections:
         src = _lookup(variables, c.source_fmu, c.source, f"connections: {c.label}")
         dst = _lookup(variables, c.target_fmu, c.target, f"connections: {c.label}")
@@ -180,10 +184,21 @@ def _check_connections(cmap: ConnectionMap, variables: Variables) -> tuple[dict[
         if c.source_fmu == c.target_fmu:
             raise MapError(f"connections: {c.label}: an FMU cannot feed itself")
         fed[(c.target_fmu, c.target)] = f'"{c.source_fmu}.{c.source}"'
-        su, du = _unit(src), _unit(dst)
-        if su != du:
-            notes.append(f"connections: {c.label}: unit mismatch, '{su or 'none'}' to '{du or 'none'}'")
-    return fed, notes
+        verdict = judge(
+            declared_unit(c.source_fmu, units[c.source_fmu], src), declared_unit(c.target_fmu, units[c.target_fmu], dst)
+        )
+        if verdict.mismatch and not allow_unit_mismatch:
+            raise MapError(
+                f"connections: {c.label}: {verdict.mismatch}; allow_unit_mismatch "
+                "(srm-cosim run --allow-unit-mismatch) passes the value as it is"
+            )
+        if verdict.mismatch:
+            checked.notes.append(f"connections: {c.label}: {verdict.mismatch}; passed as it is (allow_unit_mismatch)")
+        if verdict.note:
+            checked.notes.append(f"connections: {c.label}: {verdict.note}")
+        if verdict.conversion:
+            checked.conversions[c] = verdict.conversion
+    return fed, checked
 
 
 def _check_fmu_entries(
@@ -212,17 +227,20 @@ def _check_fmu_entries(
 
 
 def validate(
-    cmap: ConnectionMap, descriptions: Mapping[str, ModelDescription], driven: Collection[tuple[str, str]] = frozenset()
-) -> list[str]:
+    cmap: ConnectionMap,
+    descriptions: Mapping[str, ModelDescription],
+    driven: Collection[tuple[str, str]] = frozenset(),
+    *,
+    allow_unit_mismatch: bool = False,
+) -> Checked:
     """Checks the map against the model descriptions (fmpy ModelDescription per FMU name).
 
-    driven: (fmu, input) pairs a scenario sets during the run. Raises MapError at the first fault;
-    returns the warnings (unit mismatches), also issued as UnitMismatchWarning."""
+    driven: (fmu, input) pairs a scenario sets during the run. allow_unit_mismatch: a connection
+    whose units differ in dimension or cannot be checked runs unconverted, with a note, instead
+    of being refused. Raises MapError at the first fault; returns the notes and conversions."""
     variables = {name: {v.name: v for v in md.modelVariables} for name, md in descriptions.items()}
-    fed, notes = _check_connections(cmap, variables)
-    for note in notes:
-        warnings.warn(note, UnitMismatchWarning, stacklevel=2)
+    fed, checked = _check_connections(cmap, descriptions, variables, allow_unit_mismatch)
     _check_fmu_entries(cmap, variables, fed, driven)
     if cmap.order is not None and sorted(cmap.order) != sorted(cmap.fmus):
         raise MapError(f"coupling.order: must list every FMU once: {sorted(cmap.fmus)}, got {cmap.order}")
-    return notes
+    return checked

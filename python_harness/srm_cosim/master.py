@@ -71,6 +71,8 @@ class Master:
     inputs      scenario-driven inputs
     overrides   extra parameters per FMU, applied over the map's
     progress    show a progress bar (default: for runs of 50,000 steps or more)
+    allow_unit_mismatch  run connections whose units differ in dimension or cannot be checked,
+                unconverted and with a note, instead of refusing the map
     """
 
     def __init__(
@@ -84,6 +86,7 @@ class Master:
         inputs: Sequence[InputSignal] = (),
         overrides: Mapping[str, Mapping[str, Any]] | None = None,
         progress: bool | None = None,
+        allow_unit_mismatch: bool = False,
     ):
         self.cmap = cmap
         self.coupling = coupling or cmap.coupling or "jacobi"
@@ -103,10 +106,15 @@ class Master:
                 raise MapError(f"fmus.{name}.path: FMU '{spec.path}' does not exist")
         self.descriptions = {n: model_description(s.path) for n, s in cmap.fmus.items()}
         self._check_inputs()
-        self.notes = validate(cmap, self.descriptions, {(s.fmu, s.variable) for s in self.inputs})
+        checked = validate(
+            cmap, self.descriptions, {(s.fmu, s.variable) for s in self.inputs}, allow_unit_mismatch=allow_unit_mismatch
+        )
+        self.notes, self.conversions = checked.notes, checked.conversions
         self.order = list(cmap.fmus) if self.coupling == "jacobi" else list(cmap.order or cmap.fmus)
         self.recorded = recorded_outputs(self.descriptions, record)
-        self.structure: SystemStructure = build_structure(cmap, self.descriptions, self.order, self.recorded)
+        self.structure: SystemStructure = build_structure(
+            cmap, self.descriptions, self.order, self.recorded, self.conversions
+        )
 
     def _check_inputs(self) -> None:
         for s in self.inputs:

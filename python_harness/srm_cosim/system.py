@@ -2,10 +2,13 @@
 block of those columns feeds which inputs. Built once from the connection map and the model
 descriptions, before any FMU is instantiated; plain data, no ctypes.
 
-Layout of a row: per FMU in stepping order, first its outputs that feed other FMUs, grouped by
-consumer so that the inputs one FMU takes from one source are one contiguous block (one
-fmi2SetReal reads them in place), then its recorded outputs. Integer and Boolean outputs that
-are recorded go to a separate Integer row with the same per-FMU grouping."""
+Layout of a row: per FMU in stepping order, first its outputs that feed other FMUs as they are,
+grouped by consumer so that the inputs one FMU takes from one source are one contiguous block (one
+fmi2SetReal reads them in place), then its outputs that feed inputs declared in another unit of
+the same dimensions (grouped the same way), then its recorded outputs: all of these the FMU's
+fmi2GetReal writes. After them come the converted copies of the second group, which the master
+computes and those consumers read. Integer and Boolean outputs that are recorded go to a separate
+Integer row with the same per-FMU grouping."""
 
 from __future__ import annotations
 
@@ -14,7 +17,8 @@ from dataclasses import dataclass
 
 from fmpy.model_description import ModelDescription
 
-from .connections import ConnectionMap, MapError
+from .connections import Connection, ConnectionMap, MapError
+from .fmi_units import Linear
 
 
 @dataclass(frozen=True)
@@ -24,6 +28,17 @@ class Feed:
     source: int  # index of the source FMU in the stepping order
     column: int  # first column of the block
     input_vrs: tuple[int, ...]  # the consumer's input value references, in block order
+
+
+@dataclass(frozen=True)
+class Conversion:
+    """An FMU's converted outputs: column + j = factor[j] * (source_column + j) + offset[j] of the
+    same row, computed right after the FMU has written its outputs."""
+
+    source_column: int  # first column of the outputs to convert, as the FMU writes them
+    column: int  # first column of the converted values
+    factor: tuple[float, ...]
+    offset: tuple[float, ...]
 
 
 @dataclass(frozen=True)
@@ -38,6 +53,7 @@ class Member:
     int_column: int
     int_vrs: tuple[int, ...]
     int_recorded: tuple[tuple[str, int], ...]
+    conversion: Conversion | None = None  # its outputs that feed inputs in another unit
 
 
 @dataclass(frozen=True)
@@ -77,22 +93,46 @@ def build_structure(
     descriptions: Mapping[str, ModelDescription],
     order: Sequence[str],
     recorded: Mapping[str, tuple[list[str], list[str]]],
+    conversions: Mapping[Connection, Linear] | None = None,
 ) -> SystemStructure:
-    """The row layout of a validated map (connections.validate has checked every name)."""
+    """The row layout of a validated map (connections.validate has checked every name and found
+    the conversions)."""
+    conversions = conversions or {}
     refs = {name: {v.name: v.valueReference for v in md.modelVariables} for name, md in descriptions.items()}
-    slot_of: dict[tuple[str, str], int] = {}  # (consumer FMU, input) -> column of its source
+
+    def block(source: str, consumer: str, converted: bool) -> list[Connection]:
+        return [
+            c
+            for c in cmap.connections
+            if c.source_fmu == source and c.target_fmu == consumer and (c in conversions) == converted
+        ]
+
+    slot_of: dict[tuple[str, str], int] = {}  # (consumer FMU, input) -> the column it reads
     placed = []
     column = int_column = 0
     for name in order:
         outputs: list[str] = []
         for consumer in order:
-            for c in cmap.connections:
-                if c.source_fmu == name and c.target_fmu == consumer:
-                    slot_of[(consumer, c.target)] = column + len(outputs)
-                    outputs.append(c.source)
+            for c in block(name, consumer, False):
+                slot_of[(consumer, c.target)] = column + len(outputs)
+                outputs.append(c.source)
+        converted = [c for consumer in order for c in block(name, consumer, True)]
+        source_column = column + len(outputs)
+        outputs += [c.source for c in converted]
         reals, ints = recorded[name]
         real_columns = tuple((n, column + len(outputs) + j) for j, n in enumerate(reals))
         outputs += reals
+        conversion = None
+        if converted:
+            first = column + len(outputs)  # the converted copies follow what the FMU writes
+            for j, c in enumerate(converted):
+                slot_of[(c.target_fmu, c.target)] = first + j
+            conversion = Conversion(
+                source_column,
+                first,
+                tuple(conversions[c].factor for c in converted),
+                tuple(conversions[c].offset for c in converted),
+            )
         placed.append(
             (
                 name,
@@ -102,16 +142,21 @@ def build_structure(
                 int_column,
                 tuple(refs[name][n] for n in ints),
                 tuple((n, int_column + j) for j, n in enumerate(ints)),
+                conversion,
             )
         )
-        column += len(outputs)
+        column += len(outputs) + len(converted)
         int_column += len(ints)
     members = []
-    for name, first, output_vrs, real_columns, first_int, int_vrs, int_columns in placed:
+    for name, first, output_vrs, real_columns, first_int, int_vrs, int_columns, conversion in placed:
         feeds = []
         for k, source in enumerate(order):
-            block = [c for c in cmap.connections if c.source_fmu == source and c.target_fmu == name]
-            if block:
-                feeds.append(Feed(k, slot_of[(name, block[0].target)], tuple(refs[name][c.target] for c in block)))
-        members.append(Member(name, first, output_vrs, tuple(feeds), real_columns, first_int, int_vrs, int_columns))
+            for through_conversion in (False, True):  # the inputs as they are, then the converted ones
+                inputs = block(source, name, through_conversion)
+                if inputs:
+                    vrs = tuple(refs[name][c.target] for c in inputs)
+                    feeds.append(Feed(k, slot_of[(name, inputs[0].target)], vrs))
+        members.append(
+            Member(name, first, output_vrs, tuple(feeds), real_columns, first_int, int_vrs, int_columns, conversion)
+        )
     return SystemStructure(tuple(members), column, int_column)
