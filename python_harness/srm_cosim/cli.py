@@ -74,6 +74,11 @@ def add_run_parser(sub: Any) -> None:
     p.add_argument("--plot", dest="plot", action="store_true", default=True)
     p.add_argument("--no-plot", dest="plot", action="store_false")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--allow-unit-mismatch",
+        action="store_true",
+        help="run connections whose units differ in dimension or cannot be checked, unconverted (noted)",
+    )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -112,6 +117,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             overrides=parse_sets(args.sets),
             decimation=args.decimation,
             progress=False if args.quiet else None,
+            allow_unit_mismatch=args.allow_unit_mismatch,
         )
     except SimulationError as exc:
         written = exc.result.write_csv(args.output)
@@ -119,6 +125,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"srm-cosim: kept what was recorded until then: {', '.join(map(str, written))}", file=sys.stderr)
         return 1
     print(format_figures(run))
+    for note in run.result.notes:
+        print(f"note: {note}")
     written = run.result.write_csv(args.output)
     figure = plot_run(run, args.output / "drive.png") if args.plot else None
     if figure is not None:

@@ -61,10 +61,12 @@ def run_drive(
     overrides: dict[str, dict[str, Any]] | None = None,
     decimation: int = 1,
     progress: bool | None = None,
+    allow_unit_mismatch: bool = False,
 ) -> DriveRun:
     """Couples plant and controller (the default map, or cmap) and runs the scenario.
 
-    overrides: extra parameters per FMU name, applied over the scenario's ("--set")."""
+    overrides: extra parameters per FMU name, applied over the scenario's ("--set").
+    allow_unit_mismatch: see Master ("--allow-unit-mismatch")."""
     user_map = cmap is not None
     if cmap is None:
         kwargs = {k: v for k, v in (("plant", plant), ("controller", controller)) if v is not None}
@@ -87,6 +89,7 @@ def run_drive(
         overrides=params,
         decimation=decimation,
         progress=progress,
+        allow_unit_mismatch=allow_unit_mismatch,
     )
     result = master.run(scenario.stop_time)
     return summarize(scenario, result, machine_geometry(cmap), decimation)
