@@ -20,7 +20,7 @@ export CC
 MODELS := SRMPlant DPTCController
 FMUS   := $(MODELS:%=dist/%.fmu)
 SANITIZED := $(MODELS:%=build/sanitize/%.fmu)
-TEST_FMUS := build/test_fmus/Probe.fmu build/test_fmus/HysteresisController.fmu
+TEST_FMUS := build/test_fmus/Probe.fmu build/test_fmus/HysteresisController.fmu build/test_fmus/AngleProbe.fmu
 ASAN_RUNTIME = $(shell $(CC) -print-file-name=libasan.so)
 
 # What each FMU is built from: the build scripts, the shared C folders it compiles, its own
@@ -38,6 +38,7 @@ DPTCController_INPUTS := $(COMMON_C) $(MACHINE_C) $(wildcard fmu_src/controller/
                    modelDescription/DPTCController.xml docs/controller.md $(MACHINE_DOCS) $(DATA_WRITERS)
 Probe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/probe/*) tests/fmus/Probe.xml
 HysteresisController_INPUTS := $(COMMON_C) $(wildcard tests/fmus/hysteresis/*) tests/fmus/HysteresisController.xml
+AngleProbe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/angle_probe/*) tests/fmus/AngleProbe.xml
 
 PY_SOURCES := python_harness tests build_scripts
 C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h)

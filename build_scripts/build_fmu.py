@@ -69,6 +69,14 @@ RECIPES = {
         True,
         shared=("common",),
     ),
+    # inputs in units of its own (deg, degC): the master's unit conversions against known answers
+    "AngleProbe": FmuRecipe(
+        ROOT / "tests" / "fmus" / "angle_probe",
+        ROOT / "tests" / "fmus" / "AngleProbe.xml",
+        None,
+        True,
+        shared=("common",),
+    ),
 }
 
 

@@ -46,6 +46,11 @@ def hysteresis_fmu() -> Path:
 
 
 @pytest.fixture(scope="session")
+def angle_probe_fmu() -> Path:
+    return built(test_fmu_path("AngleProbe"))
+
+
+@pytest.fixture(scope="session")
 def plant_dir(plant_fmu: Path) -> str:
     return unpacked(plant_fmu)
 

@@ -22,5 +22,5 @@ def fmu_path(model: str) -> Path:
 
 
 def test_fmu_path(model: str) -> Path:
-    """A test FMU of tests/fmus/ (Probe, HysteresisController), built into build/test_fmus/."""
+    """A test FMU of tests/fmus/ (Probe, HysteresisController, AngleProbe), built into build/test_fmus/."""
     return TEST_FMU_DIR / f"{model}.fmu"
