@@ -1,6 +1,8 @@
 """Master benchmarks for `make bench`: the master's own cost per step with two trivial FMUs,
-against a raw-ctypes floor loop making the same FMI calls; the default scenario's wall time per
-simulated second; and the full comparison table's wall time."""
+against a raw-ctypes floor loop making the same FMI calls, and what a unit conversion adds; the
+default scenario's wall time per simulated second; and the full comparison table's wall time.
+
+    python -m srm_cosim.bench_master     the master's rows only (a few seconds)"""
 
 from __future__ import annotations
 
@@ -17,15 +19,21 @@ from .locations import ROOT, test_fmu_path
 from .master import Master
 
 PROBE = test_fmu_path("Probe")
+ANGLE_PROBE = test_fmu_path("AngleProbe")
 Row = tuple[str, float, str]
 
 
-def ensure_probe() -> Path:
-    if not PROBE.exists():
+def ensure(path: Path) -> Path:
+    """A test FMU, built first when it is missing."""
+    if not path.exists():
         subprocess.run(
-            [sys.executable, str(ROOT / "build_scripts" / "build_fmu.py"), "Probe"], check=True, capture_output=True
+            [sys.executable, str(ROOT / "build_scripts" / "build_fmu.py"), path.stem], check=True, capture_output=True
         )
-    return PROBE
+    return path
+
+
+def ensure_probe() -> Path:
+    return ensure(PROBE)
 
 
 def probe_map() -> ConnectionMap:
@@ -37,8 +45,31 @@ def probe_map() -> ConnectionMap:
     )
 
 
-def master_cost(steps: int) -> float:
-    master = Master(probe_map(), step_size=1e-4, record={"controller": ["y"], "plant": ["clock"]}, progress=False)
+def angle_probe_map(converted: bool) -> ConnectionMap:
+    """Two AngleProbes feeding each other's angle and one's temperature to the other: in degC as
+    it is, or (converted) in K, which the master converts to degC. The same FMI calls either way."""
+    temperature = "a.temperature_kelvin" if converted else "a.temperature_received"
+    return map_from_dict(
+        {
+            "fmus": {
+                "a": {"path": str(ensure(ANGLE_PROBE)), "inputs": {"temperature": 20.0}},
+                "b": {"path": str(ANGLE_PROBE)},
+            },
+            "connections": {
+                "a.angle_received": "b.rotor_angle",
+                "b.angle_received": "a.rotor_angle",
+                temperature: "b.temperature",
+            },
+        }
+    )
+
+
+def master_cost(steps: int, cmap: ConnectionMap | None = None) -> float:
+    """The master's wall time per step; by default on the Probe pair, recording one output each."""
+    if cmap is None:
+        master = Master(probe_map(), step_size=1e-4, record={"controller": ["y"], "plant": ["clock"]}, progress=False)
+    else:
+        master = Master(cmap, step_size=1e-4, record={name: [] for name in cmap.fmus}, progress=False)
     t0 = time.perf_counter()
     master.run(steps * 1e-4)
     return (time.perf_counter() - t0) / steps
@@ -73,17 +104,30 @@ def best_of(fn: Callable[[int], float], steps: int, repeats: int = 5) -> float:
     return min(fn(steps) for _ in range(repeats))
 
 
-def run() -> list[Row]:
+def master_rows() -> list[Row]:
     steps = 100_000
     floor = best_of(floor_cost, steps)
     master = best_of(master_cost, steps)
-    rows = [
+    plain = best_of(lambda n: master_cost(n, angle_probe_map(converted=False)), steps)
+    converted = best_of(lambda n: master_cost(n, angle_probe_map(converted=True)), steps)
+    return [
         ("master step, 2 trivial FMUs, Jacobi (best of 5)", master * 1e6, "us"),
         ("raw ctypes floor, same 6 FMI calls (best of 5)", floor * 1e6, "us"),
         ("master / floor", master / floor, "x"),
+        ("master step, 2 AngleProbes, 3 connections as they are", plain * 1e6, "us"),
+        ("  the same with one connection converted (K -> degC)", converted * 1e6, "us"),
     ]
+
+
+def run() -> list[Row]:
+    rows = master_rows()
     try:
         from .bench_scenarios import run as scenario_rows
     except ModuleNotFoundError:
         return rows
     return rows + scenario_rows()
+
+
+if __name__ == "__main__":
+    for name, value, unit in master_rows():
+        print(f"{name:<50}  {value:8.3f} {unit}")
