@@ -19,7 +19,7 @@ from typing import Any, NoReturn
 from fmpy.model_description import ModelDescription
 
 from .compare import CompareInputError
-from .connections import MapError, UnitMismatchWarning, load_map
+from .connections import MapError, load_map
 from .fmu import FmuCallError, FmuFileError, model_description
 from .geometry import GeometryError
 from .master import SimulationError
@@ -129,6 +129,11 @@ def add_run_parser(sub: Any) -> None:
     )
     p.add_argument("--no-plot", action="store_true", help="write no figure")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--allow-unit-mismatch",
+        action="store_true",
+        help="run connections whose units differ in dimension or cannot be checked, unconverted (noted)",
+    )
 
 
 def _has_parameter(md: ModelDescription, name: str) -> bool:
@@ -179,6 +184,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             overrides=sets,
             decimation=args.decimation,
             progress=False if args.quiet else None,
+            allow_unit_mismatch=args.allow_unit_mismatch,
         )
     except SimulationError as exc:
         written = exc.result.write_csv(args.output)
@@ -186,6 +192,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"srm-cosim: kept what was recorded until then: {', '.join(map(str, written))}", file=sys.stderr)
         return 1
     print(format_figures(run))
+    for note in run.result.notes:
+        print(f"note: {note}")
     written = run.result.write_csv(args.output)
     if not args.no_plot:
         written += plot_run(run, args.output, args.plot)
@@ -411,7 +419,6 @@ def main(argv: list[str] | None = None) -> int:
     """Exit codes: 0 done, 1 a run or comparison failed (what was recorded is kept), 2 the input
     cannot be used (one line on stderr names it), 3 an internal error (--debug shows where)."""
     args = build_parser().parse_args(argv)
-    warnings.simplefilter("always", UnitMismatchWarning)
     warnings.formatwarning = lambda message, category, *a, **k: f"srm-cosim: warning: {message}\n"
     try:
         return COMMANDS[args.command](args)

@@ -63,11 +63,13 @@ def run_drive(
     decimation: int = 1,
     progress: bool | None = None,
     record: Mapping[str, Sequence[str]] | None = None,
+    allow_unit_mismatch: bool = False,
 ) -> DriveRun:
     """Couples plant and controller (the default map, or cmap) and runs the scenario.
 
     overrides: extra parameters per FMU name, applied over the scenario's ("--set").
-    record: per FMU name, the outputs to record (default: every output)."""
+    record: per FMU name, the outputs to record (default: every output).
+    allow_unit_mismatch: see Master ("--allow-unit-mismatch")."""
     if cmap is None:
         kwargs = {k: v for k, v in (("plant", plant), ("controller", controller)) if v is not None}
         cmap = default_map(**kwargs)
@@ -89,6 +91,7 @@ def run_drive(
         decimation=decimation,
         progress=progress,
         record=record,
+        allow_unit_mismatch=allow_unit_mismatch,
     )
     result = master.run(scenario.stop_time)
     return summarize(scenario, result, machine_geometry(cmap), decimation)
