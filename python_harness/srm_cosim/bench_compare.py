@@ -1,6 +1,7 @@
-"""`make bench` rows for the comparison: one `compare` of a 1 s closed-loop trace (10,001 rows of
-every plant output) against itself, strict and tube, reading both CSVs each time as the command
-does; the best of a few runs."""
+"""`make bench` rows for the reference traces: `srm-cosim verify` over every shipped case (in
+process, set-up included), and one `compare` of a 1 s closed-loop trace (10,001 rows of every
+plant output) against itself, strict and tube, reading both CSVs each time as the command does;
+the best of a few runs."""
 
 from __future__ import annotations
 
@@ -38,7 +39,12 @@ def run() -> list[Row]:
         strict = best_of(3, lambda: compare_paths(work / "result" / "plant.csv", reference, "strict"))
         tube = best_of(3, lambda: compare_paths(work / "result" / "plant.csv", reference, "tube"))
     size = f"{rows_signals[0]} rows x {rows_signals[1]} signals"
+    from .verify import verify
+
+    outcomes = verify()
+    verified = best_of(3, verify)
     return [
+        (f"verify, all {len(outcomes)} shipped cases on our FMUs, strict", verified, "s"),
         (f"compare, 1 s trace ({size}), strict, files read included", strict, "s"),
         (f"compare, 1 s trace ({size}), tube, files read included", tube, "s"),
     ]
