@@ -13,7 +13,7 @@ Integer row with the same per-FMU grouping."""
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from fmpy.model_description import ModelDescription
 
@@ -88,6 +88,84 @@ def recorded_outputs(
     return chosen
 
 
+@dataclass(frozen=True)
+class _Wiring:
+    """What the layout is computed from: the map's connections, the stepping order, the
+    conversions and every FMU's value references by name."""
+
+    cmap: ConnectionMap
+    order: Sequence[str]
+    conversions: Mapping[Connection, Linear]
+    refs: Mapping[str, Mapping[str, int]]
+
+    def block(self, source: str, consumer: str, converted: bool) -> list[Connection]:
+        """The connections from source to consumer, those with a conversion or those without."""
+        return [
+            c
+            for c in self.cmap.connections
+            if c.source_fmu == source and c.target_fmu == consumer and (c in self.conversions) == converted
+        ]
+
+
+def _place(
+    wiring: _Wiring,
+    name: str,
+    column: int,
+    int_column: int,
+    recorded: tuple[list[str], list[str]],
+    slot_of: dict[tuple[str, str], int],
+) -> tuple[Member, int]:
+    """One FMU's columns from `column` on (its feeds are filled in later); records in slot_of
+    which column each input it feeds reads. Returns the member and the columns it takes."""
+    outputs: list[str] = []
+    for consumer in wiring.order:
+        for c in wiring.block(name, consumer, False):
+            slot_of[(consumer, c.target)] = column + len(outputs)
+            outputs.append(c.source)
+    converted = [c for consumer in wiring.order for c in wiring.block(name, consumer, True)]
+    source_column = column + len(outputs)
+    outputs += [c.source for c in converted]
+    reals, ints = recorded
+    real_columns = tuple((n, column + len(outputs) + j) for j, n in enumerate(reals))
+    outputs += reals
+    conversion = None
+    if converted:
+        first = column + len(outputs)  # the converted copies follow what the FMU writes
+        for j, c in enumerate(converted):
+            slot_of[(c.target_fmu, c.target)] = first + j
+        conversion = Conversion(
+            source_column,
+            first,
+            tuple(wiring.conversions[c].factor for c in converted),
+            tuple(wiring.conversions[c].offset for c in converted),
+        )
+    refs = wiring.refs[name]
+    member = Member(
+        name,
+        column,
+        tuple(refs[n] for n in outputs),
+        (),
+        real_columns,
+        int_column,
+        tuple(refs[n] for n in ints),
+        tuple((n, int_column + j) for j, n in enumerate(ints)),
+        conversion,
+    )
+    return member, len(outputs) + len(converted)
+
+
+def _feeds(wiring: _Wiring, name: str, slot_of: Mapping[tuple[str, str], int]) -> tuple[Feed, ...]:
+    """The blocks of a consumer's inputs, per source: those as they are, then the converted ones."""
+    feeds = []
+    for k, source in enumerate(wiring.order):
+        for through_conversion in (False, True):
+            inputs = wiring.block(source, name, through_conversion)
+            if inputs:
+                vrs = tuple(wiring.refs[name][c.target] for c in inputs)
+                feeds.append(Feed(k, slot_of[(name, inputs[0].target)], vrs))
+    return tuple(feeds)
+
+
 def build_structure(
     cmap: ConnectionMap,
     descriptions: Mapping[str, ModelDescription],
@@ -97,66 +175,15 @@ def build_structure(
 ) -> SystemStructure:
     """The row layout of a validated map (connections.validate has checked every name and found
     the conversions)."""
-    conversions = conversions or {}
     refs = {name: {v.name: v.valueReference for v in md.modelVariables} for name, md in descriptions.items()}
-
-    def block(source: str, consumer: str, converted: bool) -> list[Connection]:
-        return [
-            c
-            for c in cmap.connections
-            if c.source_fmu == source and c.target_fmu == consumer and (c in conversions) == converted
-        ]
-
+    wiring = _Wiring(cmap, order, conversions or {}, refs)
     slot_of: dict[tuple[str, str], int] = {}  # (consumer FMU, input) -> the column it reads
     placed = []
     column = int_column = 0
     for name in order:
-        outputs: list[str] = []
-        for consumer in order:
-            for c in block(name, consumer, False):
-                slot_of[(consumer, c.target)] = column + len(outputs)
-                outputs.append(c.source)
-        converted = [c for consumer in order for c in block(name, consumer, True)]
-        source_column = column + len(outputs)
-        outputs += [c.source for c in converted]
-        reals, ints = recorded[name]
-        real_columns = tuple((n, column + len(outputs) + j) for j, n in enumerate(reals))
-        outputs += reals
-        conversion = None
-        if converted:
-            first = column + len(outputs)  # the converted copies follow what the FMU writes
-            for j, c in enumerate(converted):
-                slot_of[(c.target_fmu, c.target)] = first + j
-            conversion = Conversion(
-                source_column,
-                first,
-                tuple(conversions[c].factor for c in converted),
-                tuple(conversions[c].offset for c in converted),
-            )
-        placed.append(
-            (
-                name,
-                column,
-                tuple(refs[name][n] for n in outputs),
-                real_columns,
-                int_column,
-                tuple(refs[name][n] for n in ints),
-                tuple((n, int_column + j) for j, n in enumerate(ints)),
-                conversion,
-            )
-        )
-        column += len(outputs) + len(converted)
-        int_column += len(ints)
-    members = []
-    for name, first, output_vrs, real_columns, first_int, int_vrs, int_columns, conversion in placed:
-        feeds = []
-        for k, source in enumerate(order):
-            for through_conversion in (False, True):  # the inputs as they are, then the converted ones
-                inputs = block(source, name, through_conversion)
-                if inputs:
-                    vrs = tuple(refs[name][c.target] for c in inputs)
-                    feeds.append(Feed(k, slot_of[(name, inputs[0].target)], vrs))
-        members.append(
-            Member(name, first, output_vrs, tuple(feeds), real_columns, first_int, int_vrs, int_columns, conversion)
-        )
-    return SystemStructure(tuple(members), column, int_column)
+        member, width = _place(wiring, name, column, int_column, recorded[name], slot_of)
+        placed.append(member)
+        column += width
+        int_column += len(member.int_vrs)
+    members = tuple(replace(m, feeds=_feeds(wiring, m.name, slot_of)) for m in placed)
+    return SystemStructure(members, column, int_column)
