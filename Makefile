@@ -4,6 +4,7 @@
 #   make test-fast  the quick tier for the inner loop (under a minute): every test not marked slow
 #   make lint   text hygiene, ruff (lint and format), mypy on the harness, clang-format on the C
 #   make format ruff format and clang-format in place
+#   make wheel  a wheel of the package that carries the FMUs: dist/srm_cosim-*.whl
 #   make tolerances  the measurements behind the reference traces' tolerances (about 30 s)
 #   make bench  cost figures: plant step, controller period, master overhead, scenario wall times
 #   make table  the paper's comparison: 4 methods x 200/400/800 rpm, written to results/table/
@@ -48,7 +49,7 @@ AngleProbe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/angle_probe/*) tests/fmus
 PY_SOURCES := python_harness tests build_scripts
 C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h)
 
-.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table tolerances clean
+.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table tolerances wheel clean
 all: fmus
 
 $(STAMP): pyproject.toml
@@ -99,6 +100,12 @@ format: $(STAMP)
 
 bench: fmus $(TEST_FMUS)
 	$(PY) -m srm_cosim.bench
+
+# The FMUs travel in the wheel as package data (srm_cosim/fmus/, not tracked by git).
+wheel: fmus
+	rm -rf python_harness/srm_cosim/fmus && mkdir -p python_harness/srm_cosim/fmus
+	cp $(FMUS) python_harness/srm_cosim/fmus/
+	$(PY) -m pip wheel --quiet --no-deps --wheel-dir dist .
 
 tolerances: fmus
 	$(PY) build_scripts/reference_spread.py --markdown

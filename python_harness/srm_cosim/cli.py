@@ -392,6 +392,31 @@ def add_table_parser(sub: Any) -> None:
     t.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def add_fmus_parser(sub: Any) -> None:
+    f = sub.add_parser("fmus", help="where our FMUs are (dist/ of a checkout, or those installed with the package)")
+    f.add_argument("--copy-to", type=Path, metavar="DIR", help="copy SRMPlant.fmu and DPTCController.fmu into DIR")
+
+
+def cmd_fmus(args: argparse.Namespace) -> int:
+    import shutil
+
+    from .locations import MODELS, fmu_path
+
+    paths = [fmu_path(model) for model in MODELS]
+    for path in paths:
+        if not path.is_file():
+            raise FmuFileError(
+                f"FMU '{path}' does not exist: in a checkout `make fmus` builds it; a wheel from "
+                "`make wheel` carries it"
+            )
+        print(path)
+    if args.copy_to:
+        args.copy_to.mkdir(parents=True, exist_ok=True)
+        for path in paths:
+            print(f"copied to {shutil.copy2(path, args.copy_to / path.name)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="srm-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
@@ -402,6 +427,7 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("fmu", type=Path)
     add_compare_parser(sub)
     add_reference_parsers(sub)
+    add_fmus_parser(sub)
     return parser
 
 
@@ -412,6 +438,7 @@ COMMANDS = {
     "compare": cmd_compare,
     "reference": cmd_reference,
     "verify": cmd_verify,
+    "fmus": cmd_fmus,
 }
 
 

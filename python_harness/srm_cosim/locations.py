@@ -1,19 +1,33 @@
-"""Where the project's FMUs are: dist/ of the checkout, or the folder SRM_COSIM_FMU_DIR names
-(the sanitizer build, say). The one place the harness, the tests and the benchmarks look."""
+"""Where the project's FMUs are: the folder SRM_COSIM_FMU_DIR names (the sanitizer build, say),
+else dist/ of the checkout this package runs from, else the FMUs installed with the package
+(`make wheel` puts them in the wheel). The one place the harness, the tests and the benchmarks
+look."""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+PACKAGE = Path(__file__).resolve().parent
+PACKAGED_FMUS = PACKAGE / "fmus"  # filled by `make wheel`, not tracked by git
+ROOT = PACKAGE.parents[1]  # the checkout, when the package runs from one
 TEST_FMU_DIR = ROOT / "build" / "test_fmus"
+MODELS = ("SRMPlant", "DPTCController")
+
+
+def in_checkout() -> bool:
+    """Whether the package runs from a source checkout (an editable install) rather than a wheel."""
+    return (ROOT / "pyproject.toml").is_file() and (ROOT / "fmu_src").is_dir()
 
 
 def fmu_dir() -> Path:
-    """dist/ by default; SRM_COSIM_FMU_DIR (absolute, or relative to the checkout) when set."""
-    folder = Path(os.environ.get("SRM_COSIM_FMU_DIR") or ROOT / "dist")
-    return folder if folder.is_absolute() else ROOT / folder
+    """SRM_COSIM_FMU_DIR (absolute, or relative to the checkout) when set; else dist/ of the
+    checkout; else the FMUs installed with the package."""
+    chosen = os.environ.get("SRM_COSIM_FMU_DIR")
+    if chosen:
+        folder = Path(chosen)
+        return folder if folder.is_absolute() else ROOT / folder
+    return ROOT / "dist" if in_checkout() else PACKAGED_FMUS
 
 
 def fmu_path(model: str) -> Path:
