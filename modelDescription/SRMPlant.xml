@@ -34,13 +34,13 @@
   <UnitDefinitions>
     <Unit name="1"/>
     <Unit name="s"><BaseUnit s="1"/></Unit>
-    <Unit name="rad"><BaseUnit rad="1"/></Unit>
+    <Unit name="rad"><BaseUnit rad="1"/><DisplayUnit name="deg" factor="57.29577951308232"/></Unit>
     <Unit name="rad/s"><BaseUnit s="-1" rad="1"/><DisplayUnit name="rpm" factor="9.549296585513721"/></Unit>
     <Unit name="A"><BaseUnit A="1"/></Unit>
     <Unit name="A2"><BaseUnit A="2"/></Unit>
     <Unit name="V"><BaseUnit kg="1" m="2" s="-3" A="-1"/></Unit>
     <Unit name="Ohm"><BaseUnit kg="1" m="2" s="-3" A="-2"/></Unit>
-    <Unit name="Wb"><BaseUnit kg="1" m="2" s="-2" A="-1"/></Unit>
+    <Unit name="Wb"><BaseUnit kg="1" m="2" s="-2" A="-1"/><DisplayUnit name="mWb" factor="1000"/></Unit>
     <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>
     <Unit name="N2.m2"><BaseUnit kg="2" m="4" s="-4"/></Unit>
     <Unit name="N.m.s/rad"><BaseUnit kg="1" m="2" s="-1" rad="-1"/></Unit>
@@ -125,7 +125,7 @@
       <Real unit="N2.m2"/>
     </ScalarVariable>
     <ScalarVariable name="theta" valueReference="22" causality="output" variability="continuous" description="Mechanical rotor angle (not wrapped)">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <ScalarVariable name="omega" valueReference="23" causality="output" variability="continuous" description="Mechanical rotor speed">
       <Real unit="rad/s" displayUnit="rpm"/>
@@ -158,7 +158,7 @@
       <Real unit="N.m.s/rad" start="0.005"/>
     </ScalarVariable>
     <ScalarVariable name="theta_0" valueReference="33" causality="parameter" variability="fixed" initial="exact" description="Initial mechanical rotor angle">
-      <Real unit="rad" start="0"/>
+      <Real unit="rad" displayUnit="deg" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="omega_0" valueReference="34" causality="parameter" variability="fixed" initial="exact" description="Initial rotor speed (free speed mode)">
       <Real unit="rad/s" displayUnit="rpm" start="0"/>

@@ -66,6 +66,15 @@ RUN = ["run", "--quiet", "--no-plot", "--stop-time", "0.01"]
         (["run", "--speed", "nan"], "--speed: expected finite times and values, got nan"),
         (["run", "--load", "0:1,inf:2"], "--load: expected finite times and values, got 0:1,inf:2"),
         (["run", "--method", "xyz"], "unknown method 'xyz'"),
+        (
+            ["run", "--set", "controller.theta_on=2.0"],
+            "controller: fmi2ExitInitializationMode: parameter 'theta_on' = 2 rad (114.592 deg) is outside [0, 0.392699) "
+            "rad (0..22.5 deg: unaligned to aligned)",
+        ),
+        (
+            ["run", "--set", "controller.theta_off=0.01"],
+            "parameter 'theta_off' = 0.01 rad (0.572958 deg) is outside (0.0349066, 0.558505] rad (2..32 deg",
+        ),
     ],
 )
 def test_each_user_error_is_one_line_naming_the_thing(args, message):

@@ -6,6 +6,10 @@
 #include "fmu_util.h"
 
 #include <math.h>
+
+#ifndef M_PI /* C99 does not define it; POSIX does */
+#define M_PI 3.14159265358979323846
+#endif
 #include <stdlib.h>
 #include <string.h>
 
@@ -97,7 +101,6 @@ static int check_parameters(FmuInstance *c)
         {V_lambda_sw, r[V_lambda_sw] >= 0.0, ">= 0"},
         {V_i_max, r[V_i_max] > 0.0, "> 0"},
         {V_speed_hysteresis, r[V_speed_hysteresis] > 0.0 && r[V_speed_hysteresis] <= 1.0, "within (0, 1]"},
-        {V_theta_off, r[V_theta_off] > r[V_theta_on], "> theta_on"},
     };
     for (size_t k = 0; k < sizeof checks / sizeof checks[0]; k++)
         if (!checks[k].ok) return reject_real(c, checks[k].slot, checks[k].expected);
@@ -111,15 +114,28 @@ static int check_parameters(FmuInstance *c)
     return 1;
 }
 
-/* Angle checks that need the machine (S and the stroke). */
+/* Angle checks that need the machine (S and the stroke), theta_on first: a turn-on angle given
+ * in degrees by mistake is reported as such, not as a theta_off below it. The messages give
+ * both units, since the model description shows angles in deg. */
 static int check_angles(FmuInstance *c)
 {
     const MachineData *md = c->res.md;
-    const double on = c->s.r[V_theta_on], off = c->s.r[V_theta_off];
-    if (!(on >= 0.0 && on < md->half_pitch))
-        return reject_real(c, V_theta_on, "within [0, S) rad, S = the aligned position of the machine data");
-    if (!(off <= on + 2.0 * md->stroke))
-        return reject_real(c, V_theta_off, "<= theta_on + 2*stroke (at most two phases conduct)");
+    const double on = c->s.r[V_theta_on], off = c->s.r[V_theta_off], deg = 180.0 / M_PI;
+    const double last_off = on + 2.0 * md->stroke; /* at most two phases conduct */
+    if (!(on >= 0.0 && on < md->half_pitch)) {
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "fmi2ExitInitializationMode: parameter 'theta_on' = %g rad (%g deg) is outside [0, %g) rad "
+                "(0..%g deg: unaligned to aligned)",
+                on, on * deg, md->half_pitch, md->half_pitch * deg);
+        return 0;
+    }
+    if (!(off > on && off <= last_off)) {
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "fmi2ExitInitializationMode: parameter 'theta_off' = %g rad (%g deg) is outside (%g, %g] rad "
+                "(%g..%g deg: after theta_on, within two strokes of it)",
+                off, off * deg, on, last_off, on * deg, last_off * deg);
+        return 0;
+    }
     return 1;
 }
 
