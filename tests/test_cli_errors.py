@@ -68,8 +68,8 @@ RUN = ["run", "--quiet", "--no-plot", "--stop-time", "0.01"]
         (["run", "--method", "xyz"], "unknown method 'xyz'"),
         (
             ["run", "--set", "controller.theta_on=2.0"],
-            "controller: fmi2ExitInitializationMode: parameter 'theta_on' = 2 rad (114.592 deg) is outside [0, 0.392699) "
-            "rad (0..22.5 deg: unaligned to aligned)",
+            "controller: fmi2ExitInitializationMode: parameter 'theta_on' = 2 rad (114.592 deg) is outside "
+            "[0, 0.392699) rad (0..22.5 deg: unaligned to aligned)",
         ),
         (
             ["run", "--set", "controller.theta_off=0.01"],
