@@ -49,6 +49,7 @@ class Variable:
     start: str | None
     index: int  # 1-based position in ModelVariables
     initial: str | None = None
+    unit: str = ""  # as declared, for messages ("" for none)
 
     @property
     def c_name(self) -> str:
@@ -72,6 +73,7 @@ def read_variables(xml_path: Path) -> tuple[ET.Element, list[Variable]]:
                 index=index,
                 initial=sv.get("initial")
                 or ("exact" if type_el.get("start") is not None and sv.get("causality") == "output" else None),
+                unit=type_el.get("unit") or "",
             )
         )
     return root, variables
@@ -174,11 +176,12 @@ def generate(xml_path: Path, out_dir: Path) -> None:
         header.append(f"extern const VarInfo {upper}_VARS[];")
         header.append("")
         rows = [
-            f"    {{{c_string(v.name)}, {C_CAUSALITY[v.causality]}, {C_VARIABILITY[v.variability]}, {c_starts(v)}}},"
+            f"    {{{c_string(v.name)}, {C_CAUSALITY[v.causality]}, {C_VARIABILITY[v.variability]}, {c_starts(v)}, "
+            f"{c_string(v.unit)}}},"
             for v in of_type
         ]
         if not rows:  # C forbids empty arrays; N_<TYPE> stays 0 so this row is never used
-            rows = ['    {"", CAUS_LOCAL, VAR_CONSTANT, 0.0, 0, ""},']
+            rows = ['    {"", CAUS_LOCAL, VAR_CONSTANT, 0.0, 0, "", ""},']
         source.append(f"const VarInfo {upper}_VARS[] = {{")
         source += rows
         source += ["};", ""]

@@ -269,7 +269,7 @@ def test_state_blobs_with_a_corrupt_payload_are_rejected(plant_fmu, open_fmu):
         "T_pwm = 0": blob.replace(struct.pack("<d", odd_period), struct.pack("<d", 0.0)),
     }
     assert cases["T_pwm = 0"] != blob
-    expected = {"call-sequence state 0": "the state is corrupt", "T_pwm = 0": "'T_pwm' = 0 must be within"}
+    expected = {"call-sequence state 0": "the state is corrupt", "T_pwm = 0": "'T_pwm' = 0 s must be within"}
     for label, bad in cases.items():
         plant.messages.clear()
         state = plant.deserialize_state(bad)

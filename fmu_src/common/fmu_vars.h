@@ -13,6 +13,11 @@ typedef struct {
     double real_start;        /* start of a Real */
     int int_start;            /* start of an Integer or Boolean */
     const char *string_start; /* start of a String */
+    const char *unit;         /* the declared unit, "" for none: for messages */
 } VarInfo;
+
+/* " <unit>" to print after a value, or "" for a dimensionless or unit-less variable. */
+#define VAR_UNIT_SUFFIX(v) ((v)->unit[0] && !((v)->unit[0] == '1' && !(v)->unit[1]) ? " " : "")
+#define VAR_UNIT(v) ((v)->unit[0] && !((v)->unit[0] == '1' && !(v)->unit[1]) ? (v)->unit : "")
 
 #endif

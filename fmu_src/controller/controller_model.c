@@ -62,8 +62,10 @@ void model_free_resources(FmuInstance *c) { md_fmu_free(c); }
 
 static int reject_real(FmuInstance *c, int slot, const char *expected)
 {
-    fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2ExitInitializationMode: parameter '%s' = %g must be %s",
-            REAL_VARS[slot].name, c->s.r[slot], expected);
+    const VarInfo *v = &REAL_VARS[slot];
+    fmu_log(c, fmi2Error, LOG_logStatusError,
+            "fmi2ExitInitializationMode: parameter '%s' = %g%s%s must be %s", v->name, c->s.r[slot],
+            VAR_UNIT_SUFFIX(v), VAR_UNIT(v), expected);
     return 0;
 }
 

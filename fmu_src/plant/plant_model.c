@@ -117,8 +117,9 @@ static int check_parameters(FmuInstance *c, const char *function)
     };
     for (size_t k = 0; k < sizeof checks / sizeof checks[0]; k++) {
         if (checks[k].ok) continue;
-        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: parameter '%s' = %g must be %s", function,
-                REAL_VARS[checks[k].slot].name, c->s.r[checks[k].slot], checks[k].expected);
+        const VarInfo *v = &REAL_VARS[checks[k].slot];
+        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: parameter '%s' = %g%s%s must be %s", function, v->name,
+                c->s.r[checks[k].slot], VAR_UNIT_SUFFIX(v), VAR_UNIT(v), checks[k].expected);
         return 0;
     }
     if (c->s.i[VI_pwm_mode] != 0 && c->s.i[VI_pwm_mode] != 1) {
