@@ -6,6 +6,9 @@ srm-cosim info FMU
 srm-cosim compare RESULT REFERENCE [--mode strict|tube] [--signals 'i[*]'] [--junit FILE]
 srm-cosim reference [--update] [--output DIR]
 srm-cosim verify [FMU ...] [--mode strict|tube] [--case PATTERN] [--junit FILE]
+srm-cosim export-ssp [--connections MAP] [--method dptc ...] OUT.ssp
+srm-cosim run --ssp FILE.ssp [--parameter-set NAME]
+srm-cosim export-fmu OUT.fmu
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: {message}\n")
 
 
-def add_run_parser(sub: Any) -> None:
+def add_run_parser(sub: Any) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "run",
         help="co-simulate one scenario and print its figures of merit",
@@ -134,6 +137,141 @@ def add_run_parser(sub: Any) -> None:
         action="store_true",
         help="run connections whose units differ in dimension or cannot be checked, unconverted (noted)",
     )
+    p.add_argument(
+        "--ssp",
+        type=Path,
+        help="run an SSP 1.0 archive (srm-cosim export-ssp writes one): its FMUs, connections, start values "
+        "and default experiment instead of the default wiring and scenario",
+    )
+    p.add_argument(
+        "--parameter-set",
+        metavar="NAME",
+        help="with --ssp: the parameter set (.ssv in the archive) to apply over the SSD's bindings, e.g. ditc_800rpm",
+    )
+    return p
+
+
+# what an SSP brings itself: these options cannot be given with --ssp
+SSP_SUPPLIES = (
+    "method",
+    "speed",
+    "load",
+    "step",
+    "plant",
+    "controller",
+    "connections",
+    "pwm",
+    "speed_mode",
+    "control_mode",
+    "no_operating_point",
+)
+
+
+def given_options(argv: list[str]) -> set[str]:
+    """The destinations of the `run` options given on the command line, as argparse matches them
+    (an exact option string, or a unique prefix of one)."""
+    _, run = _parsers()
+    given = set()
+    for token in argv:
+        if not token.startswith("--"):
+            continue
+        key = token.split("=", 1)[0]
+        hits = [a for a in run._actions if key in a.option_strings]
+        hits = hits or [a for a in run._actions if any(o.startswith(key) for o in a.option_strings)]
+        if len(hits) == 1:
+            given.add(hits[0].dest)
+    return given
+
+
+def cmd_run_ssp(args: argparse.Namespace) -> int:
+    from .drive import format_figures, plot_run, run_drive
+    from .ssp import read_ssp, scenario_of
+
+    clash = sorted(f"--{d.replace('_', '-')}" for d in given_options(args.argv) if d in SSP_SUPPLIES)
+    if clash:
+        raise MapError(
+            f"--ssp {args.ssp}: {', '.join(clash)} cannot be given with --ssp, the SSP sets it "
+            "(choose a --parameter-set, or --set FMU.VAR=VALUE)"
+        )
+    system = read_ssp(args.ssp, args.parameter_set)
+    cmap = system.cmap
+    sets = parse_sets(args.sets)
+    check_sets(sets, {name: model_description(spec.path) for name, spec in cmap.fmus.items()})
+    scenario = scenario_of(system, args.stop_time)
+    try:
+        run = run_drive(
+            scenario,
+            cmap=cmap,
+            coupling=args.coupling,
+            overrides=sets,
+            decimation=args.decimation,
+            progress=False if args.quiet else None,
+            allow_unit_mismatch=args.allow_unit_mismatch,
+            apply_scenario=False,
+        )
+    except SimulationError as exc:
+        written = exc.result.write_csv(args.output)
+        print(f"srm-cosim: {exc}", file=sys.stderr)
+        print(f"srm-cosim: kept what was recorded until then: {', '.join(map(str, written))}", file=sys.stderr)
+        return 1
+    print(f"{args.ssp}" + (f", parameter set {system.applied}" if system.applied else ", the SSD's bindings"))
+    print(format_figures(run))
+    for note in run.result.notes:
+        print(f"note: {note}")
+    written = run.result.write_csv(args.output)
+    if not args.no_plot:
+        written += plot_run(run, args.output, args.plot)
+    print("wrote " + ", ".join(map(str, written)))
+    return 0
+
+
+def add_export_parsers(sub: Any) -> None:
+    e = sub.add_parser(
+        "export-ssp",
+        help="write the drive (default map, or a connection map) as an SSP 1.0 archive with a parameter set "
+        "per method and operating point of the paper's table",
+    )
+    e.add_argument("output", type=Path, metavar="OUT.ssp")
+    e.add_argument("--connections", type=Path, help="a TOML/JSON connection map instead of the default wiring")
+    e.add_argument("--plant", type=Path, default=DEFAULT_PLANT, help="the plant FMU (without --connections)")
+    e.add_argument(
+        "--controller", type=Path, default=DEFAULT_CONTROLLER, help="the controller FMU (without --connections)"
+    )
+    e.add_argument(
+        "--method",
+        dest="methods",
+        type=method_number,
+        nargs="+",
+        default=[4, 1, 2, 3],
+        help="the methods to offer sets for (default: all four); the SSD binds the first at 400 rpm",
+    )
+    f = sub.add_parser(
+        "export-fmu",
+        help="build one FMI 2.0 Co-Simulation FMU of plant plus controller (fmu_manipulation_toolbox container)",
+    )
+    f.add_argument("output", type=Path, metavar="OUT.fmu")
+    f.add_argument("--plant", type=Path, default=DEFAULT_PLANT, help="the plant FMU")
+    f.add_argument("--controller", type=Path, default=DEFAULT_CONTROLLER, help="the controller FMU")
+
+
+def cmd_export_ssp(args: argparse.Namespace) -> int:
+    from .ssp import export_drive_ssp
+
+    cmap = load_map(args.connections) if args.connections else default_map(args.plant, args.controller)
+    path, sets = export_drive_ssp(args.output, cmap, args.methods)
+    print(
+        f"wrote {path}: {len(cmap.fmus)} FMUs, {len(cmap.connections)} connections, {len(sets)} parameter sets "
+        f"({', '.join(s.name for s in sets)}); the SSD binds {sets[0].name}"
+    )
+    return 0
+
+
+def cmd_export_fmu(args: argparse.Namespace) -> int:
+    from .drive_fmu import build_drive_fmu
+
+    path = build_drive_fmu(args.output, args.plant, args.controller)
+    print(f"wrote {path}")
+    return 0
 
 
 def _has_parameter(md: ModelDescription, name: str) -> bool:
@@ -143,6 +281,10 @@ def _has_parameter(md: ModelDescription, name: str) -> bool:
 def cmd_run(args: argparse.Namespace) -> int:
     from .drive import format_figures, machine_geometry, plot_run, run_drive, run_length
 
+    if args.ssp is not None:
+        return cmd_run_ssp(args)
+    if args.parameter_set is not None:
+        raise MapError(f"--parameter-set {args.parameter_set}: only with --ssp FILE.ssp")
     speed = Profile.parse(args.speed, "--speed")
     load = Profile.parse(args.load, "--load")
     check_operating_point(speed, load)
@@ -393,16 +535,22 @@ def add_table_parser(sub: Any) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    return _parsers()[0]
+
+
+def _parsers() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser]:
+    """The command's parser and its `run` subparser."""
     parser = Parser(prog="srm-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True)
-    add_run_parser(sub)
+    run = add_run_parser(sub)
     add_table_parser(sub)
     i = sub.add_parser("info", help="show an FMU's variables as the connection map sees them")
     i.add_argument("fmu", type=Path)
     add_compare_parser(sub)
     add_reference_parsers(sub)
-    return parser
+    add_export_parsers(sub)
+    return parser, run
 
 
 COMMANDS = {
@@ -412,13 +560,17 @@ COMMANDS = {
     "compare": cmd_compare,
     "reference": cmd_reference,
     "verify": cmd_verify,
+    "export-ssp": cmd_export_ssp,
+    "export-fmu": cmd_export_fmu,
 }
 
 
 def main(argv: list[str] | None = None) -> int:
     """Exit codes: 0 done, 1 a run or comparison failed (what was recorded is kept), 2 the input
     cannot be used (one line on stderr names it), 3 an internal error (--debug shows where)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
+    args.argv = argv
     warnings.formatwarning = lambda message, category, *a, **k: f"srm-cosim: warning: {message}\n"
     try:
         return COMMANDS[args.command](args)

@@ -64,21 +64,23 @@ def run_drive(
     progress: bool | None = None,
     record: Mapping[str, Sequence[str]] | None = None,
     allow_unit_mismatch: bool = False,
+    apply_scenario: bool = True,
 ) -> DriveRun:
     """Couples plant and controller (the default map, or cmap) and runs the scenario.
 
     overrides: extra parameters per FMU name, applied over the scenario's ("--set").
     record: per FMU name, the outputs to record (default: every output).
-    allow_unit_mismatch: see Master ("--allow-unit-mismatch")."""
+    allow_unit_mismatch: see Master ("--allow-unit-mismatch").
+    apply_scenario: False when the map carries every parameter and input value itself (an SSP:
+    `srm-cosim run --ssp`); the scenario then gives only the run length, step and figures."""
     if cmap is None:
         kwargs = {k: v for k, v in (("plant", plant), ("controller", controller)) if v is not None}
         cmap = default_map(**kwargs)
-    params = {"plant": scenario.plant_parameters(), "controller": scenario.controller_parameters()}
-    if coupling == "gauss-seidel":
-        params["controller"]["delay_compensation"] = False  # the ideal coupling has no delay
-    # each FMU takes the scenario's signals and settings only where it has them (a swapped-in
-    # controller may have no `method`); what the user sets by name (overrides) is checked by name
-    inputs, params = _applicable(cmap, scenario.inputs(), params)
+    if apply_scenario:
+        inputs, params = scenario_settings(cmap, scenario, coupling)
+    else:  # only the ideal coupling's switch, where the map leaves it to us
+        ideal = {"controller": {"delay_compensation": False}} if coupling == "gauss-seidel" else {}
+        inputs, params = _applicable(cmap, [], ideal)
     for name, extra in (overrides or {}).items():
         params.setdefault(name, {}).update(extra)
     params = {name: values for name, values in params.items() if name in cmap.fmus}
@@ -95,6 +97,20 @@ def run_drive(
     )
     result = master.run(scenario.stop_time)
     return summarize(scenario, result, machine_geometry(cmap), decimation)
+
+
+def scenario_settings(
+    cmap: ConnectionMap, scenario: Scenario, coupling: str | None = None
+) -> tuple[list[InputSignal], dict[str, dict[str, Any]]]:
+    """What the scenario sets on the map's FMUs: its input signals and its parameters per FMU.
+
+    Each FMU takes the scenario's signals and settings only where it has them (a swapped-in
+    controller may have no `method`), and not where the map itself connects an input or gives
+    the value. Returns (inputs, parameters per FMU name)."""
+    params = {"plant": scenario.plant_parameters(), "controller": scenario.controller_parameters()}
+    if coupling == "gauss-seidel":
+        params["controller"]["delay_compensation"] = False  # the ideal coupling has no delay
+    return _applicable(cmap, scenario.inputs(), params)
 
 
 def _applicable(
