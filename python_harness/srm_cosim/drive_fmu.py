@@ -1,0 +1,86 @@
+"""One FMU of the whole drive: plant and controller in an FMI 2.0 Co-Simulation container built by
+fmu_manipulation_toolbox, wired as the default map, stepping both at 1e-4 s inside, with the
+drive's inputs, outputs and parameters under clear names (docs/interop.md)."""
+
+from __future__ import annotations
+
+import logging
+import shutil
+import tempfile
+from pathlib import Path
+
+from .comparison import LOAD
+from .connections import MapError
+from .fmu import model_description
+from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, Scenario, default_map
+from .units import rpm_to_rad_per_s
+
+IDENTIFIER = "SRMDrive"
+STEP = 1e-4  # the container's internal step: the controller's period
+START_RPM = 400.0  # the operating point the FMU starts at unless its parameters are set
+# the drive's inputs: container name -> the embedded inputs it feeds (role, variable)
+INPUTS = {
+    "omega_ref": [("controller", "omega_ref"), ("plant", "omega_set")],  # speed reference [rad/s]
+    "T_load": [("plant", "T_load")],  # load torque [N.m]
+    "T_ref_in": [("controller", "T_ref_in")],  # torque reference in torque mode [N.m]
+}
+
+
+def _start_values() -> dict[tuple[str, str], float]:
+    """The table's operating point (400 rpm, 5 N.m) as start values: the container then runs
+    what `srm-cosim run` runs by default."""
+    scenario = Scenario()
+    omega = rpm_to_rad_per_s(START_RPM)
+    values: dict[tuple[str, str], float] = {("controller", "omega_ref"): omega, ("plant", "omega_set"): omega}
+    values[("plant", "T_load")] = LOAD
+    values[("plant", "omega_0")] = scenario.plant_parameters()["omega_0"]
+    values[("controller", "T_ref_0")] = scenario.controller_parameters()["T_ref_0"]
+    return values
+
+
+def build_drive_fmu(output: str | Path, plant: Path = DEFAULT_PLANT, controller: Path = DEFAULT_CONTROLLER) -> Path:
+    """Writes the drive FMU to `output`. Its inputs are omega_ref [rad/s] (to the controller's
+    reference and the plant's held speed), T_load [N.m] and T_ref_in [N.m]; its outputs every output
+    of both FMUs under their own names (i[1], T_e, omega, duty[1], ...); its parameters those of
+    both as plant.<name> and controller.<name> (all but the String machine_data, so each FMU uses
+    the machine data it ships). Returns the path written."""
+    from fmu_manipulation_toolbox.container import FMUContainer, FMUContainerError
+
+    output = Path(output)
+    files = {"plant": Path(plant), "controller": Path(controller)}
+    for role, path in files.items():
+        if not path.is_file():
+            raise MapError(f"--{role}: FMU '{path}' does not exist")
+    descriptions = {role: model_description(path) for role, path in files.items()}
+    # its one warning says the plant is initialized without the duties from the loop: true, and
+    # the same in our master (the plant's initial outputs do not depend on its inputs)
+    logging.getLogger("fmu_manipulation_toolbox").setLevel(logging.ERROR)
+    with tempfile.TemporaryDirectory(prefix="srm_drive_fmu_") as folder:
+        names = {role: f"{role}.fmu" for role in files}
+        for role, path in files.items():
+            shutil.copyfile(path, Path(folder) / names[role])
+        try:
+            container = FMUContainer(IDENTIFIER, folder, fmi_version=2)
+            for role in files:
+                container.get_fmu(names[role])
+            for c in default_map(files["plant"], files["controller"]).connections:
+                container.add_link(names[c.source_fmu], c.source, names[c.target_fmu], c.target)
+            for exposed, targets in INPUTS.items():
+                for role, variable in targets:
+                    container.add_input(exposed, names[role], variable)
+            for role, md in descriptions.items():
+                for var in md.modelVariables:
+                    if var.causality == "output":
+                        container.add_output(names[role], var.name, var.name)
+                    elif var.causality == "parameter" and var.type != "String":
+                        # not machine_data: the container declares a String parameter without its
+                        # start value, which libcosim's FMI Library logs as an error
+                        container.add_input(f"{role}.{var.name}", names[role], var.name)
+            for (role, variable), value in _start_values().items():
+                container.add_start_value(names[role], variable, repr(value))
+            container.make_fmu(f"{IDENTIFIER}.fmu", step_size=STEP)
+        except FMUContainerError as exc:
+            raise MapError(f"export-fmu: {exc}") from None
+        output.parent.mkdir(parents=True, exist_ok=True)
+        shutil.move(str(Path(folder) / f"{IDENTIFIER}.fmu"), output)
+    return output
