@@ -9,15 +9,12 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from .comparison import LOAD
 from .connections import MapError
 from .fmu import model_description
-from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, Scenario, default_map
-from .units import rpm_to_rad_per_s
+from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, default_map
 
 IDENTIFIER = "SRMDrive"
 STEP = 1e-4  # the container's internal step: the controller's period
-START_RPM = 400.0  # the operating point the FMU starts at unless its parameters are set
 # the drive's inputs: container name -> the embedded inputs it feeds (role, variable)
 INPUTS = {
     "omega_ref": [("controller", "omega_ref"), ("plant", "omega_set")],  # speed reference [rad/s]
@@ -26,25 +23,19 @@ INPUTS = {
 }
 
 
-def _start_values() -> dict[tuple[str, str], float]:
-    """The table's operating point (400 rpm, 5 N.m) as start values: the container then runs
-    what `srm-cosim run` runs by default."""
-    scenario = Scenario()
-    omega = rpm_to_rad_per_s(START_RPM)
-    values: dict[tuple[str, str], float] = {("controller", "omega_ref"): omega, ("plant", "omega_set"): omega}
-    values[("plant", "T_load")] = LOAD
-    values[("plant", "omega_0")] = scenario.plant_parameters()["omega_0"]
-    values[("controller", "T_ref_0")] = scenario.controller_parameters()["T_ref_0"]
-    return values
-
-
 def build_drive_fmu(output: str | Path, plant: Path = DEFAULT_PLANT, controller: Path = DEFAULT_CONTROLLER) -> Path:
     """Writes the drive FMU to `output`. Its inputs are omega_ref [rad/s] (to the controller's
     reference and the plant's held speed), T_load [N.m] and T_ref_in [N.m]; its outputs every output
     of both FMUs under their own names (i[1], T_e, omega, duty[1], ...); its parameters those of
     both as plant.<name> and controller.<name> (all but the String machine_data, so each FMU uses
-    the machine data it ships). Returns the path written."""
-    from fmu_manipulation_toolbox.container import FMUContainer, FMUContainerError
+    the machine data it ships). Every start value is its FMU's own: standstill, omega_ref = 0, no
+    load; set omega_ref, T_load, plant.omega_0 and controller.T_ref_0 to start at an operating
+    point (the container would apply a start value of an embedded input at initialization over
+    the value an importer set on the container's input, so it gets none). Returns the path."""
+    try:
+        from fmu_manipulation_toolbox.container import FMUContainer, FMUContainerError
+    except ImportError:
+        raise MapError("export-fmu needs fmu_manipulation_toolbox: pip install 'srm-cosim[interop]'") from None
 
     output = Path(output)
     files = {"plant": Path(plant), "controller": Path(controller)}
@@ -76,8 +67,6 @@ def build_drive_fmu(output: str | Path, plant: Path = DEFAULT_PLANT, controller:
                         # not machine_data: the container declares a String parameter without its
                         # start value, which libcosim's FMI Library logs as an error
                         container.add_input(f"{role}.{var.name}", names[role], var.name)
-            for (role, variable), value in _start_values().items():
-                container.add_start_value(names[role], variable, repr(value))
             container.make_fmu(f"{IDENTIFIER}.fmu", step_size=STEP)
         except FMUContainerError as exc:
             raise MapError(f"export-fmu: {exc}") from None
