@@ -66,6 +66,7 @@ RUN = ["run", "--quiet", "--no-plot", "--stop-time", "0.01"]
         (["run", "--speed", "nan"], "--speed: expected finite times and values, got nan"),
         (["run", "--load", "0:1,inf:2"], "--load: expected finite times and values, got 0:1,inf:2"),
         (["run", "--method", "xyz"], "unknown method 'xyz'"),
+        (["run", "--set", "plant.T_load=3"], "--set plant.T_load: this input follows the scenario's speed or load"),
         (
             ["run", "--set", "controller.theta_on=2.0"],
             "controller: fmi2ExitInitializationMode: parameter 'theta_on' = 2 rad (114.592 deg) is outside "

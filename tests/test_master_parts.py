@@ -123,3 +123,15 @@ def test_the_fmu_wrapper_frees_its_instance_on_every_path(probe_fmu):
         with Fmu(probe_fmu, "a") as b:
             b.set({"nope": 1.0})
     assert b.freed
+
+
+def test_what_the_caller_sets_by_name_wins_over_the_map(probe_fmu):
+    """A map gives the controller's input u = 1; an override (`--set controller.u=2.5`) replaces
+    it, as the Master documents: overrides apply over the map's values."""
+    data = probes(probe_fmu)
+    del data["connections"]["plant.clock"]
+    data["fmus"]["controller"]["inputs"] = {"u": 1.0}
+    plain = master(data, step_size=1e-3).run(5e-3)
+    assert plain["controller.y"][1:].tolist() == [1.0] * 5
+    overridden = master(data, step_size=1e-3, overrides={"controller": {"u": 2.5}}).run(5e-3)
+    assert overridden["controller.y"][1:].tolist() == [2.5] * 5

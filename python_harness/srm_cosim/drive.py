@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .connections import ConnectionMap
+from .connections import ConnectionMap, MapError
 from .fmu import model_description
 from .geometry import Geometry, default_stop_time, plot_window
 from .master import InputSignal, Master
@@ -81,6 +81,12 @@ def run_drive(
     else:  # only the ideal coupling's switch, where the map leaves it to us
         ideal = {"controller": {"delay_compensation": False}} if coupling == "gauss-seidel" else {}
         inputs, params = _applicable(cmap, [], ideal)
+    driven = {(s.fmu, s.variable) for s in inputs}
+    for name, extra in (overrides or {}).items():
+        for variable in extra:
+            if (name, variable) in driven:
+                raise MapError(f"--set {name}.{variable}: this input follows the scenario's speed or load; give it "
+                               "with --speed or --load instead")
     for name, extra in (overrides or {}).items():
         params.setdefault(name, {}).update(extra)
     params = {name: values for name, values in params.items() if name in cmap.fmus}

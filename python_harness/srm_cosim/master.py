@@ -135,7 +135,9 @@ class Master:
                 fmus.append(fmu)
                 start_inputs = {s.variable: float(np.atleast_1d(s.values)[0]) for s in self.inputs if s.fmu == name}
                 fmu.initialize(
-                    {**spec.parameters, **self.overrides.get(name, {}), **spec.inputs, **start_inputs},
+                    # what the caller sets by name wins over the map's values; a driven input
+                    # starts at its first scenario value
+                    {**spec.parameters, **spec.inputs, **self.overrides.get(name, {}), **start_inputs},
                     start_time,
                     stop_time,
                 )
