@@ -85,8 +85,10 @@ def run_drive(
     for name, extra in (overrides or {}).items():
         for variable in extra:
             if (name, variable) in driven:
-                raise MapError(f"--set {name}.{variable}: this input follows the scenario's speed or load; give it "
-                               "with --speed or --load instead")
+                raise MapError(
+                    f"--set {name}.{variable}: this input follows the scenario's speed or load; give it "
+                    "with --speed or --load instead"
+                )
     for name, extra in (overrides or {}).items():
         params.setdefault(name, {}).update(extra)
     params = {name: values for name, values in params.items() if name in cmap.fmus}
