@@ -15,6 +15,10 @@ each connection's units (fmi_units.py): the conversions the master applies, and 
     mode = "jacobi"                       # or "gauss-seidel"
     order = ["controller", "plant"]       # Gauss-Seidel order
     step_size = 1e-4
+
+    [roles]                               # optional: which FMU is the drive's plant, which its
+    plant = "plant"                       # controller (default: the FMUs named so, if any)
+    controller = "controller"
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ else:  # Python 3.10
     import tomli as tomllib
 
 COUPLINGS = ("jacobi", "gauss-seidel")
+ROLES = ("plant", "controller")  # the parts of a drive the harness reads figures and settings from
 
 
 class MapError(ValueError):
@@ -70,6 +75,39 @@ class ConnectionMap:
     order: list[str] | None = None
     step_size: float | None = None
     origin: str = "<map>"
+    roles: dict[str, str] = field(default_factory=dict)  # role -> FMU name, as declared in [roles]
+
+    def fmu_of(self, role: str) -> str | None:
+        """The FMU that plays a role (ROLES): the one [roles] names, else the FMU named like the
+        role (so maps written before [roles] keep working), else None."""
+        declared = self.roles.get(role)
+        if declared is not None:
+            return declared
+        return role if role in self.fmus else None
+
+    def role_of(self, fmu: str) -> str | None:
+        """The role an FMU plays, or None."""
+        return next((role for role in ROLES if self.fmu_of(role) == fmu), None)
+
+
+def check_roles(cmap: ConnectionMap) -> None:
+    """Each declared role is one of ROLES and names an FMU of the map; no FMU plays two roles."""
+    for role, fmu in cmap.roles.items():
+        if role not in ROLES:
+            raise MapError(f"roles.{role}: unknown role; expected {' or '.join(ROLES)}")
+        if not isinstance(fmu, str):
+            raise MapError(f"roles.{role}: expected the name of an FMU of the map, got {fmu!r}")
+        if fmu not in cmap.fmus:
+            raise MapError(
+                f"roles.{role} = {json.dumps(fmu)}: no FMU named '{fmu}' in the map "
+                f"(FMUs: {', '.join(sorted(cmap.fmus))})"
+            )
+    plant, controller = (cmap.fmu_of(role) for role in ROLES)
+    if plant is not None and plant == controller:
+        raise MapError(
+            f"roles: '{plant}' cannot be both the plant and the controller; declare both in [roles] "
+            "(plant = ..., controller = ...)"
+        )
 
 
 def _split(entry: str, label: str) -> tuple[str, str]:
@@ -81,9 +119,9 @@ def _split(entry: str, label: str) -> tuple[str, str]:
 
 def map_from_dict(data: dict[str, Any], *, base_dir: Path = Path("."), origin: str = "<map>") -> ConnectionMap:
     """Builds a map from parsed TOML/JSON; relative FMU paths are taken from base_dir."""
-    unknown = set(data) - {"fmus", "connections", "coupling"}
+    unknown = set(data) - {"fmus", "connections", "coupling", "roles"}
     if unknown:
-        raise MapError(f"{origin}: unknown section(s) {sorted(unknown)}; expected fmus, connections, coupling")
+        raise MapError(f"{origin}: unknown section(s) {sorted(unknown)}; expected fmus, connections, coupling, roles")
     fmus: dict[str, FmuSpec] = {}
     for name, spec in (data.get("fmus") or {}).items():
         if "." in name:
@@ -116,7 +154,12 @@ def map_from_dict(data: dict[str, Any], *, base_dir: Path = Path("."), origin: s
     step = coupling.get("step_size")
     if step is not None and not (isinstance(step, (int, float)) and step > 0):
         raise MapError(f"coupling.step_size: expected a positive number of seconds, got {step!r}")
-    return ConnectionMap(fmus, connections, mode, coupling.get("order"), step, origin)
+    roles = data.get("roles") or {}
+    if not isinstance(roles, dict):
+        raise MapError(f'roles: expected a table of role = FMU name, e.g. plant = "motor", got {roles!r}')
+    cmap = ConnectionMap(fmus, connections, mode, coupling.get("order"), step, origin, dict(roles))
+    check_roles(cmap)
+    return cmap
 
 
 def load_map(path: str | Path) -> ConnectionMap:
@@ -238,6 +281,7 @@ def validate(
     driven: (fmu, input) pairs a scenario sets during the run. allow_unit_mismatch: a connection
     whose units differ in dimension or cannot be checked runs unconverted, with a note, instead
     of being refused. Raises MapError at the first fault; returns the notes and conversions."""
+    check_roles(cmap)  # a map built in Python has not been through map_from_dict
     variables = {name: {v.name: v for v in md.modelVariables} for name, md in descriptions.items()}
     fed, checked = _check_connections(cmap, descriptions, variables, allow_unit_mismatch)
     _check_fmu_entries(cmap, variables, fed, driven)

@@ -34,6 +34,7 @@ class Profile:
     times: tuple[float, ...]
     values: tuple[float, ...]
     interpolate: bool = False
+    source: str | None = field(default=None, compare=False)  # the CSV file it was read from
 
     @classmethod
     def constant(cls, value: float) -> Profile:
@@ -89,7 +90,7 @@ class Profile:
             raise ProfileError(f"{path}: no <time>,<value> rows")
         if any(b <= a for a, b in zip(times, times[1:])):
             raise ProfileError(f"{path}: times must strictly increase")
-        return cls(tuple(times), tuple(values), interpolate=True)
+        return cls(tuple(times), tuple(values), interpolate=True, source=str(path))
 
     @property
     def is_constant(self) -> bool:
@@ -104,6 +105,38 @@ class Profile:
 
     def initial(self) -> float:
         return float(self.sample(np.array([0.0]))[0])
+
+    def describe(self, unit: str) -> str:
+        """The profile as a reader takes it in: "400 rpm"; steps as "300 rpm, 500 rpm from 0.1 s"
+        (every value, in order: "2..3" would hide an 8 in between); a CSV by its file and range."""
+        if self.is_constant:
+            return f"{self.values[0]:g} {unit}"
+        if self.interpolate:
+            return (
+                f"{min(self.values):g}..{max(self.values):g} {unit} from {self.source or 'a CSV profile'} "
+                f"over {self.times[0]:g}..{self.times[-1]:g} s"
+            )
+        # the first value holds from the start of the run, whatever its own time (sample clips)
+        steps = [f"{v:g} {unit} from {t:g} s" for t, v in zip(self.times[1:], self.values[1:])]
+        return ", ".join([f"{self.values[0]:g} {unit}", *steps])
+
+    def changes(self, starts: np.ndarray, unit: str) -> str | None:
+        """What the profile does over a span of steps (starts: their start times; a step applies
+        the value sampled at its start): None when it holds one value there, else the changes,
+        "300 -> 500 rpm at 0.1 s", or for a CSV profile its range over the span."""
+        values = self.sample(np.asarray(starts))
+        if len(values) == 0 or np.all(values == values[0]):
+            return None
+        if self.interpolate:
+            return (
+                f"{values.min():g}..{values.max():g} {unit} from {self.source or 'its CSV profile'} "
+                f"between {starts[0]:g} and {starts[-1]:g} s"
+            )
+        steps = []
+        for k in np.flatnonzero(np.diff(values)) + 1:
+            at = self.times[int(np.searchsorted(self.times, starts[k], side="right")) - 1]
+            steps.append(f"{values[k - 1]:g} -> {values[k]:g} {unit} at {at:g} s")
+        return ", ".join(steps)
 
 
 def check_operating_point(speed: Profile, load: Profile) -> None:
@@ -146,8 +179,9 @@ class Scenario:
             params["omega_0"] = rpm_to_rad_per_s(self.speed.initial())
         return params
 
-    def inputs(self, plant: str = "plant", controller: str = "controller") -> list[InputSignal]:
-        """The scenario-driven inputs, one value per step sampled at the step's start."""
+    def inputs(self, plant: str | None = "plant", controller: str | None = "controller") -> list[InputSignal]:
+        """The scenario-driven inputs, one value per step sampled at the step's start; plant and
+        controller: the FMUs of those roles (None: the map has no such role, nothing for it)."""
         n = int(round(self.stop_time / self.step_size))
         t = np.arange(n) * self.step_size
 
@@ -156,12 +190,17 @@ class Scenario:
 
         omega_ref = signal(self.speed, RAD_PER_S_PER_RPM)
         load = signal(self.load)
-        signals = [
-            InputSignal(controller, "omega_ref", omega_ref),
-            InputSignal(controller, "T_ref_in", load if self.control_mode == "torque" else 0.0),
-            InputSignal(plant, "omega_set", omega_ref),
-            InputSignal(plant, "T_load", 0.0 if self.speed_mode == "held" else load),
-        ]
+        signals = []
+        if controller is not None:
+            signals += [
+                InputSignal(controller, "omega_ref", omega_ref),
+                InputSignal(controller, "T_ref_in", load if self.control_mode == "torque" else 0.0),
+            ]
+        if plant is not None:
+            signals += [
+                InputSignal(plant, "omega_set", omega_ref),
+                InputSignal(plant, "T_load", 0.0 if self.speed_mode == "held" else load),
+            ]
         return signals
 
 
@@ -180,4 +219,5 @@ def default_map(plant: Path = DEFAULT_PLANT, controller: Path = DEFAULT_CONTROLL
         order=["controller", "plant"],
         step_size=1e-4,
         origin="default map",
+        roles={"plant": "plant", "controller": "controller"},
     )
