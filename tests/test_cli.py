@@ -26,9 +26,13 @@ def fmus(plant_fmu, controller_fmu) -> list[str]:
 
 
 def test_run_defaults_print_figures_and_write_traces_and_a_plot(tmp_path, fmus):
-    proc = cli("run", *fmus, "--output", str(tmp_path), "--quiet")
+    # run from tmp_path: the FMUs are outside the working folder, so the header names them in full
+    proc = cli("run", *fmus, "--output", str(tmp_path), "--quiet", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    assert "DPTC at 400 rpm, load 5 N.m" in proc.stdout and "K_pk" in proc.stdout
+    title, fmu_line = proc.stdout.splitlines()[:2]
+    assert title == "DPTC; speed 400 rpm (speed loop); load 5 N.m; carrier PWM; jacobi coupling"
+    assert fmu_line == f"  FMUs: plant SRMPlant ({fmus[1]}), controller DPTCController ({fmus[3]})"
+    assert "K_pk" in proc.stdout and "not steady" not in proc.stdout
     T_avg = float(proc.stdout.split("T_avg ")[1].split()[0])
     assert abs(T_avg - (5.0 + B * rpm_to_rad_per_s(400))) < 0.05
     header = (tmp_path / "plant.csv").read_text().splitlines()[0]

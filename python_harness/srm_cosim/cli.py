@@ -23,7 +23,7 @@ from .connections import MapError, load_map
 from .fmu import FmuCallError, FmuFileError, model_description
 from .geometry import GeometryError
 from .master import SimulationError
-from .options import check_sets, method_number, parse_sets, positive
+from .options import check_sets, check_window, method_number, parse_sets, positive, window_span
 from .scenario import (
     DEFAULT_CONTROLLER,
     DEFAULT_PLANT,
@@ -127,6 +127,14 @@ def add_run_parser(sub: Any) -> None:
         "steady state (drive.png), or both; when not given, steady for a constant operating point, "
         "overview when the speed or load changes",
     )
+    p.add_argument(
+        "--window",
+        type=window_span,
+        default=None,
+        metavar="T0:T1",
+        help="the figures of merit over the whole electrical periods inside [T0, T1] s (at least 4) instead "
+        "of those after the first 30 %% of the run",
+    )
     p.add_argument("--no-plot", action="store_true", help="write no figure")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument(
@@ -141,7 +149,8 @@ def _has_parameter(md: ModelDescription, name: str) -> bool:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .drive import format_figures, machine_geometry, plot_run, run_drive, run_length
+    from .drive import WindowError, machine_geometry, plot_run, run_drive, run_length
+    from .summary import format_figures
 
     speed = Profile.parse(args.speed, "--speed")
     load = Profile.parse(args.load, "--load")
@@ -150,10 +159,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     descriptions = {name: model_description(spec.path) for name, spec in cmap.fmus.items()}
     sets = parse_sets(args.sets)
     check_sets(sets, descriptions)
-    controller = descriptions.get("controller")
-    if args.method is not None and (controller is None or not _has_parameter(controller, "method")):
-        who = f"the controller ({controller.modelName})" if controller else "no FMU named 'controller'"
-        raise MapError(f"--method {METHOD_NAMES[args.method].lower()}: {who} has no 'method' parameter to select")
+    controller_name = cmap.fmu_of("controller")
+    controller = descriptions.get(controller_name) if controller_name is not None else None
+    if args.method is not None and controller is None:
+        raise MapError(
+            f"--method {METHOD_NAMES[args.method].lower()}: no controller role in the map to select it on "
+            '([roles] controller = "<FMU>")'
+        )
+    if args.method is not None and controller is not None and not _has_parameter(controller, "method"):
+        raise MapError(
+            f"--method {METHOD_NAMES[args.method].lower()}: the controller ({controller.modelName}) has no "
+            "'method' parameter to select"
+        )
     stop = args.stop_time
     if stop is None:
         geometry = machine_geometry(cmap)
@@ -163,6 +180,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                 "give --stop-time in seconds"
             )
         stop = run_length(speed.initial(), geometry, args.step)
+    if args.window is not None:
+        check_window(args.window, stop, args.decimation)
     scenario = Scenario(
         method=args.method or METHODS["dptc"],
         speed=speed,
@@ -185,7 +204,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             decimation=args.decimation,
             progress=False if args.quiet else None,
             allow_unit_mismatch=args.allow_unit_mismatch,
+            window=args.window,
         )
+    except WindowError as exc:
+        raise ValueError(f"--window {args.window[0]:g}:{args.window[1]:g}: {exc.reason}") from None
     except SimulationError as exc:
         written = exc.result.write_csv(args.output)
         print(f"srm-cosim: {exc}", file=sys.stderr)

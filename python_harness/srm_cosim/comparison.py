@@ -74,7 +74,7 @@ def table_rows(runs: dict[tuple[int, float], DriveRun]) -> list[dict[str, Any]]:
     for (method, speed), run in sorted(runs.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         f = run.figures
         if f is None:
-            raise ValueError(f"{METHOD_NAMES[method]} at {speed:g} rpm: the run is too short for figures of merit")
+            raise ValueError(f"{METHOD_NAMES[method]} at {speed:g} rpm: {run.figures_note or 'no figures of merit'}")
         rows.append(
             {
                 "method": METHOD_NAMES[method],
@@ -101,8 +101,15 @@ def _period(run: DriveRun) -> float:
     return run.geometry.electrical_period
 
 
+def _plant(run: DriveRun) -> dict[str, np.ndarray]:
+    plant = run.signals_of("plant")
+    if plant is None:
+        raise ValueError("the table's run recorded no plant signals")
+    return plant
+
+
 def _lowest_torque(run: DriveRun) -> float:
-    plant = run.result.of("plant")
+    plant = _plant(run)
     return float(np.min(plant["T_e_min"][steady_window(plant["theta"], _period(run))]))
 
 
@@ -134,7 +141,7 @@ def plot_speed(runs: dict[tuple[int, float], DriveRun], speed: float, path: Path
     limits = [math.inf, -math.inf]
     for row, method in enumerate(methods):
         run = runs[(method, speed)]
-        sig = run.result.of("plant")
+        sig = _plant(run)
         period = _period(run)
         window = plot_window(sig["theta"], steady_window(sig["theta"], period), period)
         t = (sig["time"][window] - sig["time"][window][0]) * 1e3
@@ -143,7 +150,10 @@ def plot_speed(runs: dict[tuple[int, float], DriveRun], speed: float, path: Path
         axes[row, 0].set_ylabel(f"{METHOD_NAMES[method]}\ni [A]")
         axes[row, 1].fill_between(t, sig["T_e_min"][window], sig["T_e_max"][window], color="0.75", step="pre")
         axes[row, 1].plot(t, sig["T_e_mean"][window], color="k", lw=0.8, drawstyle="steps-pre")
-        T_ref = runs[(method, speed)].result.signals["controller"]["T_ref"][window]
+        controller = run.signals_of("controller")
+        if controller is None:
+            raise ValueError("the table's run recorded no controller signals")
+        T_ref = controller["T_ref"][window]
         axes[row, 1].plot(t, T_ref, color="tab:red", ls="--", lw=0.7)
         axes[row, 1].set_ylabel("T_e [N.m]")
         limits = [min(limits[0], sig["T_e_min"][window].min()), max(limits[1], sig["T_e_max"][window].max())]

@@ -3,23 +3,38 @@ the function behind `srm-cosim run`, importable for scripted sweeps."""
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .connections import ConnectionMap
+from .drive_setup import DriveSetup, assumed_setup, describe_setup, reference_speed
 from .fmu import model_description
 from .geometry import Geometry, default_stop_time, plot_window
 from .master import InputSignal, Master
-from .metrics import Figures, figures_of_merit, steady_window, switching_frequency
+from .metrics import FIGURE_SIGNALS, Figures, figures_of_merit, steady_window, switching_frequency, time_window
 from .results import Result
 from .scenario import METHOD_NAMES, Scenario, default_map
-from .units import rpm_to_rad_per_s
+from .summary import load_torque_applied, run_title, speed_profile_applied
 
 SLOWEST_RPM_FOR_RUN_LENGTH = 50.0  # below this the default run length stops growing
+
+
+class WindowError(ValueError):
+    """A figures window (`--window T0:T1`) that cannot be used: too few periods, or steps not all
+    recorded. `reason` is the message without the window."""
+
+    def __init__(self, window: tuple[float, float], reason: str):
+        super().__init__(f"window {window[0]:g}:{window[1]:g}: {reason}")
+        self.reason = reason
+
+
+class NoFigures(Exception):
+    """Why a run has no figures of merit; the message is what `srm-cosim run` prints instead."""
 
 
 @dataclass
@@ -30,15 +45,39 @@ class DriveRun:
     figures: Figures | None
     switching_hz: float | None
     fallback_share: float | None  # share of periods DPTC spent in its PWM-DITC fallback
+    setup: DriveSetup = field(default_factory=DriveSetup)
+    figures_note: str | None = None  # why there are no figures, when there are none
+    window: slice | None = None  # the steps the figures cover
+    window_asked: tuple[float, float] | None = None  # [T0, T1] s of --window; None: the steady window
+    speed_reference: float | None = None  # rad/s, the one the figures' speed error is taken against
+
+    @property
+    def method(self) -> int | None:
+        """The torque-control method the controller ran, None for a controller without `method`."""
+        controller = self.setup.fmu("controller")
+        value = controller.parameter("method") if controller is not None else None
+        return int(value) if value is not None else None
 
     @property
     def label(self) -> str:
-        return METHOD_NAMES.get(self.scenario.method, str(self.scenario.method))
+        """The method (our controller), else the controller's model name: a swapped-in controller
+        is not "DPTC"."""
+        method = self.method
+        if method is not None:
+            return METHOD_NAMES.get(method, f"method {method}")
+        controller = self.setup.fmu("controller")
+        return controller.model if controller is not None else "no controller role"
+
+    def signals_of(self, role: str) -> dict[str, np.ndarray] | None:
+        """The recorded signals (with time) of the FMU in a role; None without one."""
+        name = self.setup.roles.get(role)
+        return self.result.of(name) if name is not None and name in self.result.signals else None
 
 
 def machine_geometry(cmap: ConnectionMap) -> Geometry | None:
-    """The geometry of the first machine data shipped by the map's FMUs, the plant's first."""
-    names = sorted(cmap.fmus, key=lambda name: name != "plant")
+    """The geometry of the first machine data shipped by the map's FMUs, the plant role's first."""
+    plant = cmap.fmu_of("plant")
+    names = sorted(cmap.fmus, key=lambda name: name != plant)
     for name in names:
         path = cmap.fmus[name].path
         geometry = Geometry.of_fmu(path) if path.is_file() else None
@@ -64,21 +103,31 @@ def run_drive(
     progress: bool | None = None,
     record: Mapping[str, Sequence[str]] | None = None,
     allow_unit_mismatch: bool = False,
+    window: tuple[float, float] | None = None,
 ) -> DriveRun:
     """Couples plant and controller (the default map, or cmap) and runs the scenario.
 
+    The scenario goes to the FMUs of the map's roles (ConnectionMap.fmu_of): its speed and load
+    to the plant's and controller's inputs, its settings to their parameters.
     overrides: extra parameters per FMU name, applied over the scenario's ("--set").
     record: per FMU name, the outputs to record (default: every output).
-    allow_unit_mismatch: see Master ("--allow-unit-mismatch")."""
+    allow_unit_mismatch: see Master ("--allow-unit-mismatch").
+    window: [T0, T1] s: the figures over the whole electrical periods inside it ("--window")
+    instead of the steady window; WindowError when it holds too few."""
     if cmap is None:
         kwargs = {k: v for k, v in (("plant", plant), ("controller", controller)) if v is not None}
         cmap = default_map(**kwargs)
-    params = {"plant": scenario.plant_parameters(), "controller": scenario.controller_parameters()}
-    if coupling == "gauss-seidel":
-        params["controller"]["delay_compensation"] = False  # the ideal coupling has no delay
+    plant_fmu, controller_fmu = cmap.fmu_of("plant"), cmap.fmu_of("controller")
+    params: dict[str, dict[str, Any]] = {}
+    if plant_fmu is not None:
+        params[plant_fmu] = scenario.plant_parameters()
+    if controller_fmu is not None:
+        params[controller_fmu] = scenario.controller_parameters()
+        if coupling == "gauss-seidel":
+            params[controller_fmu]["delay_compensation"] = False  # the ideal coupling has no delay
     # each FMU takes the scenario's signals and settings only where it has them (a swapped-in
     # controller may have no `method`); what the user sets by name (overrides) is checked by name
-    inputs, params = _applicable(cmap, scenario.inputs(), params)
+    inputs, params = _applicable(cmap, scenario.inputs(plant_fmu, controller_fmu), params)
     for name, extra in (overrides or {}).items():
         params.setdefault(name, {}).update(extra)
     params = {name: values for name, values in params.items() if name in cmap.fmus}
@@ -93,8 +142,9 @@ def run_drive(
         record=record,
         allow_unit_mismatch=allow_unit_mismatch,
     )
+    setup = describe_setup(cmap, master.descriptions, inputs, params)
     result = master.run(scenario.stop_time)
-    return summarize(scenario, result, machine_geometry(cmap), decimation)
+    return summarize(scenario, result, machine_geometry(cmap), decimation, setup=setup, window=window)
 
 
 def _applicable(
@@ -124,58 +174,92 @@ def _applicable(
     return kept_inputs, kept_params
 
 
-def summarize(scenario: Scenario, result: Result, geometry: Geometry | None, decimation: int = 1) -> DriveRun:
-    omega_ref = rpm_to_rad_per_s(float(scenario.speed.sample(np.array([scenario.stop_time]))[0]))
-    figures = None
-    if geometry is not None and decimation == 1:
+def summarize(
+    scenario: Scenario,
+    result: Result,
+    geometry: Geometry | None,
+    decimation: int = 1,
+    *,
+    setup: DriveSetup | None = None,
+    window: tuple[float, float] | None = None,
+) -> DriveRun:
+    """The figures of merit and the rest of a run's summary, from the FMUs of its roles.
+
+    setup: what the run was set up with (describe_setup); without it the FMUs named plant and
+    controller, as the scenario meant to set them. window: see run_drive."""
+    if setup is None:
+        parameters = {"plant": scenario.plant_parameters(), "controller": scenario.controller_parameters()}
+        setup = assumed_setup(result, parameters, scenario.inputs())
+    run = DriveRun(scenario, result, geometry, None, None, None, setup, window_asked=window)
+    try:
+        run.window, run.figures, run.speed_reference = _figures(run, decimation)
+    except NoFigures as exc:
+        run.figures_note = str(exc)
+    controller = run.signals_of("controller")
+    method = run.method
+    if controller is not None and all(f"duty[{p}]" in controller for p in (1, 2, 3)):
+        # over the whole run and its last two thirds, as the table has always had them; over the
+        # figures' window when one was asked for
+        span = run.window if window is not None and run.window is not None else slice(None)
+        duties = np.column_stack([controller[f"duty[{p}]"] for p in (1, 2, 3)])[span]
+        if method in (1, 2):
+            run.switching_hz = switching_frequency(duties, scenario.step_size * decimation)
+        strategy = controller.get("strategy")
+        if strategy is not None and method == 4:
+            kept = strategy[span] if window is not None else strategy[len(strategy) // 3 :]
+            run.fallback_share = float(np.mean(kept == 3))
+    return run
+
+
+def _figures(run: DriveRun, decimation: int) -> tuple[slice, Figures, float | None]:
+    """The figures of the plant role's signals, their window and speed reference; NoFigures says
+    why there are none, WindowError that the window asked for cannot be used."""
+    setup, asked = run.setup, run.window_asked
+    plant_name = setup.roles.get("plant")
+    if plant_name is None:
+        names = ", ".join(sorted(setup.fmus or run.result.signals))
+        raise NoFigures(f'figures of merit: no plant role in the map ([roles] plant = "<FMU>"; FMUs: {names})')
+    plant = run.signals_of("plant")
+    if plant is None:
+        raise NoFigures(f"figures of merit: {setup.who('plant')} recorded no signals")
+    missing = [name for name in FIGURE_SIGNALS if name not in plant]
+    if missing:
+        info = setup.fmu("plant")
+        absent = [n for n in missing if info is None or n not in info.outputs]
+        names = ", ".join(f"'{n}'" for n in (absent or missing))
+        what = (f"has no output{'s' if len(absent) > 1 else ''} {names}") if absent else f"did not record {names}"
+        raise NoFigures(f"figures of merit: {setup.who('plant')} {what}")
+    if run.geometry is None:
+        raise NoFigures(
+            "figures of merit: no FMU of the map ships machine data (resources/machine_data.txt): "
+            "the electrical period is unknown"
+        )
+    period = run.geometry.electrical_period
+    if decimation != 1:
+        if asked is not None:
+            raise WindowError(asked, "the figures need every step recorded (decimation 1)")
+        raise NoFigures(
+            f"figures of merit: they need every step recorded; this run kept one in {decimation} (decimation)"
+        )
+    if asked is None:
         try:
-            figures = figures_of_merit(result.of("plant"), geometry.electrical_period, omega_ref=omega_ref)
-        except (ValueError, KeyError):
-            figures = None  # too short, or no FMU named plant with our outputs
-    switching = fallback = None
-    if "controller" in result.signals and "duty[1]" in result.signals["controller"]:
-        duties = np.column_stack([result.signals["controller"][f"duty[{p}]"] for p in (1, 2, 3)])
-        if scenario.method in (1, 2):
-            switching = switching_frequency(duties, scenario.step_size * decimation)
-        strategy = result.signals["controller"].get("strategy")
-        if strategy is not None and scenario.method == 4:
-            fallback = float(np.mean(strategy[len(strategy) // 3 :] == 3))
-    return DriveRun(scenario, result, geometry, figures, switching, fallback)
-
-
-def run_title(run: DriveRun) -> str:
-    """One line naming the run: method, speed, load, PWM, coupling."""
-    s = run.scenario
-    speed = (
-        f"{s.speed.initial():g} rpm"
-        if s.speed.is_constant
-        else f"speed {s.speed.values[0]:g}..{s.speed.values[-1]:g} rpm (profile)"
-    )
-    load = (
-        f"{s.load.initial():g} N.m"
-        if s.load.is_constant
-        else f"{s.load.values[0]:g}..{s.load.values[-1]:g} N.m (profile)"
-    )
-    held = ", held speed" if s.speed_mode == "held" else ""
-    return f"{run.label} at {speed}, load {load}, {s.pwm} PWM, {run.result.coupling} coupling{held}"
-
-
-def format_figures(run: DriveRun) -> str:
-    f = run.figures
-    head = run_title(run)
-    if f is None:
-        return head + ": too short for figures of merit (needs 4 electrical periods after settling)"
-    lines = [
-        head,
-        f"  T_avg {f.T_avg:.3f} N.m  K_pk {f.K_pk:.1f} %  K_rms {f.K_rms:.2f} %  I_cu {f.I_cu:.4f} A  "
-        f"peak current {f.i_peak:.2f} A  speed error {f.speed_error:+.2f} rpm  "
-        f"({f.periods} electrical periods, {f.window * 1e3:.1f} ms)",
-    ]
-    if run.switching_hz is not None:
-        lines.append(f"  mean switching frequency {run.switching_hz / 1e3:.2f} kHz per phase")
-    if run.fallback_share is not None and run.fallback_share > 0:
-        lines.append(f"  speed-limit fallback to PWM-DITC in {run.fallback_share * 100:.1f} % of the periods")
-    return "\n".join(lines)
+            window = steady_window(plant["theta"], period)
+        except ValueError as exc:
+            raise NoFigures(f"figures of merit: {exc}") from None
+        t_reference = run.scenario.stop_time
+    else:
+        t0, t1 = asked
+        try:
+            window = time_window(plant["time"], plant["theta"], period, t0, t1)
+        except ValueError as exc:
+            raise WindowError(asked, str(exc)) from None
+        t_reference = t1
+    omega_ref = reference_speed(run.scenario, setup, t_reference)
+    try:
+        figures = figures_of_merit(plant, period, omega_ref=omega_ref, window=window)
+    except ValueError as exc:
+        raise NoFigures(f"figures of merit: {exc}") from None
+    return window, figures, omega_ref
 
 
 PLOT_KINDS = ("overview", "steady", "both")
@@ -193,24 +277,25 @@ def plot_run(run: DriveRun, folder: Path, kind: str | None = None) -> list[Path]
     default for the scenario). Nothing when the run recorded no plant signals."""
     from .plots import plot_overview, plot_steady  # matplotlib is imported only when a figure is drawn
 
-    if "plant" not in run.result.signals:
+    plant = run.signals_of("plant")
+    if plant is None:
         return []
     kind = kind or default_plot(run.scenario)
     if kind not in PLOT_KINDS:
         raise ValueError(f"--plot: expected one of {', '.join(PLOT_KINDS)}, got '{kind}'")
-    plant = run.result.of("plant")
-    controller = run.result.of("controller") if "controller" in run.result.signals else None
+    controller = run.signals_of("controller")
+    title = textwrap.fill(run_title(run), 100)  # the figures are 8 in wide: a long header in lines
     written = []
     if kind in ("overview", "both"):
         s = run.scenario
-        load = s.load.sample(plant["time"]) if s.speed_mode == "free" else None
+        load = s.load.sample(plant["time"]) if load_torque_applied(run) else None
         written.append(
             plot_overview(
                 folder / PLOT_FILES["overview"],
                 plant,
                 controller,
-                title=run_title(run),
-                speed_ref_rpm=s.speed.sample(plant["time"]),
+                title=title,
+                speed_ref_rpm=s.speed.sample(plant["time"]) if speed_profile_applied(run) else None,
                 load=load,
             )
         )
@@ -219,10 +304,9 @@ def plot_run(run: DriveRun, folder: Path, kind: str | None = None) -> list[Path]
         if run.geometry is not None:
             period = run.geometry.electrical_period
             try:
-                window = plot_window(plant["theta"], steady_window(plant["theta"], period), period)
+                figures_window = run.window if run.window is not None else steady_window(plant["theta"], period)
+                window = plot_window(plant["theta"], figures_window, period)
             except ValueError:
                 window = slice(None)  # too short for a steady window: the whole run
-        written.append(
-            plot_steady(folder / PLOT_FILES["steady"], plant, controller, title=run_title(run), window=window)
-        )
+        written.append(plot_steady(folder / PLOT_FILES["steady"], plant, controller, title=title, window=window))
     return written

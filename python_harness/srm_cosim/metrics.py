@@ -24,6 +24,21 @@ class Figures:
     window: float  # s
 
 
+# the plant outputs figures_of_merit reads
+FIGURE_SIGNALS = (
+    "theta",
+    "omega",
+    "T_e_mean",
+    "T_e_min",
+    "T_e_max",
+    "T_e_sq_mean",
+    "i_sq_mean",
+    "i[1]",
+    "i[2]",
+    "i[3]",
+)
+
+
 def steady_window(theta: np.ndarray, period: float, settle_fraction: float = 0.3, min_periods: int = 4) -> slice:
     """Steps [a, b) covering whole electrical periods after the first settle_fraction of the run.
 
@@ -38,6 +53,33 @@ def steady_window(theta: np.ndarray, period: float, settle_fraction: float = 0.3
         raise ValueError(
             f"the run covers {n_periods} whole electrical periods after settling; {min_periods} are needed (run longer)"
         )
+    return _periods(theta, first, n_periods, period)
+
+
+def time_window(
+    time: np.ndarray, theta: np.ndarray, period: float, t0: float, t1: float, min_periods: int = 4
+) -> slice:
+    """Steps [a, b) covering the whole electrical periods inside [t0, t1] s: the same rule as
+    steady_window, with the span given in time instead of after the first part of the run.
+
+    time and theta: per recorded point (theta at the END of each step, as in steady_window)."""
+    time, theta = np.asarray(time), np.asarray(theta)
+    tolerance = 1e-9 * max(1.0, abs(t1))  # t0 + k*h is exact, a user's 0.3 may not be
+    inside = np.flatnonzero((time >= t0 - tolerance) & (time <= t1 + tolerance))
+    if len(inside) < 2:
+        raise ValueError(f"no two recorded points inside [{t0:g}, {t1:g}] s")
+    start_angle, end_angle = theta[inside[0]], theta[inside[-1]]
+    first = math.ceil(start_angle / period) * period
+    n_periods = math.floor((end_angle - first) / period)
+    if n_periods < min_periods:
+        raise ValueError(
+            f"[{t0:g}, {t1:g}] s holds {max(n_periods, 0)} whole electrical periods; {min_periods} are needed"
+        )
+    return _periods(theta, first, n_periods, period)
+
+
+def _periods(theta: np.ndarray, first: float, n_periods: int, period: float) -> slice:
+    """The steps from the period boundary at angle `first` to the one n_periods later."""
     last = first + n_periods * period
     theta_start = np.concatenate([[theta[0] - (theta[1] - theta[0])], theta[:-1]])
     a = int(np.searchsorted(theta_start, first - 1e-12, side="left"))
@@ -52,10 +94,16 @@ def figures_of_merit(
     omega_ref: float | None = None,
     settle_fraction: float = 0.3,
     min_periods: int = 4,
+    window: slice | None = None,
 ) -> Figures:
-    """signals: per-step arrays 'theta', 'omega', 'T_e_mean', 'T_e_min', 'T_e_max', 'T_e_sq_mean',
-    'i_sq_mean' and 'i[1]'..'i[3]' (the plant's outputs), 'time'."""
-    w = steady_window(np.asarray(signals["theta"]), period, settle_fraction, min_periods)
+    """signals: per-step arrays FIGURE_SIGNALS (the plant's outputs) and 'time'.
+
+    window: the steps to take (time_window); by default steady_window's."""
+    w = (
+        window
+        if window is not None
+        else steady_window(np.asarray(signals["theta"]), period, settle_fraction, min_periods)
+    )
     T_mean = np.asarray(signals["T_e_mean"])[w]
     T_avg = float(T_mean.mean())
     if abs(T_avg) < 1e-9:

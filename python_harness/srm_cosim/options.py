@@ -36,6 +36,30 @@ def positive(unit: str, integer: bool = False) -> Callable[[str], float]:
     return parse
 
 
+def window_span(text: str) -> tuple[float, float]:
+    """An argparse type: `T0:T1` in seconds, finite, 0 <= T0 < T1 (check_window takes the rest)."""
+    first, colon, last = text.partition(":")
+    try:
+        t0, t1 = float(first), float(last)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected T0:T1 in seconds, e.g. 0.1:0.3, got '{text}'") from None
+    if not colon or not (math.isfinite(t0) and math.isfinite(t1)):
+        raise argparse.ArgumentTypeError(f"expected T0:T1 in seconds, e.g. 0.1:0.3, got '{text}'")
+    if not 0 <= t0 < t1:
+        raise argparse.ArgumentTypeError(f"expected 0 <= T0 < T1, got '{text}'")
+    return t0, t1
+
+
+def check_window(window: tuple[float, float], stop_time: float, decimation: int) -> None:
+    """--window within the run, whose every step is recorded (the figures need each one)."""
+    t0, t1 = window
+    given = f"--window {t0:g}:{t1:g}"
+    if t1 > stop_time * (1 + 1e-9):
+        raise ValueError(f"{given}: ends after the run's stop time, {stop_time:g} s")
+    if decimation != 1:
+        raise ValueError(f"{given}: the figures need every step recorded, not one in {decimation} (--decimation)")
+
+
 def method_number(text: str) -> int:
     key = text.lower()
     if key in METHODS:
