@@ -140,6 +140,7 @@ OPTION_VALUES = {
     "--speed-mode": st.sampled_from(["free", "held", "fast"]),
     "--control-mode": st.sampled_from(["speed", "torque", "x"]),
     "--decimation": st.sampled_from(["1", "3", "0", "-2", "1.5"]),
+    "--window": st.sampled_from(["0:0.01", "0.002:0.008", "0.1:0.2", "0.01:0", "x", "0:nan", ":"]),
     "--set": st.sampled_from(
         [
             "plant.U_dc=280",
