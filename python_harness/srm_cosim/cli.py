@@ -192,8 +192,9 @@ def given_options(argv: list[str]) -> set[str]:
 
 
 def cmd_run_ssp(args: argparse.Namespace) -> int:
-    from .drive import format_figures, plot_run, run_drive
+    from .drive import plot_run, run_drive
     from .ssp import read_ssp, scenario_of
+    from .summary import format_figures
 
     clash = sorted(f"--{d.replace('_', '-')}" for d in given_options(args.argv) if d in SSP_SUPPLIES)
     if clash:
