@@ -151,4 +151,8 @@ def reference_speed(scenario: Scenario, setup: DriveSetup, t: float) -> float | 
     feed = plant.feed("omega_set") if plant is not None else None
     if held and feed is not None and feed.kind == "map":
         return feed.value
+    reference = controller.feed("omega_ref") if controller is not None else None
+    speed_loop = controller is not None and controller.parameter("control_mode") in (None, 0)
+    if speed_loop and reference is not None and reference.kind == "map":  # an SSP's or a map's constant
+        return reference.value
     return None
