@@ -54,7 +54,7 @@ all: fmus
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet -e '.[build,test]'
 	touch $@
 venv: $(STAMP)
 

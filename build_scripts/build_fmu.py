@@ -5,26 +5,33 @@ tree gives byte-identical FMUs, whatever the build directory or checkout path.
 
     python build_scripts/build_fmu.py SRMPlant                 -> dist/SRMPlant.fmu
     python build_scripts/build_fmu.py SRMPlant --sanitize      -> build/sanitize/SRMPlant.fmu
+    python build_scripts/build_fmu.py SRMPlant --targets linux64,win64
     python build_scripts/build_fmu.py --list-data-writers      (the files machine data depends on)
 
-The C compiler is $CC (default gcc); SOURCE_DATE_EPOCH, if set, dates the archive entries.
+Shipped FMUs get a binary for every platform of TARGETS whose compiler is present: linux64 with
+$CC (default gcc), win64 and darwin64 (a universal x86_64 + arm64 dylib) cross-compiled with zig
+($ZIG, else the `ziglang` package of the build extra); a platform without its compiler is skipped
+and said so. The sanitizer build, --extra-cflags variants and the test FMUs are linux64 only
+unless --targets names more. SOURCE_DATE_EPOCH, if set, dates the archive entries.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
+import importlib.util
 import modulefinder
 import os
 import shlex
 import shutil
+import struct
 import subprocess
 import sys
 import time
 import xml.etree.ElementTree as ET
 import zipfile
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -44,7 +51,7 @@ ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 ZIP_LEVEL = 9
 
 
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class FmuRecipe:
     model_dir: Path  # the model's own sources
     xml: Path  # its model description
@@ -88,9 +95,78 @@ RECIPES = {
 }
 
 
+# Mach-O slices of a universal (fat) file start on 16 KiB boundaries, what lipo uses for arm64
+FAT_ALIGN_LOG2 = 14
+
+
+@dataclasses.dataclass(frozen=True)
+class Target:
+    """One folder of binaries/: the compiler that builds it and how the library is linked.
+
+    zig_targets is empty for the native build with $CC; otherwise one zig target per
+    architecture, and more than one are merged into a universal Mach-O. `{id}` in link is the
+    model identifier."""
+
+    platform: str  # the FMI 2.0 platform folder
+    suffix: str
+    zig_targets: tuple[str, ...]
+    link: tuple[str, ...]
+
+
+# FMI 2.0 names the platforms <os><bits>; for macOS only darwin64 exists, and fmpy loads
+# binaries/darwin64 on Apple silicon too (fmpy.platform is "darwin64" on arm64), so the arm64
+# code ships inside a universal darwin64 dylib rather than in a folder an FMI 2 importer never
+# opens. macOS 11 is the first release on Apple silicon.
+TARGETS = {
+    # -z defs: an undefined symbol (a model hook announced in model_config.h but not written) is
+    # a link error here, not a load error in the user's tool (PE and Mach-O links fail anyway)
+    "linux64": Target("linux64", ".so", (), ("-shared", "-lm", "-static-libgcc", "-Wl,-z,defs")),
+    # zig links its mingw-w64 CRT objects statically and imports the Universal CRT (math
+    # included) from Windows itself; -s leaves out the CodeView record naming a .pdb not shipped
+    "win64": Target("win64", ".dll", ("x86_64-windows-gnu",), ("-shared", "-s")),
+    # the install name is the library's own name, not the path it was linked at
+    "darwin64": Target(
+        "darwin64",
+        ".dylib",
+        ("x86_64-macos.11.0", "aarch64-macos.11.0"),
+        ("-shared", "-s", "-Wl,-install_name,@rpath/{id}.dylib"),
+    ),
+}
+NATIVE = "linux64"
+
+
 def c_compiler() -> list[str]:
     """$CC split into words (it may carry a wrapper such as ccache), gcc if unset."""
     return shlex.split(os.environ.get("CC", "")) or ["gcc"]
+
+
+def zig_compiler() -> list[str] | None:
+    """`zig cc`: $ZIG split into words if set, else the zig of the `ziglang` package; None if
+    that zig is not there."""
+    if os.environ.get("ZIG"):
+        zig = shlex.split(os.environ["ZIG"])
+        return [*zig, "cc"] if shutil.which(zig[0]) else None
+    spec = importlib.util.find_spec("ziglang")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    path = Path(next(iter(spec.submodule_search_locations))) / ("zig.exe" if os.name == "nt" else "zig")
+    return [str(path), "cc"] if path.is_file() else None
+
+
+def target_compiler(target: Target) -> list[str] | None:
+    """The compiler command of a target, or None if it is not present here."""
+    if not target.zig_targets:
+        return c_compiler() if shutil.which(c_compiler()[0]) else None
+    return zig_compiler()
+
+
+def missing_compiler(target: Target) -> str:
+    """Why target_compiler(target) is None, for the build's report."""
+    if not target.zig_targets:
+        return f"the C compiler {c_compiler()[0]!r} ($CC) was not found"
+    if os.environ.get("ZIG"):
+        return f"zig ($ZIG={os.environ['ZIG']!r}) was not found"
+    return "zig was not found (the build extra installs it: pip install -e '.[build]'; or set $ZIG)"
 
 
 def fmi_headers() -> Path:
@@ -188,9 +264,9 @@ def stage(files: list[Path], folder: Path) -> None:
 
 
 def compile_shared_library(
-    model_id: str, staged: Path, sources: list[str], work: Path, flags: list[str], link: list[str]
+    compiler: list[str], staged: Path, sources: list[str], work: Path, flags: list[str], link: list[str], binary: Path
 ) -> Path:
-    """Compiles the staged sources into work/<model_id>.so.
+    """Compiles the staged sources into the shared library `binary`, objects in work/obj.
 
     Every compiler sees a bare file name in the staged folder and the folders it names are
     mapped to fixed prefixes: the sanitizers embed source names in the binary, the debug info
@@ -202,11 +278,49 @@ def compile_shared_library(
     for name in sources:
         obj = work / "obj" / (Path(name).stem + ".o")
         obj.parent.mkdir(parents=True, exist_ok=True)
-        run([*c_compiler(), *flags, *prefix_maps, f"-I{headers}", "-c", name, "-o", str(obj)], cwd=staged)
+        run([*compiler, *flags, *prefix_maps, f"-I{headers}", "-c", name, "-o", str(obj)], cwd=staged)
         objects.append(obj)
-    binary = work / f"{model_id}.so"
-    run([*c_compiler(), *flags, *map(str, objects), "-o", str(binary), *link])
+    binary.parent.mkdir(parents=True, exist_ok=True)
+    run([*compiler, *flags, *map(str, objects), "-o", str(binary), *link])
     return binary
+
+
+def universal_macho(slices: list[Path], out: Path) -> Path:
+    """Writes the thin Mach-O files `slices` as one universal (fat) file, what lipo -create does:
+    a big-endian header listing each slice's CPU type, subtype, offset, size and alignment, then
+    the slices, each on a 2**FAT_ALIGN_LOG2 boundary. Nothing in it depends on time or paths."""
+    align = 1 << FAT_ALIGN_LOG2
+    header = struct.pack(">II", 0xCAFEBABE, len(slices))
+    body = b""
+    for path in slices:
+        data = path.read_bytes()
+        magic, cputype, cpusubtype = struct.unpack_from("<IiI", data)
+        if magic != 0xFEEDFACF:
+            raise SystemExit(f"build_fmu: {path}: not a 64-bit Mach-O file")
+        body += b"\0" * (-len(body) % align)  # the header and its entries fit in the first block
+        header += struct.pack(">iIIII", cputype, cpusubtype, align + len(body), len(data), FAT_ALIGN_LOG2)
+        body += data
+    out.write_bytes(header + b"\0" * (align - len(header)) + body)
+    return out
+
+
+def build_binary(
+    model_id: str, target: Target, compiler: list[str], staged: Path, sources: list[str], work: Path, flags: list[str]
+) -> Path:
+    """The target's library of the model in work/<platform>/: one compile per architecture,
+    merged into a universal file when there are several."""
+    folder = work / target.platform
+    link = [part.format(id=model_id) for part in target.link]
+    name = model_id + target.suffix
+    if not target.zig_targets:
+        return compile_shared_library(compiler, staged, sources, folder, flags, link, folder / name)
+    slices = []
+    for zig_target in target.zig_targets:
+        arch = folder / zig_target
+        slices.append(
+            compile_shared_library([*compiler, "-target", zig_target], staged, sources, arch, flags, link, arch / name)
+        )
+    return slices[0] if len(slices) == 1 else universal_macho(slices, folder / name)
 
 
 def zip_date_time() -> tuple[int, int, int, int, int, int]:
@@ -239,7 +353,25 @@ def reference_entries(model_id: str) -> dict[str, Path]:
     return {f"documentation/references/{p.parent.name}/{p.name}": p for p in files}
 
 
-def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool, extra_cflags: Sequence[str] = ()) -> Path:
+def default_targets(model_id: str, sanitize: bool, extra_cflags: Sequence[str]) -> list[str]:
+    """Every platform for a shipped FMU; the native one for the sanitizer build, flag variants
+    (studies of this machine's results) and the test FMUs."""
+    if sanitize or extra_cflags or RECIPES[model_id].test_only:
+        return [NATIVE]
+    return list(TARGETS)
+
+
+def build(
+    model_id: str,
+    out_dir: Path,
+    build_dir: Path,
+    sanitize: bool,
+    extra_cflags: Sequence[str] = (),
+    targets: Sequence[str] | None = None,
+    report: list[str] | None = None,
+) -> Path:
+    """Builds out_dir/<model_id>.fmu with a binary for each of `targets` (default_targets if
+    None) whose compiler is present; each platform skipped and why is appended to `report`."""
     recipe = RECIPES[model_id]
     xml_path = recipe.xml
     work = build_dir / ("sanitize" if sanitize else "release") / model_id
@@ -251,13 +383,24 @@ def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool, extra_c
     staged = work / "src"
     stage(sources + headers, staged)
     flags = CFLAGS + (SANITIZE_FLAGS if sanitize else []) + list(extra_cflags)  # later flags win (-O3)
-    # -z defs: an undefined symbol (a model hook announced in model_config.h but not written) is
-    # a link error here, not a load error in the user's tool. The sanitizer build leaves the
-    # runtime's symbols to the process that preloads it, so it cannot use it.
-    link = ["-shared", "-lm"] + ([] if sanitize else ["-static-libgcc", "-Wl,-z,defs"])
-    binary = compile_shared_library(model_id, staged, [s.name for s in sources], work, flags, link)
-
-    entries = {"modelDescription.xml": xml_path, f"binaries/linux64/{model_id}.so": binary}
+    chosen = list(targets) if targets is not None else default_targets(model_id, sanitize, extra_cflags)
+    if sanitize and chosen != [NATIVE]:
+        raise SystemExit(f"build_fmu: the sanitizer build is {NATIVE} only")
+    entries = {"modelDescription.xml": xml_path}
+    for platform in chosen:
+        target = TARGETS[platform]
+        compiler = target_compiler(target)
+        if compiler is None:
+            if report is not None:
+                report.append(f"skipped {platform}: {missing_compiler(target)}")
+            continue
+        # the sanitizer build leaves the runtime's symbols to the process that preloads it, so it
+        # cannot link with -z defs
+        linked = dataclasses.replace(target, link=("-shared", "-lm")) if sanitize else target
+        binary = build_binary(model_id, linked, compiler, staged, [s.name for s in sources], work, flags)
+        entries[f"binaries/{platform}/{model_id}{target.suffix}"] = binary
+    if len(entries) == 1:
+        raise SystemExit(f"build_fmu: {model_id}: no compiler for any of {', '.join(chosen)}")
     entries.update({f"sources/{path.name}": staged / path.name for path in sources + headers})
     if recipe.grid:
         entries["resources/machine_data.txt"] = machine_data(recipe.grid, build_dir)
@@ -270,6 +413,13 @@ def build(model_id: str, out_dir: Path, build_dir: Path, sanitize: bool, extra_c
     fmu = out_dir / f"{model_id}.fmu"
     pack(fmu, entries)
     return fmu
+
+
+def platforms_of(fmu: Path) -> list[str]:
+    """The platform folders of binaries/ in an FMU, in TARGETS order."""
+    with zipfile.ZipFile(fmu) as archive:
+        folders = {name.split("/")[1] for name in archive.namelist() if name.startswith("binaries/")}
+    return [p for p in TARGETS if p in folders]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -286,6 +436,13 @@ def main(argv: list[str] | None = None) -> int:
         "use with --build-dir and --out-dir, so the normal build is not overwritten",
     )
     parser.add_argument(
+        "--targets",
+        default=None,
+        metavar="LIST",
+        help=f"comma-separated platforms of {', '.join(TARGETS)} or 'all' (default: all for the shipped FMUs, "
+        f"{NATIVE} for --sanitize, --extra-cflags and the test FMUs)",
+    )
+    parser.add_argument(
         "--list-data-writers",
         action="store_true",
         help="print the files machine data is regenerated from (for the Makefile) and exit",
@@ -298,12 +455,23 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("the model to build is required")
     default_dir = ROOT / "dist" if not RECIPES[args.model].test_only else args.build_dir / "test_fmus"
     out_dir = args.out_dir or (args.build_dir / "sanitize" if args.sanitize else default_dir)
+    targets = None
+    if args.targets:
+        targets = list(TARGETS) if args.targets == "all" else args.targets.split(",")
+        unknown = [t for t in targets if t not in TARGETS]
+        if unknown:
+            parser.error(f"unknown target {', '.join(unknown)} (known: {', '.join(TARGETS)})")
+    report: list[str] = []
     try:
-        fmu = build(args.model, out_dir, args.build_dir.resolve(), args.sanitize, args.extra_cflags.split())
+        fmu = build(
+            args.model, out_dir, args.build_dir.resolve(), args.sanitize, args.extra_cflags.split(), targets, report
+        )
     except gen_model_vars.ModelDescriptionError as exc:
         print(f"build_fmu: {exc}", file=sys.stderr)
         return 1
-    print(f"built {fmu}")
+    print(f"built {fmu} ({', '.join(platforms_of(fmu))})")
+    for line in report:
+        print(f"build_fmu: {args.model}: {line}")
     return 0
 
 

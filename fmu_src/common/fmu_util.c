@@ -42,6 +42,11 @@ char *fmu_uri_to_path(const char *uri)
         p += 11; /* file://localhost/abs -> /abs */
     else if (strncmp(p, "//", 2) == 0)
         return NULL; /* a remote host is not a local file */
+#ifdef _WIN32
+    /* file:///C:/dir is the drive path C:/dir, not /C:/dir (what fmpy and most Windows
+     * importers pass); elsewhere /C:/dir is an ordinary absolute path and stays */
+    if (p[0] == '/' && ((p[1] >= 'A' && p[1] <= 'Z') || (p[1] >= 'a' && p[1] <= 'z')) && p[2] == ':') p++;
+#endif
     size_t n = strlen(p);
     char *path = malloc(n + 2);
     if (!path) return NULL;

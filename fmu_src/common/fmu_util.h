@@ -12,7 +12,8 @@ char *fmu_strdup(const char *src);
 void fmu_escape_percent(const char *src, char *dst, size_t dst_len);
 
 /* Decodes a resource location URI (file:///abs, file:/abs, file://localhost/abs, percent-encoded)
- * into a directory path that ends in '/'. Returns a heap string, or NULL if it is not a file URI. */
+ * into a directory path that ends in '/' (on Windows, file:///C:/dir gives C:/dir/). Returns a heap
+ * string, or NULL if it is not a file URI. */
 char *fmu_uri_to_path(const char *uri);
 
 /* Joins a directory (ending in '/') and a file name into a new heap string. */
