@@ -1,6 +1,7 @@
 """The build is reproducible: building an FMU twice from the same tree, into other build and
 output folders and from another working directory, gives byte-identical archives (fixed zip
-metadata, binaries that embed no build path, machine data regenerated identically)."""
+metadata, binaries that embed no build path or time, machine data regenerated identically), for
+every platform's binary: linux64 from $CC, win64 and darwin64 from zig."""
 
 from __future__ import annotations
 
@@ -15,14 +16,17 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 BUILD_FMU = ROOT / "build_scripts" / "build_fmu.py"
+sys.path.insert(0, str(ROOT / "build_scripts"))
+import build_fmu  # noqa: E402
 
 pytestmark = pytest.mark.slow
 
 
-def build(model: str, base: Path, sanitize: bool, cwd: Path) -> Path:
+def build(model: str, base: Path, sanitize: bool, cwd: Path, env_extra: dict[str, str] | None = None) -> Path:
     out = base / "out"
     command = [sys.executable, str(BUILD_FMU), model, "--build-dir", str(base / "build"), "--out-dir", str(out)]
     env = {k: v for k, v in os.environ.items() if k != "SOURCE_DATE_EPOCH"}  # the default date
+    env.update(env_extra or {})
     result = subprocess.run(
         command + (["--sanitize"] if sanitize else []), capture_output=True, text=True, cwd=cwd, env=env
     )
@@ -40,9 +44,30 @@ def test_two_builds_of_the_same_tree_are_byte_identical(model, sanitize, tmp_pat
     # the second build's folders differ in name and length, so any embedded path would show
     first = build(model, tmp_path / "a", sanitize, cwd=ROOT)
     second = build(model, tmp_path / "another build folder", sanitize, cwd=tmp_path)
+    with zipfile.ZipFile(first) as one, zipfile.ZipFile(second) as other:
+        entries = one.infolist()
+        binaries = [e.filename for e in entries if e.filename.startswith("binaries/")]
+        for name in binaries:  # names the first binary that differs, if one does
+            data = one.read(name)
+            assert data == other.read(name), f"{name} differs between the builds"
+            print(f"{model} {name}: {len(data)} bytes, sha256 {hashlib.sha256(data).hexdigest()}")
+    print(f"{model}.fmu ({'sanitize' if sanitize else 'release'}): sha256 {sha256(first)} and {sha256(second)}")
     assert sha256(first) == sha256(second)
-    with zipfile.ZipFile(first) as archive:
-        entries = archive.infolist()
     names = [e.filename for e in entries]
-    assert names == sorted(names) and f"binaries/linux64/{model}.so" in names
+    assert names == sorted(names)
+    platforms = ["linux64"] if sanitize else [p for p, t in build_fmu.TARGETS.items() if build_fmu.target_compiler(t)]
+    assert binaries == sorted(f"binaries/{p}/{model}{build_fmu.TARGETS[p].suffix}" for p in platforms)
     assert {e.date_time for e in entries} == {(1980, 1, 1, 0, 0, 0)}
+
+
+def test_a_fresh_zig_cache_gives_the_same_binaries(tmp_path):
+    # zig compiles its C runtime (mingw-w64 CRT, macOS stubs) into a cache shared by builds: a
+    # machine that starts with an empty cache, as CI does, must still get the same bytes
+    if build_fmu.zig_compiler() is None:
+        pytest.skip(build_fmu.missing_compiler(build_fmu.TARGETS["win64"]))
+    cache = tmp_path / "zig cache"
+    fresh = {"ZIG_GLOBAL_CACHE_DIR": str(cache / "global"), "ZIG_LOCAL_CACHE_DIR": str(cache / "local")}
+    warm = build("DPTCController", tmp_path / "warm", False, cwd=ROOT)
+    cold = build("DPTCController", tmp_path / "cold", False, cwd=ROOT, env_extra=fresh)
+    assert (cache / "global").is_dir()  # the cold build did use the empty cache
+    assert sha256(warm) == sha256(cold)

@@ -1,10 +1,16 @@
 """The build scripts: gen_model_vars follows the model description (the single source of truth)
 and refuses one whose value references, ModelStructure or names would make the C tables wrong;
-build_fmu regenerates machine data when the code that writes it changes and dates its archives."""
+build_fmu regenerates machine data when the code that writes it changes, dates its archives, finds
+its compilers (skipping, and saying so, a platform whose compiler is missing) and writes universal
+Mach-O files as lipo does."""
 
 from __future__ import annotations
 
+import importlib.util
+import os
 import re
+import struct
+import subprocess
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -101,3 +107,54 @@ def test_the_compiler_comes_from_cc(monkeypatch):
     assert build_fmu.c_compiler() == ["gcc"]
     monkeypatch.setenv("CC", "ccache gcc-12")
     assert build_fmu.c_compiler() == ["ccache", "gcc-12"]
+
+
+def test_zig_comes_from_zig_or_the_ziglang_package(monkeypatch):
+    monkeypatch.setenv("ZIG", f"{sys.executable} -m ziglang")
+    assert build_fmu.zig_compiler() == [sys.executable, "-m", "ziglang", "cc"]
+    monkeypatch.setenv("ZIG", "/nonexistent/zig")
+    assert build_fmu.zig_compiler() is None
+    assert "/nonexistent/zig" in build_fmu.missing_compiler(build_fmu.TARGETS["win64"])
+    monkeypatch.delenv("ZIG")
+    if importlib.util.find_spec("ziglang") is not None:  # the build extra
+        zig = build_fmu.zig_compiler()
+        assert zig is not None and Path(zig[0]).name == "zig" and zig[1] == "cc"
+
+
+def test_a_platform_without_its_compiler_is_skipped_and_said_so(tmp_path):
+    env = {**os.environ, "ZIG": "/nonexistent/zig"}
+    command = [sys.executable, str(ROOT / "build_scripts" / "build_fmu.py"), "Probe", "--targets", "all"]
+    result = subprocess.run(
+        [*command, "--build-dir", str(tmp_path / "build"), "--out-dir", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "(linux64)" in result.stdout
+    for platform in ("win64", "darwin64"):
+        assert f"Probe: skipped {platform}: zig ($ZIG='/nonexistent/zig') was not found" in result.stdout
+    assert build_fmu.platforms_of(tmp_path / "Probe.fmu") == ["linux64"]
+
+
+def thin_macho(cputype: int, cpusubtype: int, size: int) -> bytes:
+    return struct.pack("<IiI", 0xFEEDFACF, cputype, cpusubtype) + bytes(range(256)) * (size // 256)
+
+
+def test_universal_macho_lists_each_slice_aligned_as_lipo_does(tmp_path):
+    slices = [thin_macho(0x01000007, 3, 5000), thin_macho(0x0100000C, 0, 70000)]  # x86_64, arm64
+    paths = []
+    for k, data in enumerate(slices):
+        paths.append(tmp_path / f"slice{k}")
+        paths[-1].write_bytes(data)
+    fat = build_fmu.universal_macho(paths, tmp_path / "fat").read_bytes()
+    assert struct.unpack_from(">II", fat) == (0xCAFEBABE, 2)
+    for k, data in enumerate(slices):
+        cputype, cpusubtype, offset, size, align = struct.unpack_from(">iIIII", fat, 8 + 20 * k)
+        assert (cputype, cpusubtype) == struct.unpack_from("<iI", data, 4)
+        assert offset % (1 << align) == 0 and align == 14
+        assert fat[offset : offset + size] == data
+    assert len(fat) == offset + size  # the last slice is not padded
+    (tmp_path / "elf").write_bytes(b"\x7fELF" + bytes(60))
+    with pytest.raises(SystemExit, match="not a 64-bit Mach-O"):
+        build_fmu.universal_macho([tmp_path / "elf"], tmp_path / "bad")

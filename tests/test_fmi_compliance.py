@@ -1,5 +1,7 @@
 """Our FMUs in the importers users have: fmpy's validator, fmu_manipulation_toolbox's checker,
-libcosim (OSP), and a rebuild from sources/ with `fmpy compile`."""
+libcosim (OSP), and a rebuild from sources/ with `fmpy compile`. The validator and the checker
+see the archives as shipped, with the binaries of every platform (tests/test_binaries.py reads
+the binaries themselves)."""
 
 from __future__ import annotations
 
@@ -12,6 +14,9 @@ import numpy as np
 import pytest
 
 from importers import run_in_libcosim
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "build_scripts"))
+import build_fmu  # noqa: E402
 
 MODELS = ["SRMPlant", "DPTCController"]
 # inputs that make each model do something while an importer steps it
@@ -51,14 +56,27 @@ def model_fmu(model, plant_fmu, controller_fmu) -> Path:
     return {"SRMPlant": plant_fmu, "DPTCController": controller_fmu}[model]
 
 
+def shipped_platforms(fmu: Path) -> list[str]:
+    """The FMU's platforms, after checking that it has one for each compiler present here
+    (unless it is a single-platform build, such as the sanitizer's)."""
+    platforms = build_fmu.platforms_of(fmu)
+    if platforms != ["linux64"]:
+        assert platforms == [p for p, t in build_fmu.TARGETS.items() if build_fmu.target_compiler(t)]
+    return platforms
+
+
 def test_fmpy_validation_reports_no_problem(model_fmu):
+    from fmpy import supported_platforms
     from fmpy.validation import validate_fmu
 
+    platforms = shipped_platforms(model_fmu)
+    assert set(platforms) <= set(supported_platforms(str(model_fmu)))
     problems = validate_fmu(str(model_fmu))
     assert problems == []
 
 
 def test_fmutool_check_reports_no_problem(model_fmu):
+    shipped_platforms(model_fmu)
     fmutool = Path(sys.executable).parent / "fmutool"
     result = subprocess.run(
         [str(fmutool), "-input", str(model_fmu), "-check"], capture_output=True, text=True, timeout=120
