@@ -1,5 +1,6 @@
 # srm-cosim: every target creates the virtual environment and builds what it needs.
 #   make run    build the FMUs, simulate the default scenario, print figures, write results/
+#   make fmus   the FMUs with binaries for linux64 ($CC), win64 and darwin64 (zig, the build extra)
 #   make test   the whole test suite, then the physics and bad-input tests on the ASan+UBSan build
 #   make test-fast  the quick tier for the inner loop (under a minute): every test not marked slow
 #   make lint   text hygiene, ruff (lint and format), mypy on the harness, clang-format on the C
