@@ -40,7 +40,10 @@ import gen_model_vars  # noqa: E402
 
 # The project's strict warnings, for the FMUs and the bench drivers alike (srm_cosim.bench).
 WARNINGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wshadow", "-Wstrict-prototypes"]
-CFLAGS = ["-O2", "-fPIC", "-fvisibility=hidden", *WARNINGS]
+# -ffp-contract=off: no fused multiply-add where the target has it (clang contracts by default,
+# gcc on aarch64 too), so the arm64 macOS code rounds every product as x86-64 does and computes
+# the same bits; on x86-64 (no FMA in the baseline ISA) it changes nothing
+CFLAGS = ["-O2", "-fPIC", "-fvisibility=hidden", "-ffp-contract=off", *WARNINGS]
 SANITIZE_FLAGS = ["-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
 GENERATOR = ROOT / "build_scripts" / "gen_machine_data.py"
 # the single-FMU reference cases of each model (srm-cosim reference --update writes them), shipped

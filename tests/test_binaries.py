@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import struct
 import subprocess
 import sys
 import zipfile
@@ -133,6 +134,19 @@ def test_binary_exports_the_fmi2_cs_functions_and_nothing_else(model, model_fmu,
         assert not missing, f"{platform}/{arch} does not export {sorted(missing)}"
         assert not extra, f"{platform}/{arch} also exports {sorted(extra)}"
         assert all(SYSTEM_LIBRARIES[platform](name) for name in libraries), libraries
+
+
+def test_arm64_code_has_no_fused_multiply_add(model, model_fmu):
+    # clang contracts a*b + c into one FMADD by default; built with -ffp-contract=off, the arm64
+    # slice rounds every product as x86-64 does. A64 encodes its floating-point 3-source
+    # instructions (FMADD, FMSUB, FNMADD, FNMSUB) with 0x1F in the top byte, and __text holds
+    # only instructions (constants live in other sections)
+    fat = lief.MachO.parse(list(binary(model_fmu, model, "darwin64")))
+    (arm64,) = [m for m in fat if m.header.cpu_type == lief.MachO.Header.CPU_TYPE.ARM64]
+    code = bytes(arm64.get_section("__text").content)
+    words = struct.unpack(f"<{len(code) // 4}I", code)
+    assert len(words) > 1000
+    assert [hex(w) for w in words if w >> 24 == 0x1F] == []
 
 
 # ----------------------------------------------------------------------------------------------
