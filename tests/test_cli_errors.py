@@ -187,3 +187,29 @@ def test_random_arguments_never_give_a_traceback(options, tmp_path, capsys):
     if code == 2:
         lines = captured.err.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("srm-cosim"), (argv, captured.err)
+
+
+def _hysteresis_map(folder: Path, plant_fmu: Path, hysteresis_fmu: Path, hyst_parameters: str) -> Path:
+    """tests/maps/hysteresis.toml with the FMUs under test and the given parameters of hyst."""
+    text = (Path(__file__).parent / "maps" / "hysteresis.toml").read_text()
+    text = text.replace('"../../dist/SRMPlant.fmu"', f'"{plant_fmu}"')
+    text = text.replace('"../../build/test_fmus/HysteresisController.fmu"', f'"{hysteresis_fmu}"')
+    text = text.replace("parameters = { current_ref = 6.0, band = 0.2 }", f"parameters = {{ {hyst_parameters} }}")
+    path = folder / "hysteresis.toml"
+    path.write_text(text)
+    return path
+
+
+def test_set_method_on_a_swapped_in_controller_names_what_it_lacks(tmp_path, plant_fmu, hysteresis_fmu):
+    cmap = _hysteresis_map(tmp_path, plant_fmu, hysteresis_fmu, "current_ref = 6.0")
+    proc = cli("run", "--connections", str(cmap), "--set", "hyst.method=1", "--quiet")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "--set hyst.method=1: hyst (HysteresisController) has no variable 'method'" in proc.stderr
+
+
+def test_a_map_parameter_of_the_wrong_type_names_the_variable(tmp_path, plant_fmu, hysteresis_fmu):
+    cmap = _hysteresis_map(tmp_path, plant_fmu, hysteresis_fmu, 'current_ref = "six"')
+    proc = cli("run", "--connections", str(cmap), "--quiet", "--stop-time", "0.01")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "hyst.current_ref: expected a finite number (Real), got 'six'" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
