@@ -20,6 +20,7 @@ without conversions keeps its bare ctypes entry point, so a map without any cost
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -106,8 +107,10 @@ class FixedStepAlgorithm:
 
 
 class Jacobi(FixedStepAlgorithm):
-    def advance(self, k0: int, k1: int) -> None:
-        real, integer = self.observer.addresses(k0, k1)
+    @cached_property
+    def _calls(self) -> tuple[list[tuple[Any, ...]], list[tuple[Any, ...]], list[tuple[Any, ...]]]:
+        """The flat lists of the set, step and get calls of one step, bound once (a profile that
+        changes at every step calls advance once per step)."""
         sets = [
             (fmu, comp, set_, vrs, count, offset)
             for (fmu, comp, set_, *_), feeds in zip(self.members, self.feeds)
@@ -115,6 +118,11 @@ class Jacobi(FixedStepAlgorithm):
         ]
         steps = [(fmu, comp, step) for fmu, comp, _, step, *_ in self.members]
         gets = [(fmu, comp, get, vrs, count, offset) for fmu, comp, _, _, get, vrs, count, offset in self.members]
+        return sets, steps, gets
+
+    def advance(self, k0: int, k1: int) -> None:
+        real, integer = self.observer.addresses(k0, k1)
+        sets, steps, gets = self._calls
         int_gets, t0, h, warning = self.int_gets, self.t0, self.h, FMI2_WARNING
         j = 0
         try:
@@ -144,10 +152,11 @@ class Jacobi(FixedStepAlgorithm):
 
 
 class GaussSeidel(FixedStepAlgorithm):
-    def advance(self, k0: int, k1: int) -> None:
-        real, integer = self.observer.addresses(k0, k1)
-        # per FMU in order: its feeds (from t_k+1 when the source has stepped already), step, get
-        chain = [
+    @cached_property
+    def _chain(self) -> list[tuple[Any, ...]]:
+        """Per FMU in order: its feeds (from t_k+1 when the source has stepped already), its step
+        and its get, bound once."""
+        return [
             (
                 fmu,
                 comp,
@@ -163,6 +172,10 @@ class GaussSeidel(FixedStepAlgorithm):
             )
             for position, (fmu, comp, set_, step, get, vrs, count, offset) in enumerate(self.members)
         ]
+
+    def advance(self, k0: int, k1: int) -> None:
+        real, integer = self.observer.addresses(k0, k1)
+        chain = self._chain
         int_gets, t0, h, warning = self.int_gets, self.t0, self.h, FMI2_WARNING
         j = 0
         try:

@@ -30,16 +30,29 @@ class Observer:
         self.integer = np.zeros((self.rows + 1, max(structure.int_width, 1)), dtype=np.int32)
         self._real_row = self.real.shape[1] * DOUBLE
         self._int_row = self.integer.shape[1] * INT32
+        self._real_base = self.real.ctypes.data  # the arrays are never reallocated
+        self._int_base = self.integer.ctypes.data
+
+    def _row(self, k: int) -> tuple[int, int]:
+        if k % self.decimation == 0:
+            return k // self.decimation, k // self.decimation
+        return self.rows + k % 2, self.rows
 
     def addresses(self, k0: int, k1: int) -> tuple[list[int], list[int]]:
         """The Real and Integer row addresses of the points k0..k1 (both included)."""
+        if k1 - k0 < 32:  # a short run of steps (an input that changes at every step): no numpy set-up
+            rows = [self._row(k) for k in range(k0, k1 + 1)]
+            return (
+                [self._real_base + r * self._real_row for r, _ in rows],
+                [self._int_base + i * self._int_row for _, i in rows],
+            )
         k = np.arange(k0, k1 + 1)
         d = self.decimation
         kept = k % d == 0
         real_row = np.where(kept, k // d, self.rows + k % 2)
         int_row = np.where(kept, k // d, self.rows)
-        real = self.real.ctypes.data + real_row * self._real_row
-        integer = self.integer.ctypes.data + int_row * self._int_row
+        real = self._real_base + real_row * self._real_row
+        integer = self._int_base + int_row * self._int_row
         return real.tolist(), integer.tolist()
 
     def recorded_rows(self, completed: int) -> int:
