@@ -102,6 +102,7 @@ def strip_binaries(src: Path, dst: Path) -> None:
                 zout.writestr(item, zin.read(item.filename))
 
 
+@pytest.mark.slow
 def test_fmpy_compile_rebuilds_from_sources_with_the_same_outputs(model, model_fmu, open_fmu, tmp_path):
     rebuilt = tmp_path / f"{model}.fmu"
     strip_binaries(model_fmu, rebuilt)

@@ -512,6 +512,7 @@ def rl_current_carrier(duty: float, periods: int, Ts: float = 1e-4) -> np.ndarra
     return np.array(samples)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pwm", ["carrier", "average"])
 def test_reference_plant_locked_unaligned_rl_current(fine, pwm):
     # At x = 0 psi = Lq i exactly, so the phase is a linear R-L circuit.
