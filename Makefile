@@ -106,6 +106,7 @@ bench: fmus $(TEST_FMUS)
 wheel: fmus
 	rm -rf python_harness/srm_cosim/fmus && mkdir -p python_harness/srm_cosim/fmus
 	cp $(FMUS) python_harness/srm_cosim/fmus/
+	rm -rf build/lib build/bdist.*  # setuptools' staging: a module deleted since must not ship
 	$(PY) -m pip wheel --quiet --no-deps --wheel-dir dist .
 
 tolerances: fmus

@@ -213,3 +213,74 @@ def test_a_map_parameter_of_the_wrong_type_names_the_variable(tmp_path, plant_fm
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert "hyst.current_ref: expected a finite number (Real), got 'six'" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("kind", ["file", "under a file"])
+def test_an_output_that_is_a_file_is_refused_before_the_run(tmp_path, kind):
+    blocker = tmp_path / "blocker"
+    blocker.write_text("not a folder")
+    output = blocker if kind == "file" else blocker / "sub"
+    proc = cli("run", "--output", str(output), "--quiet", "--stop-time", "0.01")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.startswith(f"srm-cosim: --output {output}:") and len(proc.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    "assignment, source", [("controller.theta=1", "plant.theta"), ("plant.duty[1]=1", "controller.duty[1]")]
+)
+def test_set_on_an_input_a_connection_feeds_is_refused(assignment, source):
+    proc = cli("run", "--set", assignment, "--quiet", "--stop-time", "0.01")
+    assert proc.returncode == 2
+    assert f"this input is fed by {source} (a connection of the map)" in proc.stderr
+
+
+def test_an_option_the_map_sets_too_is_refused_naming_the_entry(tmp_path, plant_fmu, hysteresis_fmu):
+    """tests/maps/hysteresis.toml holds the plant at 400 rpm with its own omega_set: `--speed 800`
+    would run at 400 rpm with the plant started at 800 rpm, so it is refused."""
+    cmap = _hysteresis_map(tmp_path, plant_fmu, hysteresis_fmu, "current_ref = 6.0")
+    proc = cli("run", "--connections", str(cmap), "--speed", "800", "--quiet")
+    assert proc.returncode == 2
+    assert "--speed: the map sets plant.omega_set = 41.88790204786391 ([fmus.plant.inputs])" in proc.stderr
+
+
+def test_set_over_a_map_input_is_what_runs_and_what_is_reported(tmp_path, plant_fmu, controller_fmu):
+    """The map gives the speed reference 400 rpm; --set controller.omega_ref makes it 500 rpm: the
+    drive runs at 500 rpm and the speed error is taken against 500 rpm, not 400."""
+    text = (Path(__file__).parents[1] / "docs" / "examples" / "default_map.toml").read_text()
+    text = text.replace('"../../dist/SRMPlant.fmu"', f'"{plant_fmu}"')
+    text = text.replace('"../../dist/DPTCController.fmu"', f'"{controller_fmu}"')
+    text = text.replace(
+        "parameters = { method = 4 }", "parameters = { method = 4 }\ninputs = { omega_ref = 41.88790204786391 }"
+    )
+    cmap = tmp_path / "map.toml"
+    cmap.write_text(text)
+    proc = cli(
+        "run",
+        "--connections",
+        str(cmap),
+        "--set",
+        "controller.omega_ref=52.35987755982988",
+        "--speed",
+        "500",
+        "--quiet",
+        "--no-plot",
+        "--output",
+        str(tmp_path / "out"),
+    )
+    assert proc.returncode == 2 and "--speed: the map sets controller.omega_ref" in proc.stderr
+    proc = cli(
+        "run",
+        "--connections",
+        str(cmap),
+        "--set",
+        "controller.omega_ref=52.35987755982988",
+        "--quiet",
+        "--no-plot",
+        "--stop-time",
+        "0.4",
+        "--output",
+        str(tmp_path / "out"),
+    )
+    assert proc.returncode == 0, proc.stderr
+    error = float(proc.stdout.split("speed error ")[1].split()[0])
+    assert abs(error) < 5.0, proc.stdout  # against 500 rpm; against the map's 400 it would be near +100

@@ -216,3 +216,26 @@ def test_cli_unusable_input_is_exit_2_with_one_line(files, tmp_path, case, args,
     assert proc.returncode == 2, (case, proc.stdout, proc.stderr)
     assert message.format(**values) in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_a_signal_missing_from_the_result_fails():
+    t = grid()
+    report = compare_traces(trace(t, y=sine(t)), trace(t, y=sine(t), z=np.cos(t)), Options(), "strict")
+    assert [(s.name, s.passed, s.tolerance) for s in report.signals] == [
+        ("y", True, "atol 0, rtol 0"),
+        ("z", False, "missing in the result"),
+    ]
+    assert not report.passed and "z" in format_table([report])
+
+
+def test_tube_fails_a_result_sampled_too_coarsely():
+    """Two samples at the ends of a sine would pass any band; the tube asks for the reference's rate."""
+    t = grid()
+    ends = t[[0, -1]]
+    report = compare_traces(trace(ends, y=sine(ends)), trace(t, y=sine(t)), Options(tube=[("*", H, 0.1)]), "tube")
+    assert [s.name for s in report.failed] == ["time"]
+    assert "sampled at least as often as the reference" in report.failed[0].tolerance
+    halves = t[::2]  # every second step: two reference steps apart, too coarse as well
+    assert not compare_traces(
+        trace(halves, y=sine(halves)), trace(t, y=sine(t)), Options(tube=[("*", H, 0.1)]), "tube"
+    ).passed

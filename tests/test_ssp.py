@@ -46,7 +46,7 @@ def reference_signals(fmu: str) -> list[str]:
 
 def strict_report(ours: dict[str, np.ndarray], theirs: dict[str, np.ndarray], label: str):
     """Compares `theirs` with our run on the drive references' signals, strict."""
-    names = [n for fmu in ("plant", "controller") for n in reference_signals(fmu)]
+    names = [n for fmu in ("plant", "controller") for n in reference_signals(fmu) if n in ours and n in theirs]
     report = compare_traces(theirs, ours, STRICT, "strict", names, label)
     return report
 

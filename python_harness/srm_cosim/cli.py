@@ -22,7 +22,7 @@ from typing import Any, NoReturn
 from fmpy.model_description import ModelDescription
 
 from .compare import CompareInputError
-from .connections import MapError, load_map
+from .connections import ConnectionMap, MapError, load_map
 from .fmu import FmuCallError, FmuFileError, model_description
 from .geometry import GeometryError
 from .master import SimulationError
@@ -39,7 +39,43 @@ from .scenario import (
     default_map,
 )
 
-USER_ERRORS = (MapError, ProfileError, GeometryError, CompareInputError, FmuFileError, FileNotFoundError, ValueError)
+USER_ERRORS = (MapError, ProfileError, GeometryError, CompareInputError, FmuFileError, OSError, ValueError)
+
+# What each scenario option sets on the FMUs of the roles: a map that sets the same itself would
+# silently win over the option (or half of it: --speed also sets the plant's start speed).
+OPTION_TARGETS = {
+    "method": (("controller", "method"),),
+    "speed": (("controller", "omega_ref"), ("plant", "omega_set"), ("plant", "omega_0")),
+    "load": (("plant", "T_load"), ("controller", "T_ref_in"), ("controller", "T_ref_0")),
+    "pwm": (("plant", "pwm_mode"),),
+    "speed_mode": (("plant", "speed_mode"),),
+    "control_mode": (("controller", "control_mode"),),
+}
+
+
+def output_folder(folder: Path, option: str = "--output") -> Path:
+    """The folder results go to, made before a run rather than after it (a long run is not lost)."""
+    if folder.exists() and not folder.is_dir():
+        raise MapError(f"{option} {folder}: is a file, expected a folder for the results")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise MapError(f"{option} {folder}: cannot make the folder ({exc.strerror})") from None
+    return folder
+
+
+def check_map_conflicts(cmap: ConnectionMap, given: set[str]) -> None:
+    """An option given on the command line that the map sets too is refused, naming the entry."""
+    for option in sorted(given & set(OPTION_TARGETS)):
+        for role, variable in OPTION_TARGETS[option]:
+            fmu = cmap.fmu_of(role)
+            spec = cmap.fmus.get(fmu) if fmu else None
+            for section, values in (("parameters", spec.parameters), ("inputs", spec.inputs)) if spec else ():
+                if variable in values:
+                    raise MapError(
+                        f"--{option.replace('_', '-')}: the map sets {fmu}.{variable} = {values[variable]} "
+                        f"([fmus.{fmu}.{section}]); give it in one place, the option or the map"
+                    )
 
 
 class Parser(argparse.ArgumentParser):
@@ -202,6 +238,7 @@ def cmd_run_ssp(args: argparse.Namespace) -> int:
             f"--ssp {args.ssp}: {', '.join(clash)} cannot be given with --ssp, the SSP sets it "
             "(choose a --parameter-set, or --set FMU.VAR=VALUE)"
         )
+    output_folder(args.output)
     system = read_ssp(args.ssp, args.parameter_set)
     cmap = system.cmap
     sets = parse_sets(args.sets)
@@ -299,6 +336,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     load = Profile.parse(args.load, "--load")
     check_operating_point(speed, load)
     cmap = load_map(args.connections) if args.connections else default_map(args.plant, args.controller)
+    check_map_conflicts(cmap, given_options(args.argv))
+    output_folder(args.output)
     descriptions = {name: model_description(spec.path) for name, spec in cmap.fmus.items()}
     sets = parse_sets(args.sets)
     check_sets(sets, descriptions)
@@ -624,6 +663,9 @@ def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = lambda message, category, *a, **k: f"srm-cosim: warning: {message}\n"
     try:
         return COMMANDS[args.command](args)
+    except BrokenPipeError:  # (an OSError, so first) the reader went away (srm-cosim ... | head): nothing left to say
+        sys.stderr.close()
+        return 0
     except FmuCallError as exc:
         if args.debug:
             raise
@@ -634,9 +676,6 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"srm-cosim: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", file=sys.stderr)
         return 2
-    except BrokenPipeError:  # the reader went away (srm-cosim ... | head): nothing left to say
-        sys.stderr.close()
-        return 0
     except KeyboardInterrupt:
         print("srm-cosim: interrupted", file=sys.stderr)
         return 130

@@ -287,6 +287,34 @@ def _coverage(t: np.ndarray, t_ref: np.ndarray) -> list[SignalReport]:
             f"the result must cover the reference's {t_ref[0]:g}..{t_ref[-1]:g} s",
         )
         for a, b in (g for g in gaps if g is not None)
+    ] + _sparse(t, t_ref)
+
+
+def _sparse(t: np.ndarray, t_ref: np.ndarray) -> list[SignalReport]:
+    """A result sampled much more coarsely than the reference fails on "time" too: the tube checks
+    the result's samples only, and two samples at the ends would pass anything in between."""
+    ref_step = float(np.max(np.diff(t_ref))) if len(t_ref) > 1 else 0.0
+    inside = t[(t >= t_ref[0]) & (t <= t_ref[-1])]
+    gaps = np.diff(inside) if len(inside) > 1 else np.array([t_ref[-1] - t_ref[0]])
+    k = int(np.argmax(gaps))
+    if len(inside) > 1 and gaps[k] <= 1.5 * ref_step * (1 + 1e-9):
+        return []
+    start = float(inside[k]) if len(inside) > 1 else float(t_ref[0])
+    return [
+        SignalReport(
+            "time",
+            "tube",
+            False,
+            float(gaps[k]),
+            0.0,
+            start,
+            start,
+            start + float(gaps[k]),
+            start,
+            1,
+            len(inside),
+            f"the result must be sampled at least as often as the reference (every {ref_step:g} s)",
+        )
     ]
 
 
@@ -332,8 +360,26 @@ def compare_traces(
             reports.append(_tube(name, t, y, t_ref, y_ref, *options.tube_for(name)))
     if mode == "tube":
         reports += _coverage(t, t_ref)
-    only = sorted((set(reference) ^ set(result)) - {"time"})
-    notes = [f"{label or 'result'}: {n} is only in the {'reference' if n in reference else 'result'}" for n in only]
+    # a signal the reference has and the result lacks fails: a result without i[1] checks nothing of i[1]
+    for name in select([n for n in reference if n != "time" and n not in result], signals):
+        reports.append(
+            SignalReport(
+                name,
+                mode,
+                False,
+                math.inf,
+                math.inf,
+                float(t_ref[0]),
+                math.nan,
+                math.nan,
+                float(t_ref[0]),
+                len(t_ref),
+                len(t_ref),
+                "missing in the result",
+            )
+        )
+    only = sorted(set(result) - set(reference) - {"time"})
+    notes = [f"{label or 'result'}: {n} is only in the result" for n in only]
     return FileReport(label, reports, result, reference, options, mode, notes)
 
 

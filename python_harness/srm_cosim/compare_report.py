@@ -112,8 +112,8 @@ def plot_failures(reports: Sequence[FileReport], out_dir: str | Path) -> list[Pa
     written = []
     for report in reports:
         for s in report.failed:
-            if s.name not in report.reference:
-                continue  # a coverage failure ("time") has no curve to draw
+            if s.name not in report.reference or s.name not in report.result:
+                continue  # a coverage failure ("time") or a missing signal has no curve to draw
             t, y = report.result["time"], report.result[s.name]
             t_ref, y_ref = report.reference["time"], report.reference[s.name]
             if report.mode == "tube":

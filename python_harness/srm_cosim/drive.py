@@ -127,8 +127,14 @@ def run_drive(
         ideal = {controller_fmu: {"delay_compensation": False}} if coupling == "gauss-seidel" and controller_fmu else {}
         inputs, params = _applicable(cmap, [], ideal)
     driven = {(s.fmu, s.variable) for s in inputs}
+    fed = {(c.target_fmu, c.target): f"{c.source_fmu}.{c.source}" for c in cmap.connections}
     for name, extra in (overrides or {}).items():
         for variable in extra:
+            if (name, variable) in fed:
+                raise MapError(
+                    f"--set {name}.{variable}: this input is fed by {fed[(name, variable)]} (a connection "
+                    "of the map), so a value set here would be overwritten at the first step"
+                )
             if (name, variable) in driven:
                 raise MapError(
                     f"--set {name}.{variable}: this input follows the scenario's speed or load; give it "

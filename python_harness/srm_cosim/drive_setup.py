@@ -103,6 +103,8 @@ def describe_setup(
                 continue
             if (name, v.name) in fed:
                 feeds[v.name] = Feed("connection", source=fed[(name, v.name)])
+            elif v.name in overrides.get(name, {}):  # --set wins over the map (Master's order)
+                feeds[v.name] = Feed("map", value=float(overrides[name][v.name]))
             elif v.name in spec.inputs:
                 feeds[v.name] = Feed("map", value=float(spec.inputs[v.name]))
             elif (name, v.name) in driven:

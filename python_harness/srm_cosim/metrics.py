@@ -51,7 +51,8 @@ def steady_window(theta: np.ndarray, period: float, settle_fraction: float = 0.3
     n_periods = math.floor((theta[-1] - first) / period)
     if n_periods < min_periods:
         raise ValueError(
-            f"the run covers {n_periods} whole electrical periods after settling; {min_periods} are needed (run longer)"
+            f"the run covers {max(n_periods, 0)} whole electrical periods after settling; {min_periods} are needed "
+            "(run longer)"
         )
     return _periods(theta, first, n_periods, period)
 
