@@ -67,10 +67,14 @@ def test_decimated_recording_equals_every_nth_point_of_a_full_run(probe_fmu, cou
     thin = master(
         data, coupling=coupling, step_size=1e-3, inputs=[InputSignal("controller", "u", u)], decimation=decimation
     ).run(steps * 1e-3)
-    np.testing.assert_array_equal(thin.time, full.time[::decimation])
+    # every n-th point, and the stop time itself (4345 steps: 3 and 7 do not divide it)
+    kept = np.append(np.arange(0, steps + 1, decimation), steps) if steps % decimation else None
+    assert kept is not None and kept[-1] == steps
+    np.testing.assert_array_equal(thin.time, full.time[kept])
+    assert thin.time[-1] == full.time[-1] == steps * 1e-3
     for fmu, signals in full.signals.items():
         for name, values in signals.items():
-            np.testing.assert_array_equal(thin.signals[fmu][name], values[::decimation], err_msg=f"{fmu}.{name}")
+            np.testing.assert_array_equal(thin.signals[fmu][name], values[kept], err_msg=f"{fmu}.{name}")
     # the controller reports at t_k+1 the u it held over [t_k, t_k+1]
     np.testing.assert_array_equal(full["controller.y"][1:], u)
 

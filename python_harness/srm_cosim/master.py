@@ -207,8 +207,7 @@ class Master:
             for fmu in fmus:
                 fmu.close()
         completed = algorithm.completed
-        rows = observer.recorded_rows(completed)
-        time = start_time + (np.arange(rows) * self.decimation) * h  # the same t0 + k*h as the steps
+        time = start_time + observer.kept_points(completed) * h  # the same t0 + k*h as the steps
         result = Result(time, observer.signals(completed), self.coupling, h, failure, list(self.notes))
         if failure:
             raise SimulationError(f"co-simulation stopped: {failure}", result)

@@ -1,5 +1,6 @@
 """The observer: the recording matrices the FMUs write their outputs into (zero copy), one row per
-recorded communication point, every `decimation`-th point; and the signals read back out.
+recorded communication point, every `decimation`-th point and the last one (the stop time, also
+when the decimation does not divide the number of steps); and the signals read back out.
 
 The rows double as the coupling buffers: an FMU's inputs are read from the row of the point they
 belong to. With decimation, a point that is not kept goes to one of two scratch rows (alternating,
@@ -25,7 +26,8 @@ class Observer:
             raise ValueError(f"decimation must be >= 1, got {decimation}")
         self.structure = structure
         self.decimation = decimation
-        self.rows = steps // decimation + 1
+        self.steps = steps
+        self.rows = steps // decimation + 1 + (1 if steps % decimation else 0)
         self.real = np.zeros((self.rows + 2, max(structure.width, 1)))
         self.integer = np.zeros((self.rows + 1, max(structure.int_width, 1)), dtype=np.int32)
         self._real_row = self.real.shape[1] * DOUBLE
@@ -36,6 +38,8 @@ class Observer:
     def _row(self, k: int) -> tuple[int, int]:
         if k % self.decimation == 0:
             return k // self.decimation, k // self.decimation
+        if k == self.steps:  # the stop time, off the decimation grid: the last row
+            return self.rows - 1, self.rows - 1
         return self.rows + k % 2, self.rows
 
     def addresses(self, k0: int, k1: int) -> tuple[list[int], list[int]]:
@@ -49,15 +53,21 @@ class Observer:
         k = np.arange(k0, k1 + 1)
         d = self.decimation
         kept = k % d == 0
-        real_row = np.where(kept, k // d, self.rows + k % 2)
-        int_row = np.where(kept, k // d, self.rows)
+        last = (k == self.steps) & ~kept
+        real_row = np.where(kept, k // d, np.where(last, self.rows - 1, self.rows + k % 2))
+        int_row = np.where(kept, k // d, np.where(last, self.rows - 1, self.rows))
         real = self._real_base + real_row * self._real_row
         integer = self._int_base + int_row * self._int_row
         return real.tolist(), integer.tolist()
 
+    def kept_points(self, completed: int) -> np.ndarray:
+        """The step indices k of the rows that hold data when the points 0..completed are computed."""
+        points = np.arange(0, completed + 1, self.decimation)
+        return np.append(points, completed) if completed == self.steps and completed % self.decimation else points
+
     def recorded_rows(self, completed: int) -> int:
         """How many rows hold data when the points 0..completed have been computed."""
-        return completed // self.decimation + 1
+        return len(self.kept_points(completed))
 
     def signals(self, completed: int) -> dict[str, dict[str, np.ndarray]]:
         """Per FMU, its recorded outputs at the kept points up to `completed` (copies)."""
