@@ -121,23 +121,7 @@ def test_a_step_other_than_Ts_is_rejected_with_a_clear_message(controller_fmu, o
 
 def drive(fmu: Fmu, steps: int, seed: float) -> list[list[float]]:
     """A deterministic input sequence through a commutation; returns every output after each step."""
-    rows = []
-    for k in range(steps):
-        theta = math.radians(15.0 + 0.3 * k + seed)
-        fmu.set(
-            {
-                "i[1]": 5.0 * math.exp(-0.02 * k),
-                "i[2]": 0.1 * k,
-                "i[3]": 0.0,
-                "theta": theta,
-                "omega": 41.9 + seed,
-                "omega_ref": 45.0,
-                "T_ref_in": 5.0,
-            }
-        )
-        fmu.do_step(1e-4)
-        rows.append(fmu.get_reals(OUTPUTS) + [fmu.get("strategy"), fmu.get("alloc_index")])
-    return rows
+    return [row for k in range(steps) for row in drive_one(fmu, k, seed)]
 
 
 @pytest.mark.physics
