@@ -284,3 +284,11 @@ def test_set_over_a_map_input_is_what_runs_and_what_is_reported(tmp_path, plant_
     assert proc.returncode == 0, proc.stderr
     error = float(proc.stdout.split("speed error ")[1].split()[0])
     assert abs(error) < 5.0, proc.stdout  # against 500 rpm; against the map's 400 it would be near +100
+
+
+def test_fmus_copy_to_a_file_is_refused_naming_the_option(tmp_path):
+    blocker = tmp_path / "blocker"
+    blocker.write_text("not a folder")
+    proc = cli("fmus", "--copy-to", str(blocker))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == f"srm-cosim: --copy-to {blocker}: is a file, expected a folder for the results"

@@ -615,7 +615,7 @@ def cmd_fmus(args: argparse.Namespace) -> int:
             )
         print(path)
     if args.copy_to:
-        args.copy_to.mkdir(parents=True, exist_ok=True)
+        output_folder(args.copy_to, "--copy-to")
         for path in paths:
             print(f"copied to {shutil.copy2(path, args.copy_to / path.name)}")
     return 0
