@@ -1,6 +1,7 @@
 # srm-cosim: every target creates the virtual environment and builds what it needs.
 #   make run    build the FMUs, simulate the default scenario, print figures, write results/
-#   make fmus   the FMUs with binaries for linux64 ($CC), win64 and darwin64 (zig, the build extra)
+#   make fmus   the FMUs with binaries for linux64 ($CC), win64 and darwin64 (zig, the build extra),
+#               and the master's native stepping kernel (linux64, $CC)
 #   make test   the whole test suite, then the physics and bad-input tests on the ASan+UBSan build
 #   make test-fast  the quick tier for the inner loop (under a minute): every test not marked slow
 #   make lint   text hygiene, ruff (lint and format), mypy on the harness, clang-format on the C
@@ -22,6 +23,9 @@ export CC
 MODELS := SRMPlant DPTCController
 FMUS   := $(MODELS:%=dist/%.fmu)
 SANITIZED := $(MODELS:%=build/sanitize/%.fmu)
+# the master's native stepping kernel: host-native, built with the FMUs (every target that runs the
+# master depends on `fmus`)
+KERNEL := build/kernel/linux64/libsrm_kernel.so
 TEST_FMUS := build/test_fmus/Probe.fmu build/test_fmus/HysteresisController.fmu build/test_fmus/AngleProbe.fmu
 # libstdc++ too: ASan's __cxa_throw interceptor needs the real one loaded up front, or the first
 # C++ exception in an extension module (matplotlib's ft2font at import) aborts the process
@@ -69,7 +73,10 @@ build/sanitize/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 build/test_fmus/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 	$(PY) build_scripts/build_fmu.py $*
 
-fmus: $(FMUS)
+$(KERNEL): $(STAMP) $(BUILD_SCRIPTS) $(wildcard fmu_src/kernel/*)
+	$(PY) build_scripts/build_fmu.py --kernel
+
+fmus: $(FMUS) $(KERNEL)
 sanitize: $(SANITIZED)
 
 run: fmus
@@ -106,6 +113,8 @@ bench: fmus $(TEST_FMUS)
 wheel: fmus
 	rm -rf python_harness/srm_cosim/fmus && mkdir -p python_harness/srm_cosim/fmus
 	cp $(FMUS) python_harness/srm_cosim/fmus/
+	rm -rf python_harness/srm_cosim/native && mkdir -p python_harness/srm_cosim/native
+	cp $(KERNEL) python_harness/srm_cosim/native/
 	rm -rf build/lib build/bdist.*  # setuptools' staging: a module deleted since must not ship
 	$(PY) -m pip wheel --quiet --no-deps --wheel-dir dist .
 

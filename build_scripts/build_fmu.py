@@ -7,6 +7,7 @@ tree gives byte-identical FMUs, whatever the build directory or checkout path.
     python build_scripts/build_fmu.py SRMPlant --sanitize      -> build/sanitize/SRMPlant.fmu
     python build_scripts/build_fmu.py SRMPlant --targets linux64,win64
     python build_scripts/build_fmu.py --list-data-writers      (the files machine data depends on)
+    python build_scripts/build_fmu.py --kernel                 -> build/kernel/linux64/libsrm_kernel.so
 
 Shipped FMUs get a binary for every platform of TARGETS whose compiler is present: linux64 with
 $CC (default gcc), win64 and darwin64 (a universal x86_64 + arm64 dylib) cross-compiled with zig
@@ -418,6 +419,28 @@ def build(
     return fmu
 
 
+KERNEL_DIR = ROOT / "fmu_src" / "kernel"
+KERNEL_NAME = "libsrm_kernel.so"
+
+
+def build_kernel(build_dir: Path) -> Path:
+    """The master's native stepping kernel (fmu_src/kernel/, docs/master.md), host-native only:
+    build_dir/kernel/linux64/libsrm_kernel.so, compiled like the FMUs' linux64 binaries (the
+    same flags, -ffp-contract=off among them, and the same fixed source prefixes)."""
+    compiler = target_compiler(TARGETS[NATIVE])
+    if compiler is None:
+        raise SystemExit(f"build_fmu: the kernel: {missing_compiler(TARGETS[NATIVE])}")
+    work = build_dir / "kernel"
+    staged = work / "src"
+    stage(sorted(KERNEL_DIR.glob("*.[ch]")), staged)
+    sources = sorted(p.name for p in staged.glob("*.c"))
+    out = work / NATIVE / KERNEL_NAME
+    partial = out.with_name(out.name + ".partial")
+    compile_shared_library(compiler, staged, sources, work, CFLAGS, ["-shared", "-Wl,-z,defs"], partial)
+    os.replace(partial, out)  # a process that loads the kernel never sees a half-written file
+    return out
+
+
 def platforms_of(fmu: Path) -> list[str]:
     """The platform folders of binaries/ in an FMU, in TARGETS order."""
     with zipfile.ZipFile(fmu) as archive:
@@ -450,7 +473,15 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="print the files machine data is regenerated from (for the Makefile) and exit",
     )
+    parser.add_argument(
+        "--kernel",
+        action="store_true",
+        help=f"build the master's native stepping kernel ({NATIVE}) into BUILD_DIR/kernel/ instead of an FMU",
+    )
     args = parser.parse_args(argv)
+    if args.kernel:
+        print(f"built {build_kernel(args.build_dir.resolve())}")
+        return 0
     if args.list_data_writers:
         print(" ".join(p.relative_to(ROOT).as_posix() for p in data_writers()))
         return 0

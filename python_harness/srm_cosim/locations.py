@@ -10,6 +10,7 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
 PACKAGED_FMUS = PACKAGE / "fmus"  # filled by `make wheel`, not tracked by git
+PACKAGED_KERNEL = PACKAGE / "native" / "libsrm_kernel.so"  # filled by `make wheel` too
 ROOT = PACKAGE.parents[1]  # the checkout, when the package runs from one
 TEST_FMU_DIR = ROOT / "build" / "test_fmus"
 MODELS = ("SRMPlant", "DPTCController")
@@ -38,3 +39,15 @@ def fmu_path(model: str) -> Path:
 def test_fmu_path(model: str) -> Path:
     """A test FMU of tests/fmus/ (Probe, HysteresisController, AngleProbe), built into build/test_fmus/."""
     return TEST_FMU_DIR / f"{model}.fmu"
+
+
+def kernel_path() -> Path:
+    """The master's native stepping kernel (host-native, built by `make fmus`): the file
+    SRM_COSIM_KERNEL names when set (absolute, or relative to the checkout); else the one in
+    build/kernel/ of the checkout; else the one installed with the package. It may not exist:
+    the master then steps in Python and says so (srm_cosim.kernel)."""
+    chosen = os.environ.get("SRM_COSIM_KERNEL")
+    if chosen:
+        path = Path(chosen)
+        return path if path.is_absolute() else ROOT / path
+    return ROOT / "build" / "kernel" / "linux64" / "libsrm_kernel.so" if in_checkout() else PACKAGED_KERNEL

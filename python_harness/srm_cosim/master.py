@@ -19,6 +19,7 @@ from tqdm import tqdm
 from .algorithm import ALGORITHMS
 from .connections import COUPLINGS, ConnectionMap, MapError, validate
 from .fmu import Fmu, FmuCallError, RealBuffer, model_description
+from .kernel import NATIVE, choose
 from .observer import Observer
 from .results import Result
 from .system import SystemStructure, build_structure, recorded_outputs
@@ -73,6 +74,9 @@ class Master:
     progress    show a progress bar (default: for runs of 50,000 steps or more)
     allow_unit_mismatch  run connections whose units differ in dimension or cannot be checked,
                 unconverted and with a note, instead of refusing the map
+    kernel      what steps the run: "native" (the C kernel, kernel.py), "python" (the loops of
+                algorithm.py) or None: native when it loads here, else python with a note in the
+                Result saying so; both give bit-identical results
     """
 
     def __init__(
@@ -87,8 +91,10 @@ class Master:
         overrides: Mapping[str, Mapping[str, Any]] | None = None,
         progress: bool | None = None,
         allow_unit_mismatch: bool = False,
+        kernel: str | None = None,
     ):
         self.cmap = cmap
+        self.kernel, kernel_note = choose(kernel)
         self.coupling = coupling or cmap.coupling or "jacobi"
         if self.coupling not in COUPLINGS:
             raise MapError(f"coupling: expected one of {COUPLINGS}, got {self.coupling!r}")
@@ -110,6 +116,8 @@ class Master:
             cmap, self.descriptions, {(s.fmu, s.variable) for s in self.inputs}, allow_unit_mismatch=allow_unit_mismatch
         )
         self.notes, self.conversions = checked.notes, checked.conversions
+        if kernel_note:
+            self.notes = [*self.notes, kernel_note]
         self.order = list(cmap.fmus) if self.coupling == "jacobi" else list(cmap.order or cmap.fmus)
         self.recorded = recorded_outputs(self.descriptions, record)
         self.structure: SystemStructure = build_structure(
@@ -186,7 +194,13 @@ class Master:
         n = step_count(start_time, stop_time, h)
         fmus = self._instantiate(start_time, stop_time)
         observer = Observer(self.structure, n, self.decimation)
-        algorithm = ALGORITHMS[self.coupling](fmus, self.structure, observer, start_time, h)
+        algorithms = NATIVE if self.kernel == "native" else ALGORITHMS
+        try:
+            algorithm = algorithms[self.coupling](fmus, self.structure, observer, start_time, h)
+        except BaseException:
+            for fmu in fmus:
+                fmu.close()
+            raise
         show = self.progress if self.progress is not None else n >= 50_000
         bar = tqdm(total=n, unit="step", disable=not show, mininterval=0.5, leave=False)
         failure = None
@@ -208,7 +222,7 @@ class Master:
                 fmu.close()
         completed = algorithm.completed
         time = start_time + observer.kept_points(completed) * h  # the same t0 + k*h as the steps
-        result = Result(time, observer.signals(completed), self.coupling, h, failure, list(self.notes))
+        result = Result(time, observer.signals(completed), self.coupling, h, failure, list(self.notes), self.kernel)
         if failure:
             raise SimulationError(f"co-simulation stopped: {failure}", result)
         return result

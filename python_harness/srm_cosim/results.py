@@ -21,6 +21,7 @@ class Result:
     step_size: float
     failure: str | None = None
     notes: list[str] = field(default_factory=list)
+    kernel: str = "python"  # what stepped the run: "native" (the C kernel) or "python" (the master's loop)
 
     def __getitem__(self, key: str) -> np.ndarray:
         fmu, var = key.split(".", 1)

@@ -1,0 +1,130 @@
+/* The native stepping kernel (see srm_kernel.h): the Python master's Jacobi and Gauss-Seidel
+ * loops (srm_cosim/algorithm.py) and its observer's row choice (srm_cosim/observer.py) in C.
+ * Built with the FMUs' flags, -ffp-contract=off among them: the unit conversion is a product
+ * rounded to double and then a sum, as numpy computes factor * x + offset. */
+#include "srm_kernel.h"
+
+#define FMI2_WARNING 1
+
+int srm_kernel_abi(void) { return SRM_KERNEL_ABI; }
+
+/* The Real and Integer rows of point k, as Observer._row chooses them: every decimation-th point
+ * its own row, the stop time the last row, any other point one of two scratch rows (alternating,
+ * so the rows of t_k and t_k+1 never coincide; Integer outputs are never inputs and need one). */
+static void rows_of(const SrmSystem *s, long k, double **real, int **integer)
+{
+    long r, i;
+    if (k % s->decimation == 0) {
+        r = i = k / s->decimation;
+    } else if (k == s->steps) {
+        r = i = s->rows - 1;
+    } else {
+        r = s->rows + k % 2;
+        i = s->rows;
+    }
+    *real = s->real + (size_t)r * s->real_width;
+    *integer = s->integer + (size_t)i * s->int_width;
+}
+
+static int fail(SrmOutcome *out, long k, int status, int call, size_t member)
+{
+    out->completed = k;
+    out->status = status;
+    out->call = call;
+    out->member = (long)member;
+    out->step = k;
+    return status;
+}
+
+/* fmi2GetReal of member m into row, then its unit conversion within the same row. */
+static int get_outputs(const SrmMember *m, double *row)
+{
+    int status = m->get_real(m->component, m->output_vrs, m->output_count, row + m->column);
+    if (status > FMI2_WARNING || m->conv_count == 0) return status;
+    const double *x = row + m->conv_source;
+    double *y = row + m->conv_column;
+    for (size_t j = 0; j < m->conv_count; j++) {
+        double v = m->factor[j] * x[j];
+        if (m->has_offset) v = v + m->offset[j];
+        y[j] = v;
+    }
+    return status;
+}
+
+static int get_integers(const SrmSystem *s, int *row, long k, SrmOutcome *out)
+{
+    for (size_t m = 0; m < s->member_count; m++) {
+        const SrmMember *f = &s->members[m];
+        if (f->int_count == 0) continue;
+        int status = f->get_integer(f->component, f->int_vrs, f->int_count, row + f->int_column);
+        if (status > FMI2_WARNING) return fail(out, k, status, SRM_CALL_GET_INTEGER, m);
+    }
+    return 0;
+}
+
+static int jacobi(const SrmSystem *s, long k0, long k1, SrmOutcome *out)
+{
+    for (long k = k0; k < k1; k++) {
+        const double t = s->t0 + (double)k * s->h;
+        double *now, *next;
+        int *inow, *inext;
+        rows_of(s, k, &now, &inow);
+        rows_of(s, k + 1, &next, &inext);
+        for (size_t m = 0; m < s->member_count; m++) {
+            const SrmMember *f = &s->members[m];
+            for (size_t j = 0; j < f->feed_count; j++) {
+                const SrmFeed *feed = &f->feeds[j];
+                int status = f->set_real(f->component, feed->vrs, feed->count, now + feed->column);
+                if (status > FMI2_WARNING) return fail(out, k, status, SRM_CALL_SET_REAL, m);
+            }
+        }
+        for (size_t m = 0; m < s->member_count; m++) {
+            const SrmMember *f = &s->members[m];
+            int status = f->do_step(f->component, t, s->h, 1);
+            if (status > FMI2_WARNING) return fail(out, k, status, SRM_CALL_DO_STEP, m);
+        }
+        for (size_t m = 0; m < s->member_count; m++) {
+            int status = get_outputs(&s->members[m], next);
+            if (status > FMI2_WARNING) return fail(out, k, status, SRM_CALL_GET_REAL, m);
+        }
+        if (get_integers(s, inext, k, out)) return out->status;
+    }
+    return 0;
+}
+
+static int gauss_seidel(const SrmSystem *s, long k0, long k1, SrmOutcome *out)
+{
+    for (long k = k0; k < k1; k++) {
+        const double t = s->t0 + (double)k * s->h;
+        double *now, *next;
+        int *inow, *inext;
+        rows_of(s, k, &now, &inow);
+        rows_of(s, k + 1, &next, &inext);
+        for (size_t m = 0; m < s->member_count; m++) {
+            const SrmMember *f = &s->members[m];
+            for (size_t j = 0; j < f->feed_count; j++) {
+                const SrmFeed *feed = &f->feeds[j];
+                const double *row = feed->source < m ? next : now; /* advanced to t_k+1 already */
+                int status = f->set_real(f->component, feed->vrs, feed->count, row + feed->column);
+                if (status > FMI2_WARNING) return fail(out, k, status, SRM_CALL_SET_REAL, m);
+            }
+            int status = f->do_step(f->component, t, s->h, 1);
+            if (status > FMI2_WARNING) return fail(out, k, status, SRM_CALL_DO_STEP, m);
+            status = get_outputs(f, next);
+            if (status > FMI2_WARNING) return fail(out, k, status, SRM_CALL_GET_REAL, m);
+        }
+        if (get_integers(s, inext, k, out)) return out->status;
+    }
+    return 0;
+}
+
+int srm_kernel_advance(const SrmSystem *system, long k0, long k1, SrmOutcome *outcome)
+{
+    outcome->status = 0;
+    outcome->call = 0;
+    outcome->member = -1;
+    outcome->step = -1;
+    int status = system->gauss_seidel ? gauss_seidel(system, k0, k1, outcome) : jacobi(system, k0, k1, outcome);
+    if (status == 0) outcome->completed = k1;
+    return status;
+}
