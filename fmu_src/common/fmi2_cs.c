@@ -133,6 +133,10 @@ fmi2Status model_filter_real(FmuInstance *c, int slot, double *value)
 void model_free_resources(FmuInstance *c) { (void)c; }
 #endif
 
+#ifndef MODEL_HAS_RESET_RESOURCES
+void model_reset_resources(FmuInstance *c) { (void)c; }
+#endif
+
 #ifndef MODEL_HAS_CHECK_SNAPSHOT
 fmi2Status model_check_snapshot(FmuInstance *c)
 {
@@ -294,11 +298,11 @@ fmi2Status fmi2Terminate(fmi2Component comp)
 fmi2Status fmi2Reset(fmi2Component comp)
 {
     BEGIN_FUNCTION(fmi2Reset);
-    model_free_resources(c);
+    /* the state fmi2Instantiate leaves: start values, no model state; what instantiation loaded
+     * (the shipped machine data) is kept, as nothing a reset undoes changes it */
     memset(&c->s.model, 0, sizeof c->s.model);
-    memset(&c->res, 0, sizeof c->res);
     apply_start_values(c);
-    if (model_instantiate(c) != fmi2OK) return fail(c, fmi2Error);
+    model_reset_resources(c);
     return fmi2OK;
 }
 

@@ -70,6 +70,9 @@ fmi2Status model_instantiate(FmuInstance *c);
 fmi2Status model_filter_real(FmuInstance *c, int slot, double *value);
 /* MODEL_HAS_FREE_RESOURCES: at reset and free, release model data. Default: nothing to release. */
 void model_free_resources(FmuInstance *c);
+/* MODEL_HAS_RESET_RESOURCES: at fmi2Reset, release what initialization loaded and keep what
+ * instantiation did. Default: nothing to release. */
+void model_reset_resources(FmuInstance *c);
 /* MODEL_HAS_CHECK_SNAPSHOT: a restored state (in c->s) fits this instance. Default: it always does. */
 fmi2Status model_check_snapshot(FmuInstance *c);
 

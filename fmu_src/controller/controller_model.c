@@ -58,6 +58,8 @@ fmi2Status model_instantiate(FmuInstance *c) { return md_fmu_load_shipped(c, CTR
 
 void model_free_resources(FmuInstance *c) { md_fmu_free(c); }
 
+void model_reset_resources(FmuInstance *c) { md_fmu_reset(c); }
+
 /* ---------------------------------------------------------------- parameters */
 
 static int reject_real(FmuInstance *c, int slot, const char *expected)

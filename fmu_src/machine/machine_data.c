@@ -18,6 +18,7 @@ typedef struct {
     const char *path;
     char *text; /* whole file, lines terminated in place */
     char *cursor;
+    char *text_end; /* the NUL after the text */
     int line; /* number of the line last returned */
     char *err;
     size_t err_len;
@@ -34,23 +35,27 @@ static int fault(Parser *p, const char *fmt, ...)
     return -1;
 }
 
-/* Next line with its comment cut and blanks trimmed; skips empty lines. NULL at end of file. */
+/* Next line with its comment cut and blanks trimmed; skips empty lines. NULL at end of file.
+ * memchr, not strchr and strlen: one fast pass for the line end, one over the line for '#'. */
 static char *next_line(Parser *p)
 {
     while (p->cursor && *p->cursor) {
         char *start = p->cursor;
-        char *nl = strchr(start, '\n');
-        if (nl) {
-            *nl = '\0';
-            p->cursor = nl + 1;
+        char *end = memchr(start, '\n', (size_t)(p->text_end - start));
+        if (end) {
+            *end = '\0';
+            p->cursor = end + 1;
         } else {
+            end = p->text_end;
             p->cursor = NULL;
         }
         p->line++;
-        char *hash = strchr(start, '#');
-        if (hash) *hash = '\0';
+        char *hash = memchr(start, '#', (size_t)(end - start));
+        if (hash) {
+            *hash = '\0';
+            end = hash;
+        }
         while (isspace((unsigned char)*start)) start++;
-        char *end = start + strlen(start);
         while (end > start && isspace((unsigned char)end[-1])) *--end = '\0';
         if (*start) return start;
     }
@@ -84,24 +89,109 @@ static int count_tokens(const char *s)
     return n;
 }
 
-/* Parses exactly n numbers from one line into out. */
+/* isspace in the C locale, inline (the hot path calls it for every character between numbers). */
+static int blank(char c) { return c == ' ' || (c >= '\t' && c <= '\r'); }
+
+/* The number at s, as strtod reads it, and where it ends. The files hold short decimals (the
+ * generator writes 12 significant digits): those with at most 15 significant digits and a decimal
+ * exponent within +-22 are m * 10^e or m / 10^-e with m and 10^|e| exact doubles, and one IEEE
+ * multiplication or division rounds correctly, so the result is the correctly rounded value
+ * strtod gives (Clinger's fast path), bit for bit, at a fraction of its cost. Anything else (more
+ * digits, a larger exponent, inf, nan, hex) goes to strtod itself. */
+static double read_number(const char *s, char **end)
+{
+    static const double POW10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                                   1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+    const char *c = s;
+    int negative = *c == '-';
+    if (*c == '-' || *c == '+') c++;
+    unsigned long long m = 0;
+    int digits = 0, seen = 0, exponent = 0;
+    for (; *c >= '0' && *c <= '9'; c++, seen++) {
+        if (m == 0 && *c == '0') continue; /* leading zeros are not significant */
+        if (++digits > 15) return strtod(s, end);
+        m = m * 10 + (unsigned)(*c - '0');
+    }
+    if (*c == '.') {
+        for (c++; *c >= '0' && *c <= '9'; c++, seen++) {
+            exponent--;
+            if (m == 0 && *c == '0') continue;
+            if (++digits > 15) return strtod(s, end);
+            m = m * 10 + (unsigned)(*c - '0');
+        }
+    }
+    if (!seen) return strtod(s, end);
+    if (*c == 'e' || *c == 'E') {
+        const char *e = c + 1;
+        int e_negative = *e == '-';
+        if (*e == '-' || *e == '+') e++;
+        if (!(*e >= '0' && *e <= '9')) return strtod(s, end);
+        int value = 0;
+        for (; *e >= '0' && *e <= '9'; e++) {
+            if (value > 1000) return strtod(s, end);
+            value = value * 10 + (*e - '0');
+        }
+        exponent += e_negative ? -value : value;
+        c = e;
+    }
+    /* what ends anywhere but at a blank (0x10, 1.5x) is strtod's to judge, as before */
+    if (exponent < -22 || exponent > 22 || (*c && !blank(*c))) return strtod(s, end);
+    double v = (double)m; /* exact: m < 10^15 < 2^53 */
+    v = exponent < 0 ? v / POW10[-exponent] : v * POW10[exponent];
+    *end = (char *)c;
+    return negative ? -v : v;
+}
+
+/* Which bytes the tables were read from, for a saved FMU state: FNV-1a over 8-byte words (read
+ * little-endian whatever the platform, so every binary of an FMU gives the same value) with a
+ * shift after each product to fold the high bits back, then over the last bytes one by one.
+ * Word-wise, as a byte-wise FNV-1a was half the cost of loading the plant's 2.3 MB. */
+static unsigned long long checksum(const char *text, size_t size)
+{
+    const unsigned long long prime = 1099511628211ull;
+    unsigned long long hash = 1469598103934665603ull;
+    const unsigned char *b = (const unsigned char *)text;
+    size_t k = 0;
+    for (; k + 8 <= size; k += 8) {
+        const unsigned char *q = b + k; /* one 8-byte load where the target is little-endian */
+        const unsigned long long w = (unsigned long long)q[0] | (unsigned long long)q[1] << 8 |
+                                     (unsigned long long)q[2] << 16 | (unsigned long long)q[3] << 24 |
+                                     (unsigned long long)q[4] << 32 | (unsigned long long)q[5] << 40 |
+                                     (unsigned long long)q[6] << 48 | (unsigned long long)q[7] << 56;
+        hash = (hash ^ w) * prime;
+        hash ^= hash >> 32;
+    }
+    for (; k < size; k++) hash = (hash ^ b[k]) * prime;
+    return hash;
+}
+
+/* Parses exactly n numbers from one line into out (the tokens are counted only for the message
+ * when there are not n). */
 static int parse_numbers(Parser *p, const char *what, int n, double *out)
 {
     char *s = next_line(p);
     if (!s) return fault(p, "end of file while reading %s: expected %d numbers", what, n);
-    const int found = count_tokens(s);
-    if (found != n) return fault(p, "%s: expected %d numbers, found %d", what, n, found);
+    char *line = s;
     for (int k = 0; k < n; k++) {
         char *end;
-        while (isspace((unsigned char)*s)) s++;
-        double v = strtod(s, &end);
-        if (end == s || (*end && !isspace((unsigned char)*end)))
+        while (blank(*s)) s++;
+        if (!*s) return fault(p, "%s: expected %d numbers, found %d", what, n, count_tokens(line));
+        double v = read_number(s, &end);
+        if (end == s || (*end && !blank(*end))) {
+            if (count_tokens(line) != n)
+                return fault(p, "%s: expected %d numbers, found %d", what, n, count_tokens(line));
             return fault(p, "%s: value %d must be a number, found '%.*s'", what, k + 1, quoted_length(s), s);
-        if (!isfinite(v))
+        }
+        if (!isfinite(v)) {
+            if (count_tokens(line) != n)
+                return fault(p, "%s: expected %d numbers, found %d", what, n, count_tokens(line));
             return fault(p, "%s: value %d must be finite, found '%.*s'", what, k + 1, quoted_length(s), s);
+        }
         out[k] = v;
         s = end;
     }
+    while (blank(*s)) s++;
+    if (*s) return fault(p, "%s: expected %d numbers, found %d", what, n, count_tokens(line));
     return 0;
 }
 
@@ -325,7 +415,7 @@ static int parse(Parser *p, MachineData *md)
 
 MachineData *md_load(const char *path, char *err, size_t err_len)
 {
-    Parser p = {path, NULL, NULL, 0, err, err_len};
+    Parser p = {path, NULL, NULL, NULL, 0, err, err_len};
     FILE *f = fopen(path, "rb");
     if (!f) {
         snprintf(err, err_len, "%s:0: cannot open the machine-data file", path);
@@ -355,10 +445,10 @@ MachineData *md_load(const char *path, char *err, size_t err_len)
         snprintf(err, err_len, "%s:0: not a text file (NUL byte)", path);
         return NULL;
     }
-    unsigned long long hash = 1469598103934665603ull;
-    for (long k = 0; k < size; k++) hash = (hash ^ (unsigned char)p.text[k]) * 1099511628211ull;
+    const unsigned long long hash = checksum(p.text, (size_t)size);
     md->checksum = hash ? hash : 1;
     p.cursor = p.text;
+    p.text_end = p.text + size;
     int rc = parse(&p, md);
     free(p.text);
     if (rc) {

@@ -77,6 +77,13 @@ void md_fmu_free(FmuInstance *c)
     c->res.md = NULL;
 }
 
+void md_fmu_reset(FmuInstance *c)
+{
+    md_free(c->res.user);
+    c->res.user = NULL;
+    c->res.md = c->res.shipped;
+}
+
 int md_fmu_matches(FmuInstance *c, unsigned long long checksum)
 {
     if (checksum == 0) return 1;

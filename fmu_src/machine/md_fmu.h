@@ -18,6 +18,10 @@ int md_fmu_select(FmuInstance *c, const char *given, int phases);
 
 void md_fmu_free(FmuInstance *c);
 
+/* At fmi2Reset: the machine data of the `machine_data` parameter released, the shipped tables
+ * (loaded at instantiation) in use again. */
+void md_fmu_reset(FmuInstance *c);
+
 /* 1 if a snapshot taken with tables of this checksum may be restored now (0 = taken before
  * initialization); logs why not otherwise. */
 int md_fmu_matches(FmuInstance *c, unsigned long long checksum);

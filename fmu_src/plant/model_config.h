@@ -9,6 +9,7 @@
 #define MODEL_HAS_INSTANTIATE 1 /* loads the shipped machine data */
 #define MODEL_HAS_FILTER_REAL 1 /* saturates the duties to -1..1 */
 #define MODEL_HAS_FREE_RESOURCES 1
+#define MODEL_HAS_RESET_RESOURCES 1 /* keeps the shipped machine data */
 #define MODEL_HAS_CHECK_SNAPSHOT 1 /* parameters and machine data of a restored state */
 
 /* Plain data, part of every FMU state snapshot. */

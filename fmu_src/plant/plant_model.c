@@ -35,6 +35,8 @@ fmi2Status model_instantiate(FmuInstance *c) { return md_fmu_load_shipped(c, PLA
 
 void model_free_resources(FmuInstance *c) { md_fmu_free(c); }
 
+void model_reset_resources(FmuInstance *c) { md_fmu_reset(c); }
+
 fmi2Status model_filter_real(FmuInstance *c, int slot, double *value)
 {
     for (int k = 0; k < PLANT_PHASES; k++) {

@@ -150,6 +150,13 @@ def add_run_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--decimation", type=positive("steps", integer=True), default=1, help="record every n-th step")
     p.add_argument(
+        "--kernel",
+        choices=["native", "python"],
+        default=None,
+        help="what steps the co-simulation: the native C kernel or the Python loop, bit-identical results "
+        "(default: native when it loads here, else python, said in a note)",
+    )
+    p.add_argument(
         "--set",
         dest="sets",
         action="append",
@@ -254,6 +261,7 @@ def cmd_run_ssp(args: argparse.Namespace) -> int:
             progress=False if args.quiet else None,
             allow_unit_mismatch=args.allow_unit_mismatch,
             apply_scenario=False,
+            kernel=args.kernel,
         )
     except SimulationError as exc:
         written = exc.result.write_csv(args.output)
@@ -387,6 +395,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             progress=False if args.quiet else None,
             allow_unit_mismatch=args.allow_unit_mismatch,
             window=args.window,
+            kernel=args.kernel,
         )
     except WindowError as exc:
         raise ValueError(f"--window {args.window[0]:g}:{args.window[1]:g}: {exc.reason}") from None

@@ -15,7 +15,7 @@ from .connections import ConnectionMap, MapError
 from .drive_setup import DriveSetup, assumed_setup, describe_setup, reference_speed
 from .fmu import model_description
 from .geometry import Geometry, default_stop_time, plot_window
-from .master import InputSignal, Master
+from .master import InputSignal, Master, Session
 from .metrics import FIGURE_SIGNALS, Figures, figures_of_merit, steady_window, switching_frequency, time_window
 from .results import Result
 from .scenario import METHOD_NAMES, Scenario, default_map
@@ -105,6 +105,8 @@ def run_drive(
     allow_unit_mismatch: bool = False,
     apply_scenario: bool = True,
     window: tuple[float, float] | None = None,
+    kernel: str | None = None,
+    session: Session | None = None,
 ) -> DriveRun:
     """Couples plant and controller (the default map, or cmap) and runs the scenario.
 
@@ -116,7 +118,10 @@ def run_drive(
     apply_scenario: False when the map carries every parameter and input value itself (an SSP:
     `srm-cosim run --ssp`); the scenario then gives only the run length, step and figures.
     window: [T0, T1] s: the figures over the whole electrical periods inside it ("--window")
-    instead of the steady window; WindowError when it holds too few."""
+    instead of the steady window; WindowError when it holds too few.
+    kernel: what steps the run, "native", "python" or None (native when available; see Master).
+    session: a Session whose FMU instances the run reuses (reset, not instantiated again): for a
+    sweep of many runs over the same FMUs, see master.Session."""
     if cmap is None:
         kwargs = {k: v for k, v in (("plant", plant), ("controller", controller)) if v is not None}
         cmap = default_map(**kwargs)
@@ -153,9 +158,10 @@ def run_drive(
         progress=progress,
         record=record,
         allow_unit_mismatch=allow_unit_mismatch,
+        kernel=kernel,
     )
     setup = describe_setup(cmap, master.descriptions, inputs, params)
-    result = master.run(scenario.stop_time)
+    result = master.run(scenario.stop_time, session=session)
     return summarize(scenario, result, machine_geometry(cmap), decimation, setup=setup, window=window)
 
 
@@ -213,6 +219,8 @@ def summarize(
     *,
     setup: DriveSetup | None = None,
     window: tuple[float, float] | None = None,
+    kernel: str | None = None,
+    session: Session | None = None,
 ) -> DriveRun:
     """The figures of merit and the rest of a run's summary, from the FMUs of its roles.
 

@@ -86,8 +86,9 @@ class _Outcome(ctypes.Structure):
     ]
 
 
-class KernelUnavailable(RuntimeError):
-    """The native kernel was asked for by name but does not load here."""
+class KernelUnavailable(ValueError):
+    """The native kernel was asked for by name but does not load here (a user error of
+    `--kernel native`: the CLI prints it in one line)."""
 
 
 @lru_cache(maxsize=None)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,7 +19,7 @@ from tqdm import tqdm
 
 from .algorithm import ALGORITHMS
 from .connections import COUPLINGS, ConnectionMap, MapError, validate
-from .fmu import Fmu, FmuCallError, RealBuffer, model_description
+from .fmu import Fmu, FmuCallError, RealBuffer, _file_key, model_description
 from .kernel import NATIVE, choose
 from .observer import Observer
 from .results import Result
@@ -33,6 +34,53 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, result: Result):
         super().__init__(message)
         self.result = result
+
+
+class Session:
+    """FMU instances kept between runs, for a sweep of many short runs over the same FMUs: a run
+    given the session takes each FMU's instance from it, brought back to its instantiated state
+    by fmi2Reset (start values, the machine data it loaded kept), instead of instantiating it
+    again; set-up is then the initialization alone. The results are bit-identical to those of
+    fresh instances (tests/test_kernel.py).
+
+        with Session() as session:
+            for speed in speeds:
+                run_drive(Scenario(speed=speed), session=session)
+
+    One instance per FMU name of the map and FMU file (a map with two FMUs of one file gets two);
+    instances are freed by close() or at the end of the `with` block. Not for concurrent runs:
+    one session per thread or process."""
+
+    def __init__(self) -> None:
+        self._instances: dict[tuple[str, tuple[str, int, int]], Fmu] = {}
+        self._used: set[int] = set()  # instances that ran since they were instantiated or reset
+        self.reused = 0  # how many times an instance was reset for another run (for the bench)
+
+    def __enter__(self) -> Session:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def instance(self, name: str, path: Path) -> Fmu:
+        """The instance of FMU `name` from `path`: a fresh one the first time, else the kept one
+        after fmi2Reset (its logged messages cleared, so a failure reports this run's)."""
+        key = (name, _file_key(path))
+        fmu = self._instances.get(key)
+        if fmu is None or fmu.freed:
+            fmu = self._instances[key] = Fmu(path, name)
+        elif id(fmu) in self._used:
+            fmu.reset()
+            fmu.messages.clear()
+            self.reused += 1
+        self._used.add(id(fmu))
+        return fmu
+
+    def close(self) -> None:
+        for fmu in self._instances.values():
+            fmu.close()
+        self._instances.clear()
+        self._used.clear()
 
 
 @dataclass
@@ -133,13 +181,14 @@ class Master:
                 raise MapError(f"scenario input {s.fmu}.{s.variable}: expected a Real input of {s.fmu}")
 
     # ------------------------------------------------------------------ set-up
-    def _instantiate(self, start_time: float, stop_time: float) -> list[Fmu]:
-        """Every FMU instantiated and initialized, in stepping order; all freed if one fails."""
+    def _instantiate(self, start_time: float, stop_time: float, session: Session | None = None) -> list[Fmu]:
+        """Every FMU instantiated (or taken from the session) and initialized, in stepping order;
+        all freed if one fails (those of a session are reset at their next run instead)."""
         fmus: list[Fmu] = []
         try:
             for name in self.order:
                 spec = self.cmap.fmus[name]
-                fmu = Fmu(spec.path, name)
+                fmu = session.instance(name, spec.path) if session is not None else Fmu(spec.path, name)
                 fmus.append(fmu)
                 start_inputs = {s.variable: float(np.atleast_1d(s.values)[0]) for s in self.inputs if s.fmu == name}
                 fmu.initialize(
@@ -150,8 +199,9 @@ class Master:
                     stop_time,
                 )
         except BaseException:
-            for fmu in fmus:
-                fmu.close()
+            if session is None:
+                for fmu in fmus:
+                    fmu.close()
             raise
         return fmus
 
@@ -189,17 +239,24 @@ class Master:
             k0 = k1
 
     # ------------------------------------------------------------------ run
-    def run(self, stop_time: float, start_time: float = 0.0) -> Result:
+    def run(self, stop_time: float, start_time: float = 0.0, session: Session | None = None) -> Result:
+        """Runs from start_time to stop_time; with a session, on its instances (see Session),
+        which stay alive after the run, else on fresh ones freed at the end."""
         h = self.step_size
         n = step_count(start_time, stop_time, h)
-        fmus = self._instantiate(start_time, stop_time)
+        fmus = self._instantiate(start_time, stop_time, session)
+
+        def release() -> None:  # a session's instances stay for its next run
+            if session is None:
+                for fmu in fmus:
+                    fmu.close()
+
         observer = Observer(self.structure, n, self.decimation)
         algorithms = NATIVE if self.kernel == "native" else ALGORITHMS
         try:
             algorithm = algorithms[self.coupling](fmus, self.structure, observer, start_time, h)
         except BaseException:
-            for fmu in fmus:
-                fmu.close()
+            release()
             raise
         show = self.progress if self.progress is not None else n >= 50_000
         bar = tqdm(total=n, unit="step", disable=not show, mininterval=0.5, leave=False)
@@ -218,8 +275,7 @@ class Master:
             failure = str(exc)
         finally:
             bar.close()
-            for fmu in fmus:
-                fmu.close()
+            release()
         completed = algorithm.completed
         time = start_time + observer.kept_points(completed) * h  # the same t0 + k*h as the steps
         result = Result(time, observer.signals(completed), self.coupling, h, failure, list(self.notes), self.kernel)
