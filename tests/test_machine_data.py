@@ -562,3 +562,65 @@ def test_reference_plant_energy_balance(fine, speed_mode):
             np.r_[omega, result["omega"]], np.r_[0.0, result["t"]]
         )
         assert result["omega"][-1] - omega == pytest.approx(net / 0.01, rel=1e-3)
+
+
+# ---- the C loader's number parser ---------------------------------------------------------------
+TABLES = ("psi_xi", "T_xi", "Wc_xi", "i_xpsi", "T_xpsi", "Wf_xpsi", "psi_xT", "i_xT")
+
+
+@pytest.fixture(scope="module")
+def md_dump(tmp_path_factory) -> Path:
+    """fmu_src/bench/md_dump.c with the loader, compiled as the FMUs are (build_fmu's flags)."""
+    sys.path.insert(0, str(ROOT / "build_scripts"))
+    import build_fmu
+
+    out = tmp_path_factory.mktemp("md_dump") / "md_dump"
+    machine = ROOT / "fmu_src" / "machine"
+    cmd = [*build_fmu.c_compiler(), *build_fmu.CFLAGS, f"-I{machine}", str(ROOT / "fmu_src" / "bench" / "md_dump.c")]
+    subprocess.run([*cmd, str(machine / "machine_data.c"), "-o", str(out), "-lm"], check=True)
+    return out
+
+
+def c_tables(md_dump: Path, path: Path) -> dict[str, np.ndarray]:
+    proc = subprocess.run([str(md_dump), str(path)], capture_output=True, text=True, check=True)
+    return {
+        line.split()[0]: np.array([float.fromhex(v) for v in line.split()[1:]]) for line in proc.stdout.splitlines()
+    }
+
+
+def assert_tables_read_as_python_reads_them(md_dump: Path, path: Path) -> None:
+    ours, theirs = c_tables(md_dump, path), machine_data.load(path)
+    for name in TABLES:
+        expected = theirs.table(name).ravel()
+        assert ours[name].tobytes() == expected.tobytes(), (name, np.flatnonzero(ours[name] != expected)[:5])
+
+
+def test_the_c_loader_reads_every_shipped_number_as_strtod_does(md_dump, fine_path, coarse_path):
+    """The loader's fast path (Clinger's: at most 15 digits, exponent within 22) gives the
+    correctly rounded double Python's float() gives, for every number of both grids."""
+    for path in (fine_path, coarse_path):
+        assert_tables_read_as_python_reads_them(md_dump, path)
+
+
+def test_the_c_loader_reads_awkward_numbers_as_strtod_does(md_dump, coarse_path, tmp_path):
+    """A table (T_xi, no ordering rule) rewritten with numbers on and off the fast path: 16 and 17
+    digits, large and tiny exponents, subnormals, signs, a bare point, leading zeros, -0."""
+    rng = np.random.default_rng(11)
+    awkward = [
+        "1.2345678901234567", "-0", "+1.5", "1.", ".5", "-.25", "1e-300", "4.9e-324", "2.2250738585072014e-308",
+        "1.7976931348623157e308", "123456789012345678", "0.000000000000000000001", "1E5", "2.5e+22", "2.5e23",
+        "9007199254740993", "000123.4500", "0.1", "0.3", "1e22", "1e-22", "1e23", "123456789012345e-22",
+        "1234567890123456e-10", "-7.0000000000000001", "0e999", "5e-1", "100000000000000000000000",
+    ]
+    text = coarse_path.read_text().splitlines()
+    header = next(k for k, line in enumerate(text) if line.startswith("table T_xi "))
+    columns = int(text[header].split()[-1])
+    for row in range(1, 9):  # eight rows: the awkward ones, then random doubles at every precision
+        values = [f"{v:.{rng.integers(1, 18)}g}" for v in rng.standard_normal(columns) * 10.0 ** rng.integers(-30, 30)]
+        if row == 1:
+            values[: len(awkward)] = awkward
+        text[header + row] = " ".join(values)
+    path = tmp_path / "awkward.txt"
+    path.write_text("\n".join(text) + "\n")
+    assert_tables_read_as_python_reads_them(md_dump, path)
+    assert np.signbit(c_tables(md_dump, path)["T_xi"][1]) and c_tables(md_dump, path)["T_xi"][1] == 0.0

@@ -103,34 +103,33 @@ static double read_number(const char *s, char **end)
     static const double POW10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
                                    1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
     const char *c = s;
-    int negative = *c == '-';
+    const int negative = *c == '-';
     if (*c == '-' || *c == '+') c++;
-    unsigned long long m = 0;
-    int digits = 0, seen = 0, exponent = 0;
-    for (; *c >= '0' && *c <= '9'; c++, seen++) {
-        if (m == 0 && *c == '0') continue; /* leading zeros are not significant */
-        if (++digits > 15) return strtod(s, end);
-        m = m * 10 + (unsigned)(*c - '0');
-    }
+    const char *first = c;
+    while (*c == '0') c++; /* leading zeros are not significant */
+    unsigned long long m = 0; /* wraps past 20 digits, which go to strtod anyway */
+    const char *digits = c;
+    while ((unsigned)(*c - '0') < 10u) m = m * 10 + (unsigned)(*c++ - '0');
+    long significant = c - digits, exponent = 0;
+    int any = c != first;
     if (*c == '.') {
-        for (c++; *c >= '0' && *c <= '9'; c++, seen++) {
-            exponent--;
-            if (m == 0 && *c == '0') continue;
-            if (++digits > 15) return strtod(s, end);
-            m = m * 10 + (unsigned)(*c - '0');
-        }
+        const char *point = ++c;
+        if (significant == 0)
+            while (*c == '0') c++; /* 0.000123: zeros after the point are not significant either */
+        const char *fraction = c;
+        while ((unsigned)(*c - '0') < 10u) m = m * 10 + (unsigned)(*c++ - '0');
+        significant += c - fraction;
+        exponent = -(long)(c - point);
+        any = any || c != point;
     }
-    if (!seen) return strtod(s, end);
+    if (!any || significant > 15) return strtod(s, end);
     if (*c == 'e' || *c == 'E') {
         const char *e = c + 1;
-        int e_negative = *e == '-';
+        const int e_negative = *e == '-';
         if (*e == '-' || *e == '+') e++;
-        if (!(*e >= '0' && *e <= '9')) return strtod(s, end);
-        int value = 0;
-        for (; *e >= '0' && *e <= '9'; e++) {
-            if (value > 1000) return strtod(s, end);
-            value = value * 10 + (*e - '0');
-        }
+        if ((unsigned)(*e - '0') >= 10u) return strtod(s, end);
+        long value = 0;
+        while ((unsigned)(*e - '0') < 10u && value < 100000) value = value * 10 + (*e++ - '0');
         exponent += e_negative ? -value : value;
         c = e;
     }

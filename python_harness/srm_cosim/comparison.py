@@ -17,6 +17,7 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from .drive import DriveRun, run_drive  # noqa: E402
+from .master import Session  # noqa: E402
 from .geometry import Geometry, GeometryError, default_stop_time, plot_window  # noqa: E402
 from .metrics import steady_window  # noqa: E402
 from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHOD_NAMES, Profile, Scenario  # noqa: E402
@@ -56,16 +57,26 @@ def run_all(
     stop_periods: int = 12,
     progress: bool = True,
     overrides: dict[str, dict[str, Any]] | None = None,
+    kernel: str | None = None,
 ) -> dict[tuple[int, float], DriveRun]:
-    """Every (method, speed) at the paper's 5 N.m; overrides: extra parameters per FMU for every run."""
+    """Every (method, speed) at the paper's 5 N.m; overrides: extra parameters per FMU for every run.
+    The runs share one Session: each FMU is instantiated once and reset between runs (the same
+    results as fresh instances, tests/test_kernel.py). kernel: see Master."""
     geometry = plant_geometry(plant)
     runs = {}
     jobs = [(m, s) for s in speeds for m in methods]
-    for method, speed in tqdm(jobs, desc="table", disable=not progress, leave=False):
-        scenario = table_scenario(method, speed, default_stop_time(geometry.period_time(speed), stop_periods))
-        runs[(method, speed)] = run_drive(
-            scenario, plant=plant, controller=controller, progress=False, overrides=overrides
-        )
+    with Session() as session:
+        for method, speed in tqdm(jobs, desc="table", disable=not progress, leave=False):
+            scenario = table_scenario(method, speed, default_stop_time(geometry.period_time(speed), stop_periods))
+            runs[(method, speed)] = run_drive(
+                scenario,
+                plant=plant,
+                controller=controller,
+                progress=False,
+                overrides=overrides,
+                kernel=kernel,
+                session=session,
+            )
     return runs
 
 

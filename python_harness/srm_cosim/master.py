@@ -9,6 +9,7 @@ between runs of steps, and hands back a Result, also when an FMU fails."""
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -171,6 +172,9 @@ class Master:
         self.structure: SystemStructure = build_structure(
             cmap, self.descriptions, self.order, self.recorded, self.conversions
         )
+        # wall times [s] of the last run: "setup" (instantiate or reset, and initialize every FMU)
+        # and "stepping" (every step, scenario inputs included), for the benchmarks
+        self.timing: dict[str, float] = {}
 
     def _check_inputs(self) -> None:
         for s in self.inputs:
@@ -181,6 +185,14 @@ class Master:
                 raise MapError(f"scenario input {s.fmu}.{s.variable}: expected a Real input of {s.fmu}")
 
     # ------------------------------------------------------------------ set-up
+    def start_values(self, name: str) -> dict[str, Any]:
+        """What FMU `name` is given in initialization mode, in the order it is set: the map's
+        parameters and inputs, then what the caller sets by name (which wins over the map's), then
+        the first value of each scenario input driving it."""
+        spec = self.cmap.fmus[name]
+        start_inputs = {s.variable: float(np.atleast_1d(s.values)[0]) for s in self.inputs if s.fmu == name}
+        return {**spec.parameters, **spec.inputs, **self.overrides.get(name, {}), **start_inputs}
+
     def _instantiate(self, start_time: float, stop_time: float, session: Session | None = None) -> list[Fmu]:
         """Every FMU instantiated (or taken from the session) and initialized, in stepping order;
         all freed if one fails (those of a session are reset at their next run instead)."""
@@ -190,14 +202,7 @@ class Master:
                 spec = self.cmap.fmus[name]
                 fmu = session.instance(name, spec.path) if session is not None else Fmu(spec.path, name)
                 fmus.append(fmu)
-                start_inputs = {s.variable: float(np.atleast_1d(s.values)[0]) for s in self.inputs if s.fmu == name}
-                fmu.initialize(
-                    # what the caller sets by name wins over the map's values; a driven input
-                    # starts at its first scenario value
-                    {**spec.parameters, **spec.inputs, **self.overrides.get(name, {}), **start_inputs},
-                    start_time,
-                    stop_time,
-                )
+                fmu.initialize(self.start_values(name), start_time, stop_time)
         except BaseException:
             if session is None:
                 for fmu in fmus:
@@ -244,7 +249,9 @@ class Master:
         which stay alive after the run, else on fresh ones freed at the end."""
         h = self.step_size
         n = step_count(start_time, stop_time, h)
+        clock = time.perf_counter()
         fmus = self._instantiate(start_time, stop_time, session)
+        self.timing = {"setup": time.perf_counter() - clock}
 
         def release() -> None:  # a session's instances stay for its next run
             if session is None:
@@ -264,6 +271,7 @@ class Master:
         try:
             driven = self._driven(n, fmus)
             algorithm.start()
+            clock = time.perf_counter()
             for k0, k1 in self._chunks(n, driven):
                 for d in driven:
                     if k0 in d.changes:
@@ -271,14 +279,15 @@ class Master:
                         fmus[d.member].write(d.buffer)
                 algorithm.advance(k0, k1)
                 bar.update(k1 - k0)
+            self.timing["stepping"] = time.perf_counter() - clock
         except FmuCallError as exc:
             failure = str(exc)
         finally:
             bar.close()
             release()
         completed = algorithm.completed
-        time = start_time + observer.kept_points(completed) * h  # the same t0 + k*h as the steps
-        result = Result(time, observer.signals(completed), self.coupling, h, failure, list(self.notes), self.kernel)
+        points = start_time + observer.kept_points(completed) * h  # the same t0 + k*h as the steps
+        result = Result(points, observer.signals(completed), self.coupling, h, failure, list(self.notes), self.kernel)
         if failure:
             raise SimulationError(f"co-simulation stopped: {failure}", result)
         return result
