@@ -147,9 +147,7 @@ def test_unit_conversions_are_bit_identical(angle_probe_fmu, plant_fmu, kind, co
 
 
 @pytest.mark.parametrize("coupling", ["jacobi", "gauss-seidel"])
-@pytest.mark.parametrize(
-    "speed", ["400", "0:300,0.02:500", "csv"], ids=["constant", "steps", "csv-profile"]
-)
+@pytest.mark.parametrize("speed", ["400", "0:300,0.02:500", "csv"], ids=["constant", "steps", "csv-profile"])
 def test_the_drive_is_bit_identical_for_every_kind_of_scenario(plant_fmu, controller_fmu, tmp_path, coupling, speed):
     """Our plant and controller (Real and Integer outputs, a scenario whose speed reference is a
     constant, steps or a CSV ramp, and a load step)."""
@@ -157,9 +155,7 @@ def test_the_drive_is_bit_identical_for_every_kind_of_scenario(plant_fmu, contro
         profile = tmp_path / "speed.csv"
         profile.write_text("time,speed\n0,250\n0.03,450\n0.05,450\n")
         speed = str(profile)
-    scenario = Scenario(
-        speed=Profile.parse(speed, "speed"), load=Profile.parse("0:5,0.025:3", "load"), stop_time=0.05
-    )
+    scenario = Scenario(speed=Profile.parse(speed, "speed"), load=Profile.parse("0:5,0.025:3", "load"), stop_time=0.05)
 
     def run(kernel: str) -> Result:
         return run_drive(
@@ -190,6 +186,25 @@ def test_a_failure_mid_run_keeps_the_same_points_and_says_the_same(probe_fmu, co
     assert "failing on purpose" in native_text
     assert_identical(python, native)
     assert len(native.time) == 3000 // decimation + 1
+
+
+@pytest.mark.parametrize("coupling", ["jacobi", "gauss-seidel"])
+def test_both_kernels_give_what_a_plain_c_loop_gives(plant_fmu, controller_fmu, tmp_path, coupling):
+    """fmu_src/bench/drive_loop.c, the FMI calls alone with no master around them (the bench's
+    floor), on the default drive: every recorded value of both kernels is the loop's, bit for bit."""
+    from srm_cosim.bench_kernel import compile_loop, default_master, plan, run_loop
+
+    master = default_master(Scenario(stop_time=0.03), coupling=coupling)
+    out = run_loop(compile_loop(tmp_path / "drive_loop"), plan(master, 0.03), tmp_path, rows=True).stdout
+    rows = np.array([[float.fromhex(v) for v in line.split()] for line in out.splitlines()[len(master.order) + 1 :]])
+    assert rows.shape == (301, master.structure.width)
+    for kernel in ("python", "native"):
+        master.kernel = kernel
+        result = master.run(0.03)
+        assert result.kernel == kernel
+        for member in master.structure.members:
+            for name, column in member.recorded:
+                assert result.signals[member.name][name].tobytes() == rows[:, column].tobytes(), (kernel, name)
 
 
 def test_without_the_kernel_the_master_steps_in_python_and_says_so(probe_fmu, tmp_path, monkeypatch):

@@ -21,6 +21,7 @@ def test_a_wheel_installed_elsewhere_finds_runs_and_verifies_its_fmus(tmp_path):
     wheel = max((ROOT / "dist").glob("srm_cosim-*.whl"), key=lambda p: p.stat().st_mtime)
     names = zipfile.ZipFile(wheel).namelist()
     assert {"srm_cosim/fmus/SRMPlant.fmu", "srm_cosim/fmus/DPTCController.fmu"} <= set(names)
+    assert "srm_cosim/native/libsrm_kernel.so" in names  # the master's native stepping kernel
     assert sum(n.startswith("srm_cosim/references/") for n in names) >= 90
     env_dir = tmp_path / "venv"
     venv.create(env_dir, with_pip=True)
@@ -39,7 +40,8 @@ def test_a_wheel_installed_elsewhere_finds_runs_and_verifies_its_fmus(tmp_path):
     assert "site-packages/srm_cosim/fmus/SRMPlant.fmu" in found.stdout
     assert (elsewhere / "mine" / "DPTCController.fmu").stat().st_size > 100_000
     run = subprocess.run(
-        [str(command), "run", "--stop-time", "0.2", "--no-plot", "--quiet", "--output", "out"],
+        # --kernel native: refused (exit 2) unless the installed package finds and loads its kernel
+        [str(command), "run", "--stop-time", "0.2", "--no-plot", "--quiet", "--output", "out", "--kernel", "native"],
         cwd=elsewhere,
         capture_output=True,
         text=True,

@@ -107,15 +107,15 @@ static int read_plan(FILE *f, Plan *p)
         line[strcspn(line, "\n")] = '\0';
         int n = 0;
         unsigned vr;
-        if (sscanf(line, "system %31s %lf %lf %ld %lf %zu %zu %zu", coupling, &p->t0, &p->h, &p->steps, &p->stop,
-                   &p->width, &p->int_width, &p->fmu_count) == 8) {
+        if (sscanf(line, "system %31s %lf %lf %ld %lf %zu %zu %zu", coupling, &p->t0, &p->h, &p->steps,
+                   &p->stop, &p->width, &p->int_width, &p->fmu_count) == 8) {
             p->gauss_seidel = strcmp(coupling, "gauss-seidel") == 0;
             if (p->fmu_count > MAX_FMUS) return -1;
         } else if (strncmp(line, "fmu ", 4) == 0) {
             if (fmus == p->fmu_count) return -1;
             fmu = &p->fmu[fmus++];
-            if (sscanf(line, "fmu %4095s %4095s %255s %255s", fmu->library, fmu->resources, fmu->guid, fmu->name) !=
-                4)
+            if (sscanf(line, "fmu %4095s %4095s %255s %255s", fmu->library, fmu->resources, fmu->guid,
+                       fmu->name) != 4)
                 return -1;
         } else if (!fmu) {
             return -1;
@@ -173,7 +173,8 @@ static int start(Fmu *f, const fmi2CallbackFunctions *callbacks, double t0, doub
     f->GetReal = GetReal;
     f->GetInteger = GetInteger;
     f->DoStep = DoStep;
-    f->component = Instantiate(f->name, fmi2CoSimulation, f->guid, f->resources, callbacks, fmi2False, fmi2False);
+    f->component =
+        Instantiate(f->name, fmi2CoSimulation, f->guid, f->resources, callbacks, fmi2False, fmi2False);
     if (!f->component) return 3;
     fmi2Component c = f->component;
     if (SetupExperiment(c, fmi2False, 0.0, t0, fmi2True, stop) > fmi2Warning || EnterInitializationMode(c))
@@ -251,7 +252,8 @@ int main(int argc, char **argv)
         }
         for (size_t m = 0; m < plan.fmu_count && !plan.gauss_seidel; m++) {
             Fmu *u = &plan.fmu[m];
-            if (u->GetReal(u->component, u->out.vr, u->out.count, next + u->out.column) > fmi2Warning) return 5;
+            if (u->GetReal(u->component, u->out.vr, u->out.count, next + u->out.column) > fmi2Warning)
+                return 5;
         }
         for (size_t m = 0; m < plan.fmu_count; m++) {
             Fmu *u = &plan.fmu[m];

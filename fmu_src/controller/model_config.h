@@ -9,7 +9,7 @@
 #define MODEL_HAS_INSTANTIATE 1 /* loads the shipped machine data */
 #define MODEL_HAS_FREE_RESOURCES 1
 #define MODEL_HAS_RESET_RESOURCES 1 /* keeps the shipped machine data */
-#define MODEL_HAS_CHECK_SNAPSHOT 1 /* parameters and machine data of a restored state */
+#define MODEL_HAS_CHECK_SNAPSHOT 1  /* parameters and machine data of a restored state */
 
 /* Plain data, part of every FMU state snapshot: all of the controller's memory. */
 typedef struct {

@@ -124,7 +124,8 @@ int srm_kernel_advance(const SrmSystem *system, long k0, long k1, SrmOutcome *ou
     outcome->call = 0;
     outcome->member = -1;
     outcome->step = -1;
-    int status = system->gauss_seidel ? gauss_seidel(system, k0, k1, outcome) : jacobi(system, k0, k1, outcome);
+    int status =
+        system->gauss_seidel ? gauss_seidel(system, k0, k1, outcome) : jacobi(system, k0, k1, outcome);
     if (status == 0) outcome->completed = k1;
     return status;
 }

@@ -62,7 +62,7 @@ typedef struct {
     double t0, h;     /* the communication points are t0 + k*h */
     long steps;       /* the run's number of steps (the stop time is point `steps`) */
     long decimation;  /* record every n-th point */
-    long rows;        /* recorded rows; the Real matrix has rows + 2 (two scratch rows), the Integer one rows + 1 */
+    long rows; /* recorded rows; the Real matrix has rows + 2 (two scratch rows), the Integer one rows + 1 */
     double *real;
     size_t real_width; /* doubles per Real row */
     int *integer;

@@ -19,7 +19,7 @@ typedef struct {
     char *text; /* whole file, lines terminated in place */
     char *cursor;
     char *text_end; /* the NUL after the text */
-    int line; /* number of the line last returned */
+    int line;       /* number of the line last returned */
     char *err;
     size_t err_len;
 } Parser;
@@ -106,7 +106,7 @@ static double read_number(const char *s, char **end)
     const int negative = *c == '-';
     if (*c == '-' || *c == '+') c++;
     const char *first = c;
-    while (*c == '0') c++; /* leading zeros are not significant */
+    while (*c == '0') c++;    /* leading zeros are not significant */
     unsigned long long m = 0; /* wraps past 20 digits, which go to strtod anyway */
     const char *digits = c;
     while ((unsigned)(*c - '0') < 10u) m = m * 10 + (unsigned)(*c++ - '0');

@@ -25,10 +25,11 @@ typedef struct {
 typedef struct {
     char name[256];
     int phases, stator_poles, rotor_poles;
-    double half_pitch;           /* S [rad], aligned position */
-    double stroke;               /* 2*pi/(phases*rotor_poles) [rad] */
-    double inv_period;           /* 1/(2S) */
-    unsigned long long checksum; /* of the file's bytes (machine_data.c): which tables an FMU state was made with */
+    double half_pitch; /* S [rad], aligned position */
+    double stroke;     /* 2*pi/(phases*rotor_poles) [rad] */
+    double inv_period; /* 1/(2S) */
+    unsigned long long
+        checksum; /* of the file's bytes (machine_data.c): which tables an FMU state was made with */
     MdAxis ax_x, ax_i, ax_psi, ax_T;
     MdTable psi_xi, T_xi, Wc_xi;     /* over (x, i)   */
     MdTable i_xpsi, T_xpsi, Wf_xpsi; /* over (x, psi) */

@@ -10,7 +10,7 @@
 #define MODEL_HAS_FILTER_REAL 1 /* saturates the duties to -1..1 */
 #define MODEL_HAS_FREE_RESOURCES 1
 #define MODEL_HAS_RESET_RESOURCES 1 /* keeps the shipped machine data */
-#define MODEL_HAS_CHECK_SNAPSHOT 1 /* parameters and machine data of a restored state */
+#define MODEL_HAS_CHECK_SNAPSHOT 1  /* parameters and machine data of a restored state */
 
 /* Plain data, part of every FMU state snapshot. */
 typedef struct {

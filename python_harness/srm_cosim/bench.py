@@ -109,7 +109,12 @@ def optional_rows(module: str) -> list[Row]:
 
 def main() -> int:
     rows = plant_step_cost()
-    for module in ("srm_cosim.bench_controller", "srm_cosim.bench_master", "srm_cosim.bench_compare"):
+    for module in (
+        "srm_cosim.bench_controller",
+        "srm_cosim.bench_master",
+        "srm_cosim.bench_kernel",
+        "srm_cosim.bench_compare",
+    ):
         rows += optional_rows(module)
     width = max(len(r[0]) for r in rows)
     print(f"{'benchmark'.ljust(width)}  value")

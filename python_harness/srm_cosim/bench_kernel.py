@@ -23,8 +23,11 @@ import subprocess
 import tempfile
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from .comparison import run_all
 from .drive import run_drive, scenario_settings
@@ -38,11 +41,19 @@ REPEATS = 5
 STOP = 1.0  # s simulated: the default scenario's second
 
 
-def default_master(scenario: Scenario, kernel: str | None = None) -> Master:
+def default_master(scenario: Scenario, kernel: str | None = None, coupling: str | None = None) -> Master:
     """The Master run_drive builds for a scenario on the default map."""
     cmap = default_map()
-    inputs, params = scenario_settings(cmap, scenario)
-    return Master(cmap, step_size=scenario.step_size, inputs=inputs, overrides=params, progress=False, kernel=kernel)
+    inputs, params = scenario_settings(cmap, scenario, coupling)
+    return Master(
+        cmap,
+        coupling=coupling,
+        step_size=scenario.step_size,
+        inputs=inputs,
+        overrides=params,
+        progress=False,
+        kernel=kernel,
+    )
 
 
 def plan(master: Master, stop_time: float, start_time: float = 0.0) -> str:
@@ -51,7 +62,7 @@ def plan(master: Master, stop_time: float, start_time: float = 0.0) -> str:
     input that changes during the run (the master sets the constant ones as start values)."""
     s = master.structure
     n = round((stop_time - start_time) / master.step_size)
-    changing = [i.fmu for i in master.inputs if getattr(i.values, "ndim", 0) and len(set(i.values[:n])) > 1]
+    changing = [i.fmu for i in master.inputs if np.ptp(np.atleast_1d(i.values)[:n]) != 0.0]
     if changing or any(m.conversion for m in s.members):
         raise ValueError("drive_loop plans have no unit conversions and no changing scenario inputs")
     lines = [
@@ -92,7 +103,9 @@ def compile_loop(out: Path) -> Path:
 def run_loop(driver: Path, plan_text: str, work: Path, rows: bool = False) -> subprocess.CompletedProcess:
     path = work / "plan.txt"
     path.write_text(plan_text)
-    return subprocess.run([str(driver), str(path), *(["rows"] if rows else [])], capture_output=True, text=True, check=True)
+    return subprocess.run(
+        [str(driver), str(path), *(["rows"] if rows else [])], capture_output=True, text=True, check=True
+    )
 
 
 def c_loop(driver: Path, plan_text: str, work: Path) -> tuple[float, list[float]]:
@@ -205,7 +218,9 @@ def run() -> list[Row]:
     calls = fmpy_call_costs()
     setup = setup_costs()
     c_setup = c_loop(driver, plan_text, work)[1]
-    end_to_end = {k: median_of(lambda k=k: run_drive(scenario, progress=False, kernel=k)) for k in ("native", "python")}
+    end_to_end = {}
+    for kernel in ("native", "python"):
+        end_to_end[kernel] = median_of(partial(run_drive, scenario, progress=False, kernel=kernel))
     with Session() as session:
         run_drive(scenario, progress=False, session=session)
         reused = median_of(lambda: run_drive(scenario, progress=False, session=session))
@@ -221,14 +236,26 @@ def run() -> list[Row]:
         ("drive step, a master on fmpy's API (setReal/doStep/getReal lists)", fmpy_step * 1e6, "us"),
         ("  native kernel / plain C loop (goal <= 1.2)", native_step / c_step, "x"),
         ("  Python loop / plain C loop", python_step / c_step, "x"),
-        ("  faster than real time: C loop / native / Python (stepping only)", h / c_step, f"x / {h / native_step:.1f} x / {h / python_step:.1f} x"),
-        ("fmpy per call on Probe: getReal / setReal / doStep", calls["getReal"] * 1e6, f"us / {calls['setReal'] * 1e6:.2f} us / {calls['doStep'] * 1e6:.2f} us"),
+        (
+            "  faster than real time: C loop / native / Python (stepping only)",
+            h / c_step,
+            f"x / {h / native_step:.1f} x / {h / python_step:.1f} x",
+        ),
+        (
+            "fmpy per call on Probe: getReal / setReal / doStep",
+            calls["getReal"] * 1e6,
+            f"us / {calls['setReal'] * 1e6:.2f} us / {calls['doStep'] * 1e6:.2f} us",
+        ),
     ]
     for model, (fresh, reset) in setup.items():
         rows.append((f"set-up {model}: instantiate + initialize (goal <= 5 ms)", fresh * 1e3, "ms"))
         rows.append((f"  {model}: fmi2Reset + initialize (a Session's instance)", reset * 1e3, "ms"))
     rows += [
-        ("set-up in the plain C loop: plant / controller (instantiate..exit init)", c_setup[0] * 1e3, f"ms / {c_setup[1] * 1e3:.2f} ms"),
+        (
+            "set-up in the plain C loop: plant / controller (instantiate..exit init)",
+            c_setup[0] * 1e3,
+            f"ms / {c_setup[1] * 1e3:.2f} ms",
+        ),
         ("default scenario 1 s end to end (run_drive, set-up incl.), native", end_to_end["native"], "s"),
         ("  = faster than real time by (goal >= 30)", STOP / end_to_end["native"], "x"),
         ("  the same, Python loop", end_to_end["python"], f"s = {STOP / end_to_end['python']:.1f} x real time"),

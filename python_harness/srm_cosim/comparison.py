@@ -17,8 +17,8 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from .drive import DriveRun, run_drive  # noqa: E402
-from .master import Session  # noqa: E402
 from .geometry import Geometry, GeometryError, default_stop_time, plot_window  # noqa: E402
+from .master import Session  # noqa: E402
 from .metrics import steady_window  # noqa: E402
 from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHOD_NAMES, Profile, Scenario  # noqa: E402
 

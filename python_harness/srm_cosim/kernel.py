@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Sequence
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -91,7 +91,7 @@ class KernelUnavailable(ValueError):
     `--kernel native`: the CLI prints it in one line)."""
 
 
-@lru_cache(maxsize=None)
+@cache
 def _load(path: str) -> tuple[Any, str | None]:
     """(the library, None), or (None, why it cannot be used); once per process and path."""
     try:
