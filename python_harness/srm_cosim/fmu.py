@@ -159,6 +159,31 @@ def _bind(function: Any, argtypes: list[Any]) -> Callable[..., int]:
 
 
 _ARRAY_CALL = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p]
+# per fmpy class: (name, argnames, argtypes, restype) of each fmi2 function, as fmpy binds them
+_FUNCTION_TABLES: dict[type, list[tuple[str, Any, Any, Any]]] = {}
+
+
+class FMU2SlaveTabled(FMU2Slave):
+    """fmpy's FMU2Slave with its function table worked out once per process: fmpy inspects the
+    signatures of its 34 fmi2 methods at every instantiation (about 1.5 ms, a third of the
+    plant's set-up); the first instance does it as fmpy does, the others take the same names,
+    argument and result types from that table. (Named FMU2...: fmpy picks the FMI version of
+    the functions it binds by the class name.)"""
+
+    def _loadFunctions(self) -> None:
+        table = _FUNCTION_TABLES.get(type(self))
+        functions = getattr(self, "_functions", None)
+        if table is None or functions is None:  # the first instance, or an fmpy without the table
+            super()._loadFunctions()
+            if functions is not None:
+                _FUNCTION_TABLES[type(self)] = [
+                    (name, getattr(f, "argnames", None), f.argtypes, f.restype) for name, f in functions.items()
+                ]
+            return
+        for name, argnames, argtypes, restype in table:
+            function = getattr(self.dll, name)
+            function.argnames, function.argtypes, function.restype = argnames, argtypes, restype
+            functions[name] = function
 
 
 class Fmu:
@@ -195,7 +220,7 @@ class Fmu:
         self._logger = fmi2CallbackLoggerTYPE(self._log)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = self._logger
-        self.fmpy = FMU2Slave(
+        self.fmpy = FMU2SlaveTabled(
             guid=guid or md.guid,
             unzipDirectory=self.unzipdir,
             modelIdentifier=md.coSimulation.modelIdentifier,
