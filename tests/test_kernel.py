@@ -309,3 +309,25 @@ def test_a_session_run_after_a_failure_reports_only_its_own_failure(probe_fmu):
             texts.append(str(err.value))
             assert len(err.value.result.time) == 12
     assert texts[0] == texts[1] and texts[0].count("failing on purpose") == 1
+
+
+def test_ctrl_c_stops_a_native_run_between_chunks(tmp_path):
+    """SIGINT while the kernel steps: taken when the running chunk returns (at most CHUNK steps,
+    milliseconds), the FMUs freed, `srm-cosim run` says so and exits 130. The signal is sent
+    once the progress bar has appeared, long before the 60 s run could end."""
+    import signal
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "srm_cosim.cli", "run", "--kernel", "native", "--stop-time", "60", "--no-plot"]
+        + ["--output", str(tmp_path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stderr is not None
+    proc.stderr.read(1)  # the bar's first output: the run is stepping
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err.decode()
+    assert "srm-cosim: interrupted" in err.decode()
