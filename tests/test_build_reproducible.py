@@ -71,3 +71,18 @@ def test_a_fresh_zig_cache_gives_the_same_binaries(tmp_path):
     cold = build("DPTCController", tmp_path / "cold", False, cwd=ROOT, env_extra=fresh)
     assert (cache / "global").is_dir()  # the cold build did use the empty cache
     assert sha256(warm) == sha256(cold)
+
+
+def test_two_builds_of_the_stepping_kernel_are_byte_identical(tmp_path):
+    """The master's native kernel (build_fmu.py --kernel), built in two differently named folders
+    from two working directories: the same bytes, and the two entry points the master loads."""
+    libraries = []
+    for base, cwd in ((tmp_path / "a", ROOT), (tmp_path / "another build folder", tmp_path)):
+        command = [sys.executable, str(BUILD_FMU), "--kernel", "--build-dir", str(base)]
+        result = subprocess.run(command, capture_output=True, text=True, cwd=cwd)
+        assert result.returncode == 0, result.stderr
+        libraries.append(base / "kernel" / "linux64" / build_fmu.KERNEL_NAME)
+    assert libraries[0].read_bytes() == libraries[1].read_bytes()
+    symbols = subprocess.run(["nm", "-D", "--defined-only", str(libraries[0])], capture_output=True, text=True)
+    exported = {line.split()[-1] for line in symbols.stdout.splitlines() if " T " in line}
+    assert exported == {"srm_kernel_abi", "srm_kernel_advance"}
