@@ -331,3 +331,23 @@ def test_ctrl_c_stops_a_native_run_between_chunks(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err.decode()
     assert "srm-cosim: interrupted" in err.decode()
+
+
+@pytest.mark.parametrize("coupling", ["jacobi", "gauss-seidel"])
+def test_a_swapped_in_controller_is_bit_identical_and_equals_the_plain_loop(
+    plant_fmu, hysteresis_fmu, tmp_path, coupling
+):
+    """The HysteresisController test FMU on our plant through a TOML map (tests/maps/hysteresis.toml):
+    both kernels alike, and in Jacobi both equal to plant_demo's plain Python loop of the same law
+    (test_master.py's check of the Python loop, now of the kernel too)."""
+    from srm_cosim.connections import load_map
+    from srm_cosim.plant_demo import run as python_loop
+    from test_master import user_map
+
+    cmap = load_map(user_map(tmp_path, plant_fmu, hysteresis_fmu))
+    python, native = both(lambda kernel: Master(cmap, coupling=coupling, progress=False, kernel=kernel).run(0.1))
+    assert_identical(python, native)
+    if coupling == "jacobi":
+        reference = python_loop(plant_fmu, 400.0, 6.0, 0.1)
+        for name in ("i[1]", "i[2]", "T_e_mean", "theta"):
+            np.testing.assert_array_equal(native[f"plant.{name}"][1:], reference[name])
