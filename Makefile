@@ -56,7 +56,7 @@ all: fmus
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[build,test]'
+	$(PY) -m pip install --quiet -e '.[build,test,sweep]'
 	touch $@
 venv: $(STAMP)
 

@@ -126,20 +126,7 @@ def run_drive(
         controller_fmu = cmap.fmu_of("controller")
         ideal = {controller_fmu: {"delay_compensation": False}} if coupling == "gauss-seidel" and controller_fmu else {}
         inputs, params = _applicable(cmap, [], ideal)
-    driven = {(s.fmu, s.variable) for s in inputs}
-    fed = {(c.target_fmu, c.target): f"{c.source_fmu}.{c.source}" for c in cmap.connections}
-    for name, extra in (overrides or {}).items():
-        for variable in extra:
-            if (name, variable) in fed:
-                raise MapError(
-                    f"--set {name}.{variable}: this input is fed by {fed[(name, variable)]} (a connection "
-                    "of the map), so a value set here would be overwritten at the first step"
-                )
-            if (name, variable) in driven:
-                raise MapError(
-                    f"--set {name}.{variable}: this input follows the scenario's speed or load; give it "
-                    "with --speed or --load instead"
-                )
+    check_overrides(cmap, inputs, overrides or {})
     for name, extra in (overrides or {}).items():
         params.setdefault(name, {}).update(extra)
     params = {name: values for name, values in params.items() if name in cmap.fmus}
@@ -157,6 +144,30 @@ def run_drive(
     setup = describe_setup(cmap, master.descriptions, inputs, params)
     result = master.run(scenario.stop_time)
     return summarize(scenario, result, machine_geometry(cmap), decimation, setup=setup, window=window)
+
+
+def check_overrides(
+    cmap: ConnectionMap,
+    inputs: Sequence[InputSignal],
+    overrides: Mapping[str, Mapping[str, Any]],
+    option: str = "--set",
+) -> None:
+    """No override sets an input that a connection feeds or the scenario drives (MapError naming
+    it, as `option`): the value would be overwritten at the first step."""
+    driven = {(s.fmu, s.variable) for s in inputs}
+    fed = {(c.target_fmu, c.target): f"{c.source_fmu}.{c.source}" for c in cmap.connections}
+    for name, extra in overrides.items():
+        for variable in extra:
+            if (name, variable) in fed:
+                raise MapError(
+                    f"{option} {name}.{variable}: this input is fed by {fed[(name, variable)]} (a connection "
+                    "of the map), so a value set here would be overwritten at the first step"
+                )
+            if (name, variable) in driven:
+                raise MapError(
+                    f"{option} {name}.{variable}: this input follows the scenario's speed or load; give it "
+                    "with --speed or --load instead"
+                )
 
 
 def scenario_settings(

@@ -92,18 +92,21 @@ def parse_sets(items: Sequence[str]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def check_sets(sets: Mapping[str, Mapping[str, Any]], descriptions: Mapping[str, ModelDescription]) -> None:
-    """Every --set names an FMU of the run, a parameter or input of it, and a value of its type."""
+def check_sets(
+    sets: Mapping[str, Mapping[str, Any]], descriptions: Mapping[str, ModelDescription], option: str = "--set"
+) -> None:
+    """Every --set names an FMU of the run, a parameter or input of it, and a value of its type;
+    option: how the messages name where the value came from (a sweep spec's entry)."""
     for fmu, values in sets.items():
         if fmu not in descriptions:
             raise MapError(
-                f"--set {fmu}.{next(iter(values))}: no FMU named '{fmu}' in this run "
+                f"{option} {fmu}.{next(iter(values))}: no FMU named '{fmu}' in this run "
                 f"(FMUs: {', '.join(sorted(descriptions))})"
             )
         md = descriptions[fmu]
         variables = {v.name: v for v in md.modelVariables}
         for name, value in values.items():
-            given = f"--set {fmu}.{name}={value}"
+            given = f"{option} {fmu}.{name}={value}"
             var = variables.get(name)
             if var is None:
                 near = difflib.get_close_matches(name, [v for v in variables if variables[v].causality in SETTABLE])
@@ -116,4 +119,4 @@ def check_sets(sets: Mapping[str, Mapping[str, Any]], descriptions: Mapping[str,
             try:
                 coerce(var, value, fmu)
             except ValueError as exc:
-                raise MapError(f"--set {exc}") from None
+                raise MapError(f"{option} {exc}") from None
