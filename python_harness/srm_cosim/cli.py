@@ -1,7 +1,8 @@
 """The `srm-cosim` command: a thin shell over srm_cosim's functions.
 
 srm-cosim run [--method dptc] [--speed 400] [--load 5] [--output results] ...
-srm-cosim table [--output results/table]
+srm-cosim table [--output results/table] [--workers N | --scheduler ADDRESS]
+srm-cosim sweep SPEC.toml [--output DIR] [--workers N | --scheduler ADDRESS | --serial] [--fresh]
 srm-cosim info FMU
 srm-cosim compare RESULT REFERENCE [--mode strict|tube] [--signals 'i[*]'] [--junit FILE]
 srm-cosim reference [--update] [--output DIR]
@@ -420,6 +421,8 @@ def cmd_table(args: argparse.Namespace) -> int:
         stop_periods=args.periods,
         progress=not args.quiet,
         overrides=sets,
+        workers=args.workers,
+        scheduler=args.scheduler,
     )
     return 0
 
@@ -594,6 +597,82 @@ def add_table_parser(sub: Any) -> None:
         help="a parameter for every run, e.g. controller.theta_on=0",
     )
     t.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_engine_options(t, serial_default=True)
+
+
+def add_engine_options(p: argparse.ArgumentParser, serial_default: bool) -> None:
+    """Where the runs go: this process, a local Dask cluster, or a running one."""
+    p.add_argument(
+        "--workers",
+        type=positive("worker processes", integer=True),
+        default=None,
+        help="a local Dask cluster of this many single-threaded worker processes"
+        + (" (default: one per core)" if not serial_default else " (default: the runs one after the other here)"),
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786"
+        + (" (default: DASK_SCHEDULER_ADDRESS, else a local cluster)" if not serial_default else ""),
+    )
+    if not serial_default:
+        p.add_argument("--serial", action="store_true", help="run the points one after the other here, no Dask")
+
+
+def add_sweep_parser(sub: Any) -> None:
+    s = sub.add_parser(
+        "sweep",
+        help="run a sweep of operating points and parameters (a TOML spec) on Dask; one row per point",
+        description="Exit code 0: every point ran; 1: some point failed (its row says why); 2: the spec cannot "
+        "be used; 130: interrupted (what is done is kept: run again to continue). See docs/sweep.md.",
+    )
+    s.add_argument("spec", type=Path, help="the sweep spec, a TOML file")
+    s.add_argument("--output", type=Path, default=None, help="folder for the table, plots and cache (default: the spec's)")
+    add_engine_options(s, serial_default=False)
+    s.add_argument("--fresh", action="store_true", help="ignore (and clear) the cache of finished points")
+    s.add_argument("--dry-run", action="store_true", help="check the spec and list the points; run nothing")
+    s.add_argument("--no-plot", action="store_true", help="write no plots")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import SweepStopped, describe, load_spec, run_sweep
+
+    if args.serial and (args.workers or args.scheduler):
+        raise ValueError("--serial: runs here, without --workers or --scheduler")
+    if args.workers and args.scheduler:
+        raise ValueError("--workers: a local cluster; with --scheduler the cluster's workers run the points")
+    spec = load_spec(args.spec, args.output)
+    if args.dry_run:
+        points = spec.points()
+        print(f"{args.spec}: {len(points)} points over {', '.join(spec.names) or 'no axis'}")
+        for k, point in enumerate(points):
+            values = ", ".join(f"{n} = {v}" for n, v in point.values.items())
+            print(f"  {k}: {values}  ({point.scenario.stop_time:g} s)")
+        return 0
+    output_folder(spec.output)
+    try:
+        result = run_sweep(
+            spec,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            serial=args.serial,
+            fresh=args.fresh,
+            progress=not args.quiet,
+            plots=not args.no_plot,
+        )
+    except SweepStopped as stop:
+        print(f"srm-cosim: interrupted: {describe(stop.result)}; run again to continue", file=sys.stderr)
+        print("wrote " + ", ".join(map(str, stop.result.written)), file=sys.stderr)
+        return 130
+    print(describe(result))
+    for row in result.rows:
+        if row.status != "ok":
+            values = ", ".join(f"{n} = {v}" for n, v in row.values.items())
+            print(f"failed: point {row.index} ({values}): {row.outcome.message}")
+    print("wrote " + ", ".join(map(str, result.written)))
+    return 1 if any(row.status != "ok" for row in result.rows) else 0
 
 
 def add_fmus_parser(sub: Any) -> None:
@@ -632,6 +711,7 @@ def _parsers() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser]:
     sub = parser.add_subparsers(dest="command", required=True)
     run = add_run_parser(sub)
     add_table_parser(sub)
+    add_sweep_parser(sub)
     i = sub.add_parser("info", help="show an FMU's variables as the connection map sees them")
     i.add_argument("fmu", type=Path)
     add_compare_parser(sub)
@@ -644,6 +724,7 @@ def _parsers() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser]:
 COMMANDS = {
     "run": cmd_run,
     "table": cmd_table,
+    "sweep": cmd_sweep,
     "info": cmd_info,
     "compare": cmd_compare,
     "reference": cmd_reference,

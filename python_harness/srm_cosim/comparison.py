@@ -56,17 +56,48 @@ def run_all(
     stop_periods: int = 12,
     progress: bool = True,
     overrides: dict[str, dict[str, Any]] | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
 ) -> dict[tuple[int, float], DriveRun]:
-    """Every (method, speed) at the paper's 5 N.m; overrides: extra parameters per FMU for every run."""
+    """Every (method, speed) at the paper's 5 N.m; overrides: extra parameters per FMU for every run.
+
+    By default the runs go one after the other in this process; workers (a local Dask cluster)
+    or scheduler (a running one) run them on the sweep's engine, with the same results."""
     geometry = plant_geometry(plant)
-    runs = {}
     jobs = [(m, s) for s in speeds for m in methods]
-    for method, speed in tqdm(jobs, desc="table", disable=not progress, leave=False):
-        scenario = table_scenario(method, speed, default_stop_time(geometry.period_time(speed), stop_periods))
-        runs[(method, speed)] = run_drive(
-            scenario, plant=plant, controller=controller, progress=False, overrides=overrides
+    if workers is None and scheduler is None:
+        runs = {}
+        for method, speed in tqdm(jobs, desc="table", disable=not progress, leave=False):
+            scenario = table_scenario(method, speed, default_stop_time(geometry.period_time(speed), stop_periods))
+            runs[(method, speed)] = run_drive(
+                scenario, plant=plant, controller=controller, progress=False, overrides=overrides
+            )
+        return runs
+    from .engine import Base, Engine, Point
+    from .scenario import default_map
+
+    points = [
+        Point(
+            table_scenario(m, s, default_stop_time(geometry.period_time(s), stop_periods)),
+            {fmu: dict(v) for fmu, v in (overrides or {}).items()},
+            {"method": m, "speed_rpm": s},
+            keep="run",
         )
+        for m, s in jobs
+    ]
+    with Engine(workers=workers, scheduler=scheduler, progress=progress, use_env=False) as engine:
+        rows = engine.run(Base(default_map(plant, controller)), points, desc="table")
+    runs = {}
+    for (method, speed), row in zip(jobs, rows):
+        if row.outcome.run is None:
+            raise SimulationFailed(f"{METHOD_NAMES[method]} at {speed:g} rpm: {row.outcome.message}")
+        runs[(method, speed)] = row.outcome.run
     return runs
+
+
+class SimulationFailed(ValueError):
+    """A run of the table failed on the engine: a user error, as the serial path reports an FMU that
+    refuses a --set value."""
 
 
 def table_rows(runs: dict[tuple[int, float], DriveRun]) -> list[dict[str, Any]]:
