@@ -318,6 +318,16 @@ def load_spec(path: str | Path, output: Path | None = None) -> SweepSpec:
 def spec_from_dict(
     data: Mapping[str, Any], *, origin: str = "<spec>", folder: Path = Path("."), output: Path | None = None
 ) -> SweepSpec:
+    """A spec from its TOML tables; every fault is a SpecError that starts with `origin`."""
+    try:
+        return _spec_from_dict(data, origin, folder, output)
+    except SpecError:
+        raise
+    except MapError as exc:  # the map's, an SSP's, an FMU's file: named, but not where in the spec
+        raise SpecError(f"{origin}: {exc}") from None
+
+
+def _spec_from_dict(data: Mapping[str, Any], origin: str, folder: Path, output: Path | None) -> SweepSpec:
     unknown = set(data) - {"base", "axes", "zip", "figures", "traces", "plot", "output", "cache"}
     if unknown:
         raise SpecError(
@@ -331,7 +341,12 @@ def spec_from_dict(
     if coupling is not None and coupling not in ("jacobi", "gauss-seidel"):
         raise SpecError(f"{origin}: base.coupling: expected jacobi or gauss-seidel, got {coupling!r}")
     allow = _flag(base_table.get("allow_unit_mismatch", False), f"{origin}: base.allow_unit_mismatch")
-    sets = _flatten(base_table.pop("set", {}), f"{origin}: base.set", ranges=False)
+    sets: dict[str, dict[str, Any]] = {}
+    for name, value in _flatten(base_table.pop("set", {}), f"{origin}: base.set", ranges=False).items():
+        fmu, dot, var = name.partition(".")
+        if not (dot and fmu and var):
+            raise SpecError(f"{origin}: base.set.{name}: expected <fmu>.<parameter> = value, e.g. plant.U_dc = 300")
+        sets.setdefault(fmu, {})[var] = value
     fixed: dict[str, Any] = {}
     for name, value in base_table.items():
         if name in BASE_RUN_KEYS:

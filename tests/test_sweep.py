@@ -1,0 +1,434 @@
+"""srm-cosim sweep and its engine: the spec is checked before anything runs; a point runs as
+run_drive runs it (bit for bit, serially, on a LocalCluster and on a separately started
+scheduler with its workers); a failing point is a row, not the end of the sweep; a killed
+worker's points are rescheduled; an interrupted sweep resumes with only the missing points."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from srm_cosim.cli import main
+from srm_cosim.drive import run_drive
+from srm_cosim.engine import FIGURES, Base, Engine, Point, figures_of
+from srm_cosim.scenario import Profile, Scenario, default_map
+from srm_cosim.sweep import SpecError, SweepStopped, axis_values, load_spec, run_sweep, spec_from_dict
+
+BIN = Path(sys.executable).parent
+
+# short runs at speeds where 0.06 s holds the four electrical periods the figures need
+SPEC = """
+figures = ["T_avg", "K_pk", "I_cu", "speed_error"]
+[base]
+stop_time = 0.06
+[axes]
+method = ["ditc", "dptc"]
+speed = [800, 1000]
+"plant.R" = [0.5, -1.0]     # -1 Ohm: the plant refuses it at initialization
+"""
+
+
+def write_spec(folder: Path, text: str = SPEC) -> Path:
+    path = folder / "sweep.toml"
+    path.write_text(text)
+    return path
+
+
+def same(a: Any, b: Any) -> bool:
+    """Equal to the bit (NaN equals NaN)."""
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return type(a) is type(b) and a == b
+
+
+def comparable(table: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A table without what depends on where and when a point ran."""
+    return [{k: v for k, v in row.items() if k not in ("wall_s", "cached", "traces")} for row in table]
+
+
+def assert_same_tables(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> None:
+    a, b = comparable(a), comparable(b)
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert x.keys() == y.keys()
+        for k in x:
+            assert same(x[k], y[k]), (k, x, y)
+
+
+# --------------------------------------------------------------------------------- the spec
+def test_axis_forms_give_the_values_they_say() -> None:
+    assert axis_values([1, 2, 3], "a") == [1, 2, 3]
+    assert axis_values({"from": 0.0, "to": 1.0, "num": 5}, "a") == [0.0, 0.25, 0.5, 0.75, 1.0]
+    log = axis_values({"from": 1e-5, "to": 1e-3, "num": 3, "log": True}, "a")
+    assert log[0] == 1e-5 and log[-1] == 1e-3 and math.isclose(log[1], 1e-4, rel_tol=1e-12)
+    assert axis_values({"from": 2, "to": 6, "step": 2}, "a") == [2, 4, 6]
+    assert axis_values({"from": 0.1, "to": 0.3, "step": 0.1}, "a")[-1] == pytest.approx(0.3)
+    assert len(axis_values({"from": 0.1, "to": 0.3, "step": 0.1}, "a")) == 3
+
+
+def test_points_are_the_product_of_axes_and_zips(tmp_path: Path) -> None:
+    spec = spec_from_dict(
+        {
+            "base": {"stop_time": 0.05},
+            "axes": {"method": ["ditc", "dptc"], "controller": {"theta_on": [0.0, 0.01, 0.02]}},
+            "zip": [{"speed": [400, 800], "load": [2, 5]}],
+        },
+        output=tmp_path,
+    )
+    points = spec.points()
+    assert len(points) == 2 * 3 * 2
+    assert points[0].values == {"method": "ditc", "controller.theta_on": 0.0, "speed": 400, "load": 2}
+    assert points[-1].values == {"method": "dptc", "controller.theta_on": 0.02, "speed": 800, "load": 5}
+    last = points[-1]
+    assert last.scenario.method == 4 and last.scenario.speed.initial() == 800 and last.scenario.load.initial() == 5
+    assert last.overrides == {"controller": {"theta_on": 0.02}}
+
+
+def test_default_run_length_is_srm_cosim_runs(tmp_path: Path) -> None:
+    from srm_cosim.drive import machine_geometry, run_length
+
+    spec = spec_from_dict({"axes": {"speed": [100, 800]}}, output=tmp_path)
+    geometry = machine_geometry(spec.base.cmap)
+    assert geometry is not None
+    assert [p.scenario.stop_time for p in spec.points()] == [run_length(s, geometry) for s in (100, 800)]
+
+
+@pytest.mark.robustness
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"axes": {"sped": [1, 2]}}, "'sped' is neither a scenario field"),
+        ({"axes": {"sped": [1, 2]}}, "did you mean speed"),
+        ({"axes": {"plant": {"Rx": [1.0]}}}, "plant (SRMPlant) has no variable 'Rx'; did you mean R"),
+        ({"axes": {"plant": {"R": ["high"]}}}, "plant.R: expected a finite number (Real), got 'high'"),
+        ({"axes": {"robot": {"R": [1.0]}}}, "no FMU named 'robot'"),
+        ({"axes": {"speed": [400, -5]}}, "the drive turns forward only"),
+        ({"axes": {"method": ["dtc"]}}, "unknown method 'dtc'"),
+        ({"axes": {"load": {"from": 1, "to": 5}}}, "needs num (how many values) or step"),
+        ({"axes": {"load": {"from": 0, "to": 5, "num": 3, "log": True}}}, "a log range needs from and to > 0"),
+        ({"zip": [{"speed": [1, 2], "load": [1]}]}, "the lists must be equally long"),
+        ({"base": {"speed": 400}, "axes": {"speed": [200]}}, "'speed' is both fixed in [base] and an axis"),
+        ({"base": {"stop_tme": 0.1}}, "did you mean stop_time"),
+        ({"base": {"set": {"plant": {"omega_set": 1.0}}}}, "this input follows the scenario's speed or load"),
+        ({"base": {"set": {"controller": {"theta": 1.0}}}}, "is fed by plant.theta"),
+        ({"figures": ["K_pp"]}, "unknown figure 'K_pp'"),
+        ({"axes": {"speed": [400, 800], "load": [1, 2]}, "plot": [{"x": "speed", "figure": "K_pk"}]}, "y: expected"),
+        (
+            {"axes": {"speed": [400], "load": [1, 2], "method": [1, 4]}, "plot": [{"x": "speed", "y": "load", "figure": "K_pk"}]},
+            "the axis method varies too",
+        ),
+        ({"axes": {"speed": [400]}, "traces": {"where": {"speed": 500}}}, "speed = 500 is not one of the axis's values"),
+        ({"traces": {"signals": ["plant.nope"]}}, "'plant.nope' is not an output"),
+        ({"axis": {}}, "unknown section axis"),
+    ],
+)
+def test_a_bad_spec_is_one_error_before_anything_runs(tmp_path: Path, data: dict[str, Any], message: str) -> None:
+    with pytest.raises(SpecError) as info:
+        spec_from_dict(data, origin="s.toml", output=tmp_path)
+    assert message in str(info.value)
+    assert str(info.value).startswith("s.toml: ")
+
+
+@pytest.mark.robustness
+def test_cli_reports_a_bad_spec_in_one_line_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    spec = write_spec(tmp_path, '[axes]\n"controller.theta_onn" = [0.0]\n')
+    assert main(["sweep", str(spec), "--serial"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0
+    assert "has no variable 'theta_onn'; did you mean theta_on" in err
+    assert not (tmp_path / "results").exists()
+
+
+# ------------------------------------------------------------------------------- running
+def test_a_point_runs_as_run_drive_runs_it_and_a_failure_is_a_row(tmp_path: Path) -> None:
+    result = run_sweep(write_spec(tmp_path), output=tmp_path / "out", serial=True, progress=False)
+    rows = result.rows
+    assert len(rows) == 8
+    for row in rows:
+        if row.values["plant.R"] == -1.0:
+            assert row.status == "failed"
+            assert "parameter 'R' = -1 Ohm must be >= 0" in row.outcome.message
+            assert all(v is None for v in row.outcome.figures.values())
+            continue
+        assert row.status == "ok", row.outcome.message
+        method = {"ditc": 1, "dptc": 4}[row.values["method"]]
+        scenario = Scenario(method=method, speed=Profile.constant(row.values["speed"]), stop_time=0.06)
+        direct = run_drive(scenario, overrides={"plant": {"R": 0.5}}, progress=False)
+        assert row.outcome.figures == figures_of(direct)  # to the bit
+        assert row.outcome.figures["K_pk"] is not None
+    # the table on disk reads back to the same bits
+    import csv
+
+    with (tmp_path / "out" / "sweep.csv").open() as f:
+        table = list(csv.DictReader(f))
+    for row, disk in zip(result.table(), table):
+        for name in ("T_avg", "K_pk", "I_cu"):
+            assert (float(disk[name]) if disk[name] else None) == row[name]
+        assert disk["status"] == row["status"] and disk["message"] == row["message"]
+    assert (tmp_path / "out" / "sweep.parquet").is_file()
+
+
+def test_cli_sweep_exits_1_when_a_point_failed_and_names_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    spec = write_spec(tmp_path)
+    assert main(["sweep", str(spec), "--serial", "--quiet", "--output", str(tmp_path / "out")]) == 1
+    out = capsys.readouterr().out
+    assert "8 points: 4 ok, 4 failed (8 run now, 0 from the cache)" in out
+    assert "failed: point 1 (method = ditc, speed = 800, plant.R = -1.0): plant: fmi2ExitInitializationMode" in out
+
+
+def test_an_interrupted_sweep_resumes_with_only_the_missing_points(tmp_path: Path) -> None:
+    spec = write_spec(tmp_path)
+    out = tmp_path / "out"
+    seen = []
+
+    def stop_after_three(row: Any) -> None:
+        seen.append(row.index)
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(SweepStopped) as info:
+        run_sweep(spec, output=out, serial=True, progress=False, on_row=stop_after_three)
+    assert len(info.value.result.rows) == 3
+    assert len(list((out / "cache").glob("*.json"))) == 3
+    assert len((out / "sweep.csv").read_text().splitlines()) == 1 + 3  # the finished points are written
+    resumed = run_sweep(spec, output=out, serial=True, progress=False)
+    assert (resumed.stats.ran, resumed.stats.reused) == (8 - 3, 3)
+    assert sorted(r.index for r in resumed.rows if r.cached) == sorted(seen)
+    fresh = run_sweep(spec, output=tmp_path / "fresh", serial=True, progress=False)
+    assert fresh.stats.ran == 8
+    assert_same_tables(resumed.table(), fresh.table())
+    again = run_sweep(spec, output=out, serial=True, progress=False, fresh=True)
+    assert (again.stats.ran, again.stats.reused) == (8, 0)
+
+
+def test_the_cache_key_follows_the_fmu_contents_not_its_path(tmp_path: Path, plant_fmu: Path) -> None:
+    import shutil
+
+    copy = tmp_path / "elsewhere" / "SRMPlant.fmu"
+    copy.parent.mkdir()
+    shutil.copy(plant_fmu, copy)
+    text = SPEC.replace("[base]\n", f'[base]\nplant = "{copy}"\n')
+    first = run_sweep(write_spec(tmp_path, text), output=tmp_path / "out", serial=True, progress=False)
+    assert first.stats.ran == 8
+    moved = tmp_path / "moved" / "SRMPlant.fmu"
+    moved.parent.mkdir()
+    shutil.move(copy, moved)
+    again = run_sweep(
+        write_spec(tmp_path, text.replace(str(copy), str(moved))), output=tmp_path / "out", serial=True, progress=False
+    )
+    assert (again.stats.ran, again.stats.reused) == (0, 8)
+    # other bytes, another key: one FMU hash changed
+    from srm_cosim.engine import base_identity, fmu_hashes, point_key
+
+    base = again.spec.base
+    hashes = fmu_hashes(base.cmap)
+    point = again.spec.points()[0]
+    other = {**hashes, "plant": "0" * 64}
+    assert point_key(base_identity(base, hashes), point) != point_key(base_identity(base, other), point)
+
+
+# ------------------------------------------------------------------------------ on Dask
+@pytest.fixture(scope="module")
+def local_client() -> Iterator[Any]:
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        with Client(cluster) as client:
+            yield client
+
+
+@pytest.mark.slow
+def test_a_localcluster_sweep_equals_the_serial_one_bit_for_bit(tmp_path: Path) -> None:
+    spec = write_spec(tmp_path)
+    serial = run_sweep(spec, output=tmp_path / "serial", serial=True, progress=False)
+    said: list[str] = []
+    parallel = run_sweep(spec, output=tmp_path / "dask", workers=2, progress=False, say=said.append)
+    assert "local Dask cluster: 2 worker process(es), 1 thread each; dashboard" in said[0]
+    assert parallel.stats.ran == 8
+    assert_same_tables(serial.table(), parallel.table())
+    assert {row.status for row in parallel.rows} == {"ok", "failed"}
+    assert (tmp_path / "serial" / "sweep.csv").read_text().count("\n") == 9
+    workers = {row.outcome.worker for row in parallel.rows}
+    assert os.getpid() not in {int(w.rsplit(":", 1)[1]) for w in workers}  # ran in the workers, not here
+
+
+@pytest.mark.slow
+def test_a_killed_worker_s_points_are_rescheduled(tmp_path: Path, local_client: Any) -> None:
+    base = Base(default_map())
+    # runs of about 0.1 s each (0.4 s simulated), so that a worker is busy when it is killed
+    points = [
+        Point(Scenario(method=m, speed=Profile.constant(s), stop_time=0.4), values={"method": m, "speed": s})
+        for m in (1, 4)
+        for s in (600, 700, 800, 900, 1000)
+    ]
+    killed: list[int] = []
+    lost: list[int] = []  # the points the killed worker had
+
+    def kill_a_busy_worker(row: Any) -> None:
+        if killed:
+            return
+        busy = [(w, keys) for w, keys in local_client.processing().items() if keys]
+        assert busy, "no worker had a point when the first one finished"
+        worker, keys = busy[0]
+        pid = local_client.run(os.getpid, workers=[worker])[worker]
+        os.kill(pid, signal.SIGKILL)
+        killed.append(pid)
+        lost.extend(int(key.split("-")[2]) for key in keys)
+
+    with Engine(client=local_client, progress=False) as engine:
+        rows = engine.run(base, points, on_row=kill_a_busy_worker)
+    assert killed and lost
+    assert len(rows) == len(points) and all(row.status == "ok" for row in rows), [r.outcome.message for r in rows]
+    # what the killed worker had was run again by another one (a point it had already finished
+    # when the signal came would say so by its pid)
+    again = [i for i in lost if rows[i].outcome.worker.rsplit(":", 1)[1] != str(killed[0])]
+    assert again, (lost, [rows[i].outcome.worker for i in lost], killed)
+    with Engine(serial=True, progress=False) as engine:
+        serial = engine.run(base, points)
+    for a, b in zip(rows, serial):
+        assert a.outcome.figures == b.outcome.figures
+    local_client.wait_for_workers(2, timeout=60)  # the nanny restarted it, for the next test
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture()
+def separate_cluster(tmp_path: Path) -> Iterator[str]:
+    """`dask scheduler` and `dask worker` (2 processes) on 127.0.0.1, started here and stopped at
+    teardown, the workers in their own folder with no FMU folder of ours (SRM_COSIM_FMU_DIR points
+    nowhere): the FMUs must reach them as bytes."""
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    logs = tmp_path / "dask-logs"
+    logs.mkdir()
+    work = tmp_path / "worker-home"
+    work.mkdir()
+    env = {**os.environ, "SRM_COSIM_FMU_DIR": str(tmp_path / "no-fmus-here")}
+    env.pop("DASK_SCHEDULER_ADDRESS", None)
+    procs = []
+    try:
+        procs.append(
+            subprocess.Popen(
+                [str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                stdout=(logs / "scheduler.log").open("w"),
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+                env=env,
+            )
+        )
+        procs.append(
+            subprocess.Popen(
+                [
+                    str(BIN / "dask"),
+                    "worker",
+                    address,
+                    "--nworkers",
+                    "2",
+                    "--nthreads",
+                    "1",
+                    "--host",
+                    "127.0.0.1",
+                    "--no-dashboard",
+                    "--local-directory",
+                    str(work),
+                ],
+                stdout=(logs / "worker.log").open("w"),
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+                cwd=work,
+                env=env,
+            )
+        )
+        from distributed import Client
+
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                with Client(address, timeout="5s") as client:
+                    client.wait_for_workers(2, timeout=max(1.0, deadline - time.monotonic()))
+                break
+            except (OSError, TimeoutError):
+                if time.monotonic() > deadline or any(p.poll() is not None for p in procs):
+                    raise RuntimeError(
+                        "the dask scheduler/worker did not come up: "
+                        + (logs / "scheduler.log").read_text()[-2000:]
+                        + (logs / "worker.log").read_text()[-2000:]
+                    ) from None
+                time.sleep(0.5)
+        yield address
+    finally:
+        for proc in reversed(procs):  # the workers first, each by its own process group
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGTERM)
+        for proc in reversed(procs):
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)
+
+
+@pytest.mark.slow
+def test_a_separately_started_cluster_gives_the_same_table(tmp_path: Path, separate_cluster: str) -> None:
+    spec = write_spec(tmp_path)
+    serial = run_sweep(spec, output=tmp_path / "serial", serial=True, progress=False)
+    said: list[str] = []
+    remote = run_sweep(spec, output=tmp_path / "remote", scheduler=separate_cluster, progress=False, say=said.append)
+    assert said == [f"Dask scheduler {separate_cluster}: 2 worker(s)"]
+    assert remote.stats.ran == 8
+    assert_same_tables(serial.table(), remote.table())
+    assert (tmp_path / "serial" / "sweep.csv").read_text().splitlines()[0] == (
+        tmp_path / "remote" / "sweep.csv"
+    ).read_text().splitlines()[0]
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_a_cluster_sweep_and_the_rerun_runs_only_the_rest(tmp_path: Path) -> None:
+    """SIGINT to `srm-cosim sweep` on a local cluster mid-sweep: exit 130 with the finished points
+    kept; the rerun runs exactly the missing ones."""
+    text = SPEC.replace("stop_time = 0.06", "stop_time = 0.3").replace('speed = [800, 1000]', "speed = [600, 700, 800, 900, 1000]")
+    spec = write_spec(tmp_path, text)
+    out = tmp_path / "out"
+    cache = out / "cache"
+    proc = subprocess.Popen(
+        [str(BIN / "srm-cosim"), "sweep", str(spec), "--workers", "1", "--quiet", "--output", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while len(list(cache.glob("*.json"))) < 3:
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert "interrupted: " in err and "run again to continue" in err
+    done = len(list(cache.glob("*.json")))
+    assert 3 <= done < 20
+    resumed = run_sweep(spec, output=out, serial=True, progress=False)
+    assert (resumed.stats.ran, resumed.stats.reused) == (20 - done, done)
+    assert len(resumed.rows) == 20
+
+
+def test_figures_are_the_engine_s_list() -> None:
+    assert set(FIGURES) >= {"T_avg", "K_pk", "K_rms", "I_cu", "i_peak", "speed_error", "T_min"}
