@@ -283,7 +283,7 @@ def test_a_killed_worker_s_points_are_rescheduled(tmp_path: Path, local_client: 
         pid = local_client.run(os.getpid, workers=[worker])[worker]
         os.kill(pid, signal.SIGKILL)
         killed.append(pid)
-        lost.extend(int(key.split("-")[2]) for key in keys)
+        lost.extend(int(i) for key in keys for i in key.split("-")[2].split("_"))
 
     with Engine(client=local_client, progress=False) as engine:
         rows = engine.run(base, points, on_row=kill_a_busy_worker)

@@ -243,11 +243,19 @@ def local_fmu(digest: str, name: str, data: bytes | None, folder: Path | None = 
     return target
 
 
-def run_remote(base: Base, point: Point, fmu_hashes: Mapping[str, str]) -> Outcome:
-    """The task a Dask worker runs: the point on this worker's copies of the FMUs
+def run_remote(base: Base, points: Sequence[Point], fmu_hashes: Mapping[str, str]) -> list[Outcome]:
+    """The task a Dask worker runs: a batch of points on this worker's copies of the FMUs
     (engine_upload.FmuUpload wrote them)."""
     paths = {name: local_fmu(digest, name, None) for name, digest in fmu_hashes.items()}
-    return execute(base, point, paths)
+    return [execute(base, point, paths) for point in points]
+
+
+def batch_size(points: int, workers: int, per_worker: int = 4, largest: int = 8) -> int:
+    """Points per Dask task: a short run costs about as much as the round trip to the scheduler
+    for the next task, so short sweeps go in batches; at least `per_worker` tasks per worker
+    keep the workers evenly busy, and at most `largest` points per task keep the progress fine
+    and what a Ctrl-C or a lost worker throws away small."""
+    return max(1, min(largest, math.ceil(points / (max(1, workers) * per_worker))))
 
 
 # ----------------------------------------------------------------------------------------- cache
@@ -389,6 +397,7 @@ class Engine:
     workers     local worker processes (default: one per core); one thread each
     serial      run in this process, one point after the other, no Dask
     client      a distributed.Client to use as it is (tests)
+    batch       points per Dask task (default: batch_size's choice)
     say         where the engine tells what it starts (stderr by default)"""
 
     def __init__(
@@ -401,6 +410,7 @@ class Engine:
         use_env: bool = True,
         progress: bool = True,
         say: Callable[[str], None] | None = None,
+        batch: int | None = None,
     ):
         if scheduler is None and use_env and client is None and not serial:
             scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
@@ -410,6 +420,7 @@ class Engine:
             raise ValueError(f"workers: expected a whole number >= 1, got {workers}")
         self.scheduler, self.workers, self.serial = scheduler, workers, serial
         self.progress = progress
+        self.batch = batch
         self.say = say or (lambda text: print(f"srm-cosim: {text}", file=sys.stderr))
         self.client = client
         self._own_client = False
@@ -525,18 +536,22 @@ class Engine:
 
             client.register_plugin(FmuUpload(blobs), name=upload)
             self._uploaded.add(upload)
+        size = self.batch or batch_size(len(todo), len(client.scheduler_info().get("workers", {})))
         futures = {}
-        for i in todo:
-            future = client.submit(run_remote, base, points[i], hashes, key=f"srm-point-{i}-{keys[i]}", pure=False)
-            futures[future] = i
+        for k in range(0, len(todo), size):
+            batch = list(todo[k : k + size])
+            digest = hashlib.sha256("".join(keys[i] for i in batch).encode()).hexdigest()[:16]
+            key = f"srm-points-{'_'.join(map(str, batch))}-{digest}"
+            futures[client.submit(run_remote, base, [points[i] for i in batch], hashes, key=key, pure=False)] = batch
         try:
             for future in as_completed(futures):
+                batch = futures[future]
                 try:
-                    outcome = future.result()
+                    outcomes = future.result()
                 except Exception as exc:  # the task itself failed: a worker that died too often, say
                     message = f"{type(exc).__name__}: {_one_line(str(exc))}"
-                    outcome = Outcome("failed", message, dict.fromkeys(FIGURES), 0.0)
-                yield futures[future], outcome
+                    outcomes = [Outcome("failed", message, dict.fromkeys(FIGURES), 0.0) for _ in batch]
+                yield from zip(batch, outcomes)
         finally:
             pending = [f for f in futures if not f.done()]
             if pending:
