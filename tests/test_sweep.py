@@ -22,7 +22,7 @@ from srm_cosim.cli import main
 from srm_cosim.drive import run_drive
 from srm_cosim.engine import FIGURES, Base, Engine, Point, figures_of
 from srm_cosim.scenario import Profile, Scenario, default_map
-from srm_cosim.sweep import SpecError, SweepStopped, axis_values, load_spec, run_sweep, spec_from_dict
+from srm_cosim.sweep import SpecError, SweepStopped, axis_values, run_sweep, spec_from_dict
 
 BIN = Path(sys.executable).parent
 
@@ -124,10 +124,16 @@ def test_default_run_length_is_srm_cosim_runs(tmp_path: Path) -> None:
         ({"figures": ["K_pp"]}, "unknown figure 'K_pp'"),
         ({"axes": {"speed": [400, 800], "load": [1, 2]}, "plot": [{"x": "speed", "figure": "K_pk"}]}, "y: expected"),
         (
-            {"axes": {"speed": [400], "load": [1, 2], "method": [1, 4]}, "plot": [{"x": "speed", "y": "load", "figure": "K_pk"}]},
+            {
+                "axes": {"speed": [400], "load": [1, 2], "method": [1, 4]},
+                "plot": [{"x": "speed", "y": "load", "figure": "K_pk"}],
+            },
             "the axis method varies too",
         ),
-        ({"axes": {"speed": [400]}, "traces": {"where": {"speed": 500}}}, "speed = 500 is not one of the axis's values"),
+        (
+            {"axes": {"speed": [400]}, "traces": {"where": {"speed": 500}}},
+            "speed = 500 is not one of the axis's values",
+        ),
         ({"traces": {"signals": ["plant.nope"]}}, "'plant.nope' is not an output"),
         ({"axis": {}}, "unknown section axis"),
     ],
@@ -400,7 +406,9 @@ def test_a_separately_started_cluster_gives_the_same_table(tmp_path: Path, separ
 def test_ctrl_c_stops_a_cluster_sweep_and_the_rerun_runs_only_the_rest(tmp_path: Path) -> None:
     """SIGINT to `srm-cosim sweep` on a local cluster mid-sweep: exit 130 with the finished points
     kept; the rerun runs exactly the missing ones."""
-    text = SPEC.replace("stop_time = 0.06", "stop_time = 0.3").replace('speed = [800, 1000]', "speed = [600, 700, 800, 900, 1000]")
+    text = SPEC.replace("stop_time = 0.06", "stop_time = 0.3").replace(
+        "speed = [800, 1000]", "speed = [600, 700, 800, 900, 1000]"
+    )
     spec = write_spec(tmp_path, text)
     out = tmp_path / "out"
     cache = out / "cache"
@@ -432,3 +440,16 @@ def test_ctrl_c_stops_a_cluster_sweep_and_the_rerun_runs_only_the_rest(tmp_path:
 
 def test_figures_are_the_engine_s_list() -> None:
     assert set(FIGURES) >= {"T_avg", "K_pk", "K_rms", "I_cu", "i_peak", "speed_error", "T_min"}
+
+
+@pytest.mark.slow
+def test_the_table_on_the_engine_is_the_serial_table(tmp_path: Path) -> None:
+    from srm_cosim.comparison import markdown, run_table
+
+    serial = run_table(tmp_path / "serial", speeds=[800.0], methods=[1, 4], progress=False)
+    engine = run_table(tmp_path / "dask", speeds=[800.0], methods=[1, 4], progress=False, workers=2)
+    assert markdown(serial) == markdown(engine)
+    for a, b in zip(serial, engine):
+        assert a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    for name in ("table.csv", "table.md", "comparison_800rpm.png"):
+        assert (tmp_path / "serial" / name).read_bytes() == (tmp_path / "dask" / name).read_bytes()

@@ -109,7 +109,12 @@ def optional_rows(module: str) -> list[Row]:
 
 def main() -> int:
     rows = plant_step_cost()
-    modules = ("srm_cosim.bench_controller", "srm_cosim.bench_master", "srm_cosim.bench_compare", "srm_cosim.bench_sweep")
+    modules = (
+        "srm_cosim.bench_controller",
+        "srm_cosim.bench_master",
+        "srm_cosim.bench_compare",
+        "srm_cosim.bench_sweep",
+    )
     for module in modules:
         rows += optional_rows(module)
     width = max(len(r[0]) for r in rows)

@@ -628,7 +628,9 @@ def add_sweep_parser(sub: Any) -> None:
         "be used; 130: interrupted (what is done is kept: run again to continue). See docs/sweep.md.",
     )
     s.add_argument("spec", type=Path, help="the sweep spec, a TOML file")
-    s.add_argument("--output", type=Path, default=None, help="folder for the table, plots and cache (default: the spec's)")
+    s.add_argument(
+        "--output", type=Path, default=None, help="folder for the table, plots and cache (default: the spec's)"
+    )
     add_engine_options(s, serial_default=False)
     s.add_argument("--fresh", action="store_true", help="ignore (and clear) the cache of finished points")
     s.add_argument("--dry-run", action="store_true", help="check the spec and list the points; run nothing")

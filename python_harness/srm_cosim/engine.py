@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .connections import ConnectionMap, FmuSpec
+from .connections import ConnectionMap
 from .drive import DriveRun, run_drive
 from .fmu import FmuCallError
 from .master import SimulationError
@@ -168,7 +168,7 @@ def execute(base: Base, point: Point, paths: Mapping[str, Path] | None = None) -
         fmus = {name: dataclasses.replace(spec, path=Path(paths[name])) for name, spec in cmap.fmus.items()}
         cmap = dataclasses.replace(cmap, fmus=fmus)
     worker = f"{os.uname().nodename}:{os.getpid()}"
-    record = None
+    record: dict[str, list[str]] | None = None  # the traces to keep (every signal is recorded: the figures need them)
     if point.keep == "traces" and point.signals:
         record = {}
         for signal in point.signals:

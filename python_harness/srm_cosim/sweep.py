@@ -183,7 +183,9 @@ class SweepSpec:
                         f"{self.origin}: stop_time: none of the FMUs ships machine data to derive the run "
                         "length from; give stop_time in [base] or as an axis"
                     )
-                scenario = replace(scenario, stop_time=run_length(scenario.speed.initial(), geometry, scenario.step_size))
+                scenario = replace(
+                    scenario, stop_time=run_length(scenario.speed.initial(), geometry, scenario.step_size)
+                )
             keep = self._keeps(index, values)
             out.append(
                 Point(
@@ -352,8 +354,10 @@ def _spec_from_dict(data: Mapping[str, Any], origin: str, folder: Path, output: 
         if name in BASE_RUN_KEYS:
             continue
         if name not in SCENARIO_FIELDS:
-            raise _unknown(name, f"{origin}: base") if "." not in name else SpecError(
-                f"{origin}: base.{name}: FMU parameters of every point go in [base.set]"
+            raise (
+                _unknown(name, f"{origin}: base")
+                if "." not in name
+                else SpecError(f"{origin}: base.{name}: FMU parameters of every point go in [base.set]")
             )
         fixed[name] = SCENARIO_FIELDS[name](value, f"{origin}: base.{name}")
 
@@ -433,7 +437,9 @@ def _spec_from_dict(data: Mapping[str, Any], origin: str, folder: Path, output: 
     _traces(spec, data.get("traces", {}), descriptions)
     spec.plots = [_plot(spec, table, n) for n, table in enumerate(data.get("plot", []), start=1)]
     out = data.get("output")
-    spec.output = output or (Path(os.path.normpath(folder / out)) if isinstance(out, str) else Path("results") / "sweep")
+    spec.output = output or (
+        Path(os.path.normpath(folder / out)) if isinstance(out, str) else Path("results") / "sweep"
+    )
     cache = data.get("cache")
     spec.cache = Path(os.path.normpath(folder / cache)) if isinstance(cache, str) else None
     return spec

@@ -67,7 +67,9 @@ def plot_sweep(spec: SweepSpec, table: Sequence[dict[str, Any]], plot: PlotSpec,
             ax.legend(fontsize=8)
     ax.set_xlabel(plot.x)
     fixed = ", ".join(f"{k} = {_label(v)}" for k, v in plot.where.items())
-    ax.set_title(f"{plot.figure} over {plot.x}" + (f" and {plot.y}" if plot.y else "") + (f" ({fixed})" if fixed else ""))
+    ax.set_title(
+        f"{plot.figure} over {plot.x}" + (f" and {plot.y}" if plot.y else "") + (f" ({fixed})" if fixed else "")
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)
