@@ -22,7 +22,7 @@ from srm_cosim.cli import main
 from srm_cosim.drive import run_drive
 from srm_cosim.engine import FIGURES, Base, Engine, Point, figures_of
 from srm_cosim.scenario import Profile, Scenario, default_map
-from srm_cosim.sweep import SpecError, SweepStopped, axis_values, run_sweep, spec_from_dict
+from srm_cosim.sweep import SpecError, SweepStopped, axis_values, load_spec, run_sweep, spec_from_dict
 
 BIN = Path(sys.executable).parent
 
@@ -453,3 +453,62 @@ def test_the_table_on_the_engine_is_the_serial_table(tmp_path: Path) -> None:
         assert a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
     for name in ("table.csv", "table.md", "comparison_800rpm.png"):
         assert (tmp_path / "serial" / name).read_bytes() == (tmp_path / "dask" / name).read_bytes()
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_a_sweep_over_a_map_s_own_controller_runs_as_run_drive(tmp_path: Path, hysteresis_fmu: Path) -> None:
+    from srm_cosim.connections import load_map
+
+    map_path = ROOT / "tests" / "maps" / "hysteresis.toml"
+    text = f'[base]\nconnections = "{map_path}"\nstop_time = 0.2\n[axes]\n"hyst.current_ref" = [5.0, 7.0]\n'
+    result = run_sweep(write_spec(tmp_path, text), output=tmp_path / "out", serial=True, progress=False)
+    assert [row.status for row in result.rows] == ["ok", "ok"]
+    for row in result.rows:
+        direct = run_drive(
+            Scenario(stop_time=0.2),
+            cmap=load_map(map_path),
+            overrides={"hyst": {"current_ref": row.values["hyst.current_ref"]}},
+            progress=False,
+        )
+        assert row.outcome.figures == figures_of(direct)
+    assert result.rows[0].outcome.figures["I_cu"] != result.rows[1].outcome.figures["I_cu"]
+
+
+@pytest.mark.robustness
+def test_a_scenario_axis_the_map_sets_itself_is_refused(tmp_path: Path) -> None:
+    map_path = ROOT / "docs" / "examples" / "default_map.toml"
+    text = f'[base]\nconnections = "{map_path}"\n[axes]\nmethod = ["ditc", "dptc"]\n'
+    with pytest.raises(SpecError, match=r"method: the map sets controller.method = 4 \(\[fmus.controller.parameters\]\)"):
+        load_spec(write_spec(tmp_path, text))
+
+
+def test_a_sweep_over_an_ssp_runs_as_run_drive_on_it(tmp_path: Path, plant_fmu: Path, controller_fmu: Path) -> None:
+    from srm_cosim.ssp import export_drive_ssp, read_ssp, scenario_of
+
+    ssp, _ = export_drive_ssp(tmp_path / "drive.ssp", default_map(plant_fmu, controller_fmu))
+    text = f'[base]\nssp = "{ssp}"\nparameter_set = "dptc_800rpm"\nstop_time = 0.06\n[axes]\n"plant.U_dc" = [250.0, 300.0]\n'
+    result = run_sweep(write_spec(tmp_path, text), output=tmp_path / "out", serial=True, progress=False)
+    system = read_ssp(ssp, "dptc_800rpm")
+    for row in result.rows:
+        assert row.status == "ok", row.outcome.message
+        direct = run_drive(
+            scenario_of(system, 0.06),
+            cmap=system.cmap,
+            overrides={"plant": {"U_dc": row.values["plant.U_dc"]}},
+            progress=False,
+            apply_scenario=False,
+        )
+        assert row.outcome.figures == figures_of(direct)
+    bad = text.replace("[axes]\n", "[axes]\nspeed = [400]\n")
+    with pytest.raises(SpecError, match="the SSP sets this"):
+        load_spec(write_spec(tmp_path, bad))
+
+
+def test_dry_run_lists_the_points(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sweep", str(write_spec(tmp_path)), "--dry-run"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].endswith("8 points over method, speed, plant.R")
+    assert out[1] == "  0: method = ditc, speed = 800, plant.R = 0.5  (0.06 s)"
+    assert not (tmp_path / "results").exists()
