@@ -512,3 +512,41 @@ def test_dry_run_lists_the_points(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert out[0].endswith("8 points over method, speed, plant.R")
     assert out[1] == "  0: method = ditc, speed = 800, plant.R = 0.5  (0.06 s)"
     assert not (tmp_path / "results").exists()
+
+
+@pytest.mark.robustness
+def test_a_scheduler_that_cannot_be_reached_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["sweep", str(write_spec(tmp_path)), "--scheduler", "nonsense", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "srm-cosim: Dask scheduler nonsense: cannot connect (missing port number in address 'nonsense')"
+
+
+def test_traces_of_the_points_asked_for_and_the_plots(tmp_path: Path) -> None:
+    import csv
+
+    text = (
+        SPEC
+        + '[traces]\npoints = [0]\nwhere = [{ method = "dptc", speed = 1000, plant = { R = 0.5 } }]\n'
+        + 'signals = ["plant.omega", "plant.T_e_mean"]\n'
+        + '[[plot]]\nx = "speed"\ny = "method"\nfigure = "K_pk"\nwhere = { "plant.R" = 0.5 }\n'
+        + '[[plot]]\nx = "speed"\ny = "method"\nfigure = "I_cu"\nkind = "lines"\nwhere = { "plant.R" = 0.5 }\n'
+    )
+    result = run_sweep(write_spec(tmp_path, text), output=tmp_path / "out", serial=True, progress=False)
+    kept = {row.index: row.traces_dir for row in result.rows if row.traces_dir is not None}
+    assert sorted(kept) == [0, 6]  # point 0; dptc at 1000 rpm with R = 0.5
+    scenario = Scenario(method=4, speed=Profile.constant(1000), stop_time=0.06)
+    direct = run_drive(scenario, overrides={"plant": {"R": 0.5}}, progress=False).result.of("plant")
+    folder = kept[6]
+    assert folder is not None and sorted(p.name for p in folder.iterdir()) == ["plant.csv"]
+    with (folder / "plant.csv").open() as f:
+        rows = list(csv.reader(f, quoting=csv.QUOTE_NONNUMERIC))
+    header = rows[0]
+    assert header[0] == "time" and sorted(header[1:]) == ["T_e_mean", "omega"]  # only those asked for
+    for name in header:
+        assert [r[header.index(name)] for r in rows[1:]] == list(direct[name])  # every bit
+    plots = sorted(p.name for p in (tmp_path / "out").glob("*.png"))
+    assert plots == ["heatmap_K_pk_speed_method_plant.R=0.5.png", "lines_I_cu_speed_method_plant.R=0.5.png"]
+    table = result.table()
+    assert table[6]["traces"] == str(folder) and "traces" not in table[1]

@@ -3,8 +3,8 @@
 ratio, and the engine's cost per point against a plain loop of run_drive calls.
 
 Each cluster is started and warmed up (every worker has run a point, so the FMUs are uploaded
-and extracted and the modules imported) before the timed sweep; the start-up is reported on
-its own. The machine's load average is printed with the figures: on a shared machine the
+and extracted and the modules imported) before the timed sweeps; the start-up is reported on
+its own. Every figure is the best of three. The machine's load average is printed with the figures: on a shared machine the
 ratio is only as good as the free cores.
 
     python -m srm_cosim.bench_sweep     these rows only (about half a minute)"""
@@ -20,6 +20,7 @@ from .scenario import Profile, Scenario, default_map
 
 Row = tuple[str, float, str]
 STOP_TIME = 0.2
+REPEATS = 3  # best of: the other processes of a shared machine only ever slow a run down
 
 
 def sweep_points() -> list[Point]:
@@ -41,30 +42,41 @@ def plain_loop(points: list[Point]) -> float:
     return time.perf_counter() - t0
 
 
-def on_cluster(base: Base, points: list[Point], workers: int) -> tuple[float, float]:
-    """(start-up and warm-up, the timed sweep) in seconds on a fresh local cluster."""
+def on_cluster(base: Base, points: list[Point], workers: int, repeats: int = REPEATS) -> tuple[float, float, float]:
+    """On a fresh local cluster: start-up and warm-up, the best of `repeats` timed sweeps, and
+    in that sweep the workers' time outside the points' own runs per point (workers x wall time
+    less the points' wall times: the engine's cost as the workers see it), all in seconds."""
     t0 = time.perf_counter()
+    best, idle = float("inf"), float("nan")
     with Engine(workers=workers, progress=False, use_env=False, say=lambda _: None) as engine:
         engine.run(base, points[:workers])  # every worker runs one point first
-        t1 = time.perf_counter()
-        rows = engine.run(base, points)
-        t2 = time.perf_counter()
-    if not all(row.status == "ok" for row in rows):
-        raise RuntimeError(f"bench sweep: a point failed: {next(r for r in rows if r.status != 'ok').outcome.message}")
-    return t1 - t0, t2 - t1
+        started = time.perf_counter() - t0
+        for _ in range(repeats):
+            t1 = time.perf_counter()
+            rows = engine.run(base, points)
+            wall = time.perf_counter() - t1
+            if wall < best:
+                best = wall
+                idle = (workers * wall - sum(row.outcome.wall_s for row in rows)) / len(rows)
+            if not all(row.status == "ok" for row in rows):
+                failed = next(r for r in rows if r.status != "ok")
+                raise RuntimeError(f"bench sweep: a point failed: {failed.outcome.message}")
+    return started, best, idle
 
 
 def run() -> list[Row]:
     points = sweep_points()
     base = Base(default_map())
     plain_loop(points[:4])  # warm: the FMUs extracted, the modules imported
-    plain = min(plain_loop(points) for _ in range(2))
-    t0 = time.perf_counter()
+    plain = min(plain_loop(points) for _ in range(REPEATS))
+    serial = float("inf")
     with Engine(serial=True, progress=False) as engine:
-        engine.run(base, points)
-    serial = time.perf_counter() - t0
-    start1, one = on_cluster(base, points, 1)
-    start2, two = on_cluster(base, points, 2)
+        for _ in range(REPEATS):
+            t0 = time.perf_counter()
+            engine.run(base, points)
+            serial = min(serial, time.perf_counter() - t0)
+    start1, one, idle1 = on_cluster(base, points, 1)
+    start2, two, idle2 = on_cluster(base, points, 2)
     n = len(points)
     load = os.getloadavg()
     return [
@@ -72,7 +84,9 @@ def run() -> list[Row]:
         ("sweep: serial engine (no Dask), engine cost per point", (serial - plain) / n * 1e3, "ms"),
         ("sweep: local cluster, 1 worker", n / one, "points/s"),
         ("sweep:   engine cost per point against the plain loop", (one - plain) / n * 1e3, "ms"),
+        ("sweep:   worker time outside the points' runs, per point", idle1 * 1e3, "ms"),
         ("sweep: local cluster, 2 workers", n / two, "points/s"),
+        ("sweep:   worker time outside the points' runs, per point", idle2 * 1e3, "ms"),
         ("sweep:   2 workers / 1 worker (goal >= 1.8 on 2 free cores)", one / two, "x"),
         ("sweep:   2 workers / plain loop", plain / two, "x"),
         ("sweep: local cluster start-up and warm-up, 1 / 2 workers", start1, f"s / {start2:.3f} s"),

@@ -64,6 +64,10 @@ FIGURE_UNITS = {
 KEEP = ("figures", "traces", "run")  # what a point brings back besides its figures
 
 
+class SchedulerError(ValueError):
+    """A Dask scheduler address that cannot be reached or read (a user error)."""
+
+
 class SweepInterrupted(KeyboardInterrupt):
     """Ctrl-C during a run of points: `rows` holds the points finished until then."""
 
@@ -442,7 +446,10 @@ class Engine:
         from distributed import Client, LocalCluster
 
         if self.scheduler:
-            self.client = Client(self.scheduler, timeout="30s")
+            try:
+                self.client = Client(self.scheduler, timeout="30s")
+            except (OSError, ValueError) as exc:  # no answer, a refused connection, an address without port
+                raise SchedulerError(f"Dask scheduler {self.scheduler}: cannot connect ({exc})") from None
             self.say(f"Dask scheduler {self.scheduler}: {len(self.client.scheduler_info()['workers'])} worker(s)")
         else:
             n = self.workers or os.cpu_count() or 1
@@ -497,6 +504,8 @@ class Engine:
                     on_row(rows[i])
             else:
                 todo.append(i)
+        if todo and not self.serial:
+            self.start()  # before the progress bar: what it starts is said first
         bar = _bar(len(points), len(points) - len(todo), desc, self.progress)
         bar.set_postfix(failed=stats.failed)
 

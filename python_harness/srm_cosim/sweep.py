@@ -488,7 +488,7 @@ def _traces(spec: SweepSpec, table: Any, descriptions: Mapping[str, Any]) -> Non
         matches = [matches]
     for match in matches:
         _check_where(spec, match, f"{where}.where")
-        spec.trace_where.append(dict(match))
+        spec.trace_where.append(_flatten(match, where, ranges=False))
     for signal in table.get("signals", []):
         fmu, dot, var = str(signal).partition(".")
         md = descriptions.get(fmu)

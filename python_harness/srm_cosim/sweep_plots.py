@@ -45,8 +45,7 @@ def plot_sweep(spec: SweepSpec, table: Sequence[dict[str, Any]], plot: PlotSpec,
     label = f"{plot.figure} [{unit}]" if unit else plot.figure
     fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
     if plot.kind == "heatmap":
-        cmap = plt.get_cmap("viridis").copy()
-        cmap.set_bad("0.8")
+        cmap = plt.get_cmap("viridis").with_extremes(bad="0.8")
         image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=cmap)
         fig.colorbar(image, ax=ax, label=label)
         ax.set_xticks(range(len(xs)), [_label(v) for v in xs], rotation=45 if len(xs) > 8 else 0)
