@@ -480,7 +480,9 @@ def test_a_sweep_over_a_map_s_own_controller_runs_as_run_drive(tmp_path: Path, h
 def test_a_scenario_axis_the_map_sets_itself_is_refused(tmp_path: Path) -> None:
     map_path = ROOT / "docs" / "examples" / "default_map.toml"
     text = f'[base]\nconnections = "{map_path}"\n[axes]\nmethod = ["ditc", "dptc"]\n'
-    with pytest.raises(SpecError, match=r"method: the map sets controller.method = 4 \(\[fmus.controller.parameters\]\)"):
+    with pytest.raises(
+        SpecError, match=r"method: the map sets controller.method = 4 \(\[fmus.controller.parameters\]\)"
+    ):
         load_spec(write_spec(tmp_path, text))
 
 
@@ -488,7 +490,8 @@ def test_a_sweep_over_an_ssp_runs_as_run_drive_on_it(tmp_path: Path, plant_fmu: 
     from srm_cosim.ssp import export_drive_ssp, read_ssp, scenario_of
 
     ssp, _ = export_drive_ssp(tmp_path / "drive.ssp", default_map(plant_fmu, controller_fmu))
-    text = f'[base]\nssp = "{ssp}"\nparameter_set = "dptc_800rpm"\nstop_time = 0.06\n[axes]\n"plant.U_dc" = [250.0, 300.0]\n'
+    text = f'[base]\nssp = "{ssp}"\nparameter_set = "dptc_800rpm"\nstop_time = 0.06\n'
+    text += '[axes]\n"plant.U_dc" = [250.0, 300.0]\n'
     result = run_sweep(write_spec(tmp_path, text), output=tmp_path / "out", serial=True, progress=False)
     system = read_ssp(ssp, "dptc_800rpm")
     for row in result.rows:

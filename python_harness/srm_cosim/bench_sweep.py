@@ -4,8 +4,8 @@ ratio, and the engine's cost per point against a plain loop of run_drive calls.
 
 Each cluster is started and warmed up (every worker has run a point, so the FMUs are uploaded
 and extracted and the modules imported) before the timed sweeps; the start-up is reported on
-its own. Every figure is the best of three. The machine's load average is printed with the figures: on a shared machine the
-ratio is only as good as the free cores.
+its own. Every figure is the best of three. The machine's load average is printed with the
+figures: on a shared machine the ratio is only as good as the free cores.
 
     python -m srm_cosim.bench_sweep     these rows only (about half a minute)"""
 
