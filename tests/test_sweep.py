@@ -404,7 +404,7 @@ def test_a_separately_started_cluster_gives_the_same_table(tmp_path: Path, separ
 
 @pytest.mark.slow
 def test_ctrl_c_stops_a_cluster_sweep_and_the_rerun_runs_only_the_rest(tmp_path: Path) -> None:
-    """SIGINT to `srm-cosim sweep` on a local cluster mid-sweep: exit 130 with the finished points
+    """Ctrl-C (SIGINT to the process group) of `srm-cosim sweep` on a local cluster mid-sweep: exit 130 with the finished points
     kept; the rerun runs exactly the missing ones."""
     text = SPEC.replace("stop_time = 0.06", "stop_time = 0.3").replace(
         "speed = [800, 1000]", "speed = [600, 700, 800, 900, 1000]"
@@ -417,13 +417,14 @@ def test_ctrl_c_stops_a_cluster_sweep_and_the_rerun_runs_only_the_rest(tmp_path:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        start_new_session=True,  # its own process group, which the Ctrl-C below goes to
     )
     try:
         deadline = time.monotonic() + 120
         while len(list(cache.glob("*.json"))) < 3:
             assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
             time.sleep(0.05)
-        proc.send_signal(signal.SIGINT)
+        os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the command and its cluster's workers
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
@@ -431,6 +432,7 @@ def test_ctrl_c_stops_a_cluster_sweep_and_the_rerun_runs_only_the_rest(tmp_path:
             proc.wait()
     assert proc.returncode == 130, err
     assert "interrupted: " in err and "run again to continue" in err
+    assert "Traceback" not in err  # the workers leave the Ctrl-C to the sweep
     done = len(list(cache.glob("*.json")))
     assert 3 <= done < 20
     resumed = run_sweep(spec, output=out, serial=True, progress=False)

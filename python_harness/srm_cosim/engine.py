@@ -460,6 +460,7 @@ class Engine:
                 processes=True,
                 dashboard_address=":0",  # a free port: another cluster may hold 8787
                 silence_logs=40,  # logging.ERROR: a restarted worker is reported by the sweep itself
+                preload=["srm_cosim.engine_worker"],  # Ctrl-C is the sweep's to handle, not each worker's
             )
             self.client = Client(self._cluster)
             where = self.client.dashboard_link if board else "off (install bokeh for it: pip install bokeh)"
