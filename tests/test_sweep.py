@@ -268,6 +268,34 @@ def test_a_localcluster_sweep_equals_the_serial_one_bit_for_bit(tmp_path: Path) 
     assert os.getpid() not in {int(w.rsplit(":", 1)[1]) for w in workers}  # ran in the workers, not here
 
 
+def extractions() -> dict[str, str]:
+    """In a worker: the FMU files this process has extracted, and where to."""
+    from srm_cosim import fmu
+
+    return {key[0]: folder for key, folder in fmu._UNPACKED.items()}
+
+
+@pytest.mark.slow
+def test_each_worker_extracts_an_fmu_once_from_the_bytes_it_got(
+    local_client: Any, plant_fmu: Path, controller_fmu: Path
+) -> None:
+    base = Base(default_map(plant_fmu, controller_fmu))
+    points = [Point(Scenario(speed=Profile.constant(s), stop_time=0.02)) for s in (400, 500, 600, 700, 800, 900)]
+    with Engine(client=local_client, progress=False, batch=1) as engine:
+        first = engine.run(base, points)
+        after_first = local_client.run(extractions)
+        second = engine.run(base, points[::-1])
+        after_second = local_client.run(extractions)
+    assert all(row.status == "ok" for row in first + second)
+    assert after_first == after_second  # more runs, no new extraction
+    for unpacked in after_first.values():
+        assert len(unpacked) <= 2, unpacked  # one folder per FMU, whatever the number of runs
+        for path in unpacked:  # the copies written from the uploaded bytes, not our dist/ files
+            assert Path(path).name in ("SRMPlant.fmu", "DPTCController.fmu")
+            assert Path(path).parent.parent.name.startswith("srm-cosim-fmus-")
+            assert Path(path).resolve() not in (plant_fmu.resolve(), controller_fmu.resolve())
+
+
 @pytest.mark.slow
 def test_a_killed_worker_s_points_are_rescheduled(tmp_path: Path, local_client: Any) -> None:
     base = Base(default_map())
@@ -404,8 +432,8 @@ def test_a_separately_started_cluster_gives_the_same_table(tmp_path: Path, separ
 
 @pytest.mark.slow
 def test_ctrl_c_stops_a_cluster_sweep_and_the_rerun_runs_only_the_rest(tmp_path: Path) -> None:
-    """Ctrl-C (SIGINT to the process group) of `srm-cosim sweep` on a local cluster mid-sweep: exit 130 with the finished points
-    kept; the rerun runs exactly the missing ones."""
+    """Ctrl-C (SIGINT to the process group) of `srm-cosim sweep` on a local cluster mid-sweep:
+    exit 130 with the finished points kept; the rerun runs exactly the missing ones."""
     text = SPEC.replace("stop_time = 0.06", "stop_time = 0.3").replace(
         "speed = [800, 1000]", "speed = [600, 700, 800, 900, 1000]"
     )
