@@ -5,6 +5,7 @@ worker's points are rescheduled; an interrupted sweep resumes with only the miss
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -296,8 +297,28 @@ def test_each_worker_extracts_an_fmu_once_from_the_bytes_it_got(
             assert Path(path).resolve() not in (plant_fmu.resolve(), controller_fmu.resolve())
 
 
+async def kill_if_running(note: str, dask_worker: Any = None) -> None:
+    """On a worker's event loop (a coroutine that awaits nothing): when the worker is running a
+    point, write down its pid and the point's key, then SIGKILL this process (the first worker
+    to get there; the others do nothing)."""
+    executing = [str(ts.key) for ts in dask_worker.state.executing]
+    if not executing:
+        return
+    try:
+        fd = os.open(note + ".lock", os.O_CREAT | os.O_EXCL)
+    except FileExistsError:
+        return
+    os.close(fd)
+    partial = note + ".part"
+    Path(partial).write_text(json.dumps({"pid": os.getpid(), "keys": executing}))
+    os.replace(partial, note)
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
 @pytest.mark.slow
 def test_a_killed_worker_s_points_are_rescheduled(tmp_path: Path, local_client: Any) -> None:
+    """SIGKILL of a worker process while it runs a point: every point still completes, the killed
+    one run again elsewhere, with the serial run's figures."""
     base = Base(default_map())
     # runs of about 0.1 s each (0.4 s simulated), so that a worker is busy when it is killed
     points = [
@@ -305,28 +326,32 @@ def test_a_killed_worker_s_points_are_rescheduled(tmp_path: Path, local_client: 
         for m in (1, 4)
         for s in (600, 700, 800, 900, 1000)
     ]
+    note = tmp_path / "killed.json"
     killed: list[int] = []
-    lost: list[int] = []  # the points the killed worker had
+    lost: list[int] = []  # the points the killed worker was running
 
     def kill_a_busy_worker(row: Any) -> None:
+        """Once: a worker kills itself from its event loop while it runs a point, so the point
+        cannot have been reported done (the loop that would report it is the one killing)."""
         if killed:
             return
-        busy = [(w, keys) for w, keys in local_client.processing().items() if keys]
-        assert busy, "no worker had a point when the first one finished"
-        worker, keys = busy[0]
-        pid = local_client.run(os.getpid, workers=[worker])[worker]
-        os.kill(pid, signal.SIGKILL)
-        killed.append(pid)
-        lost.extend(int(i) for key in keys for i in key.split("-")[2].split("_"))
+        for worker, keys in local_client.processing().items():
+            if keys:
+                local_client.run(kill_if_running, str(note), workers=[worker], wait=False)
+        deadline = time.monotonic() + 10
+        while not note.exists() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if note.exists():  # else no worker was in a point just then: the next row tries again
+            data = json.loads(note.read_text())
+            killed.append(data["pid"])
+            lost.extend(int(i) for key in data["keys"] for i in key.split("-")[2].split("_"))
 
-    with Engine(client=local_client, progress=False) as engine:
+    with Engine(client=local_client, progress=False, batch=1) as engine:
         rows = engine.run(base, points, on_row=kill_a_busy_worker)
     assert killed and lost
     assert len(rows) == len(points) and all(row.status == "ok" for row in rows), [r.outcome.message for r in rows]
-    # what the killed worker had was run again by another one (a point it had already finished
-    # when the signal came would say so by its pid)
-    again = [i for i in lost if rows[i].outcome.worker.rsplit(":", 1)[1] != str(killed[0])]
-    assert again, (lost, [rows[i].outcome.worker for i in lost], killed)
+    for i in lost:  # run again, by another worker process
+        assert rows[i].outcome.worker.rsplit(":", 1)[1] != str(killed[0])
     with Engine(serial=True, progress=False) as engine:
         serial = engine.run(base, points)
     for a, b in zip(rows, serial):
