@@ -608,3 +608,16 @@ def test_traces_of_the_points_asked_for_and_the_plots(tmp_path: Path) -> None:
     assert plots == ["heatmap_K_pk_speed_method_plant.R=0.5.png", "lines_I_cu_speed_method_plant.R=0.5.png"]
     table = result.table()
     assert table[6]["traces"] == str(folder) and "traces" not in table[1]
+
+
+def test_fresh_clears_only_the_cache_s_own_entries(tmp_path: Path) -> None:
+    spec = write_spec(tmp_path, 'cache = "."\n' + SPEC)
+    keep = tmp_path / "mine"
+    keep.mkdir()
+    (keep / "notes.json").write_text("{}")
+    (tmp_path / "other.json").write_text("{}")
+    run_sweep(spec, output=tmp_path / "out", serial=True, progress=False)
+    assert len(list(tmp_path.glob("*.json"))) == 8 + 1
+    again = run_sweep(spec, output=tmp_path / "out", serial=True, progress=False, fresh=True)
+    assert again.stats.ran == 8
+    assert (keep / "notes.json").is_file() and (tmp_path / "other.json").is_file()

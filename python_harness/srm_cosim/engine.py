@@ -367,12 +367,18 @@ class Cache:
         n = 0
         if self.folder.is_dir():
             for path in self.folder.iterdir():
+                if not _is_key(path.name.removesuffix(".json")):
+                    continue  # not ours: a cache folder may be shared with other files
                 if path.suffix == ".json":
                     n += 1
                     path.unlink()
                 elif path.is_dir():
                     shutil.rmtree(path)
         return n
+
+
+def _is_key(name: str) -> bool:
+    return len(name) == 32 and all(c in "0123456789abcdef" for c in name)
 
 
 # ---------------------------------------------------------------------------------------- engine
