@@ -31,7 +31,7 @@ import numpy as np
 from .connections import ConnectionMap
 from .drive import DriveRun, run_drive
 from .fmu import FmuCallError
-from .master import SimulationError
+from .master import Session, SimulationError
 from .scenario import Scenario
 
 CACHE_VERSION = 1  # bump when a cached row's meaning changes
@@ -163,10 +163,13 @@ def _one_line(text: str) -> str:
     return " | ".join(line.strip() for line in text.splitlines() if line.strip())
 
 
-def execute(base: Base, point: Point, paths: Mapping[str, Path] | None = None) -> Outcome:
+def execute(
+    base: Base, point: Point, paths: Mapping[str, Path] | None = None, session: Session | None = None
+) -> Outcome:
     """Runs one point through run_drive; paths: the FMU files per map name on this machine
-    (default: the map's own). An FMU failure, or a value the map or an FMU refuses, is a
-    failed Outcome with the message, never an exception."""
+    (default: the map's own); session: FMU instances kept from the previous points (reset, not
+    instantiated again; bit-identical results). An FMU failure, or a value the map or an FMU
+    refuses, is a failed Outcome with the message, never an exception."""
     cmap = base.cmap
     if paths is not None:
         fmus = {name: dataclasses.replace(spec, path=Path(paths[name])) for name, spec in cmap.fmus.items()}
@@ -189,6 +192,7 @@ def execute(base: Base, point: Point, paths: Mapping[str, Path] | None = None) -
             allow_unit_mismatch=base.allow_unit_mismatch,
             apply_scenario=base.apply_scenario,
             window=base.window,
+            session=session,
         )
     except SimulationError as exc:
         return Outcome("failed", _one_line(str(exc)), dict.fromkeys(FIGURES), time.perf_counter() - start, worker)
@@ -251,7 +255,8 @@ def run_remote(base: Base, points: Sequence[Point], fmu_hashes: Mapping[str, str
     """The task a Dask worker runs: a batch of points on this worker's copies of the FMUs
     (engine_upload.FmuUpload wrote them)."""
     paths = {name: local_fmu(digest, name, None) for name, digest in fmu_hashes.items()}
-    return [execute(base, point, paths) for point in points]
+    with Session() as session:
+        return [execute(base, point, paths, session) for point in points]
 
 
 def batch_size(points: int, workers: int, per_worker: int = 4, largest: int = 8) -> int:
@@ -528,8 +533,9 @@ class Engine:
 
         try:
             if self.serial:
-                for i in todo:
-                    finished(i, execute(base, points[i]))
+                with Session() as session:
+                    for i in todo:
+                        finished(i, execute(base, points[i], session=session))
             elif todo:
                 for i, outcome in self._dask(base, points, todo, keys, hashes):
                     finished(i, outcome)
