@@ -185,6 +185,12 @@
     <ScalarVariable name="machine_data" valueReference="3000" causality="parameter" variability="fixed" initial="exact" description="Controller's machine-data file: empty = the coarse file shipped in resources/, otherwise an absolute path or file: URI (e.g. to study model mismatch)">
       <String start=""/>
     </ScalarVariable>
+    <ScalarVariable name="alloc_set" valueReference="1005" causality="parameter" variability="fixed" initial="exact" description="DPTC allocation set (20)-(24): 0 the spec's reading (j = 0 = the moving phase takes only lambda, the other keeps its flux), 1 symmetric (steps of j/n of the maximum change from the constant-flux torque, the other phase taking the rest, clamped to its reachable range)">
+      <Integer start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="speed_limit" valueReference="1006" causality="parameter" variability="fixed" initial="exact" description="DPTC switch to PWM-DITC: 0 off (omega_lim still reported), 1 per-period omega_lim of the sampled outgoing phase, 2 speed boundary of the operating point (from T_ref, theta_on and the tables); both with omega &lt; speed_hysteresis*limit to return">
+      <Integer start="1"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>

@@ -38,6 +38,8 @@ class Params:
     lambda_i: float = 0.02
     lambda_sw: float = 0.0
     n_alloc: int = 10
+    alloc_set: int = 0  # DPTC: 0 the spec's reading of (20)-(24), 1 the symmetric reading
+    speed_limit: int = 1  # DPTC switch: 0 off, 1 per-period omega_lim, 2 speed boundary
     i_max: float = 10.0
     speed_hysteresis: float = 0.9
     delay_compensation: bool = True
@@ -207,6 +209,21 @@ class Oracle:
             return 0.0
         return min(OMEGA_LIM_UNBOUNDED, (self.p.U_dc + self.p.R * q.i) * (S - q.x) / q.psi)
 
+    def speed_boundary(self, T_ref: float) -> float:
+        """The operating point's limit: the outgoing phase at the commutation start
+        x_c = theta_on + stroke carries T_ref alone."""
+        md, p = self.md, self.p
+        S, x_c = md.half_pitch, p.theta_on + md.stroke
+        if T_ref <= 0.0:
+            return OMEGA_LIM_UNBOUNDED
+        if x_c >= S:
+            return 0.0
+        psi_c = lookup(md, "psi_xT", x_c, T_ref)
+        if psi_c <= 0.0:
+            return OMEGA_LIM_UNBOUNDED
+        i_c = max(0.0, lookup(md, "i_xpsi", x_c, psi_c))
+        return min(OMEGA_LIM_UNBOUNDED, (p.U_dc + p.R * i_c) * (S - x_c) / psi_c)
+
     # --- methods -----------------------------------------------------------------------------
 
     def ditc(self, ph, roles, T_ref, duty_prev) -> Decision:
@@ -288,6 +305,8 @@ class Oracle:
 
     def dptc_candidates(self, T_ref: float, b_in: dict, b_out: dict, n: int) -> list[tuple[float, float]]:
         """The allocation set (18)-(24): n + 1 pairs (T_in, T_out), slow end first."""
+        if self.p.alloc_set == 1:
+            return self.dptc_candidates_symmetric(T_ref, b_in, b_out, n)
         lam = T_ref - (b_in["const"] + b_out["const"])
         if lam >= 0.0:
             top = min(b_in["max"], T_ref - b_out["min"])  # (19)
@@ -301,6 +320,26 @@ class Oracle:
         T_out = [b_out["const"] + slow + (reach - slow) * j / n for j in range(n + 1)]
         return [(T_ref - t, t) for t in T_out]  # (24)
 
+    @staticmethod
+    def dptc_candidates_symmetric(T_ref: float, b_in: dict, b_out: dict, n: int) -> list[tuple[float, float]]:
+        """The symmetric reading: the phase that moves first (incoming for lambda >= 0, outgoing
+        otherwise) steps by j/n of its maximum change from its constant-flux torque; the other
+        phase takes the rest, kept within its own reachable range."""
+        lam = T_ref - (b_in["const"] + b_out["const"])
+        if lam >= 0.0:
+            top = min(b_in["max"], T_ref - b_out["min"])  # (19)
+            reach = top - b_in["const"]  # (20)
+            lo = T_ref - b_out["max"]  # the outgoing phase cannot rise above its max
+            T_in = [b_in["const"] + reach * j / n for j in range(n + 1)]
+            T_in = [top if lo > top else min(top, max(lo, t)) for t in T_in]
+            return [(t, T_ref - t) for t in T_in]
+        bottom = max(b_out["min"], T_ref - b_in["max"])  # (22)
+        reach = bottom - b_out["const"]  # (23)
+        hi = T_ref - b_in["min"]  # the incoming phase cannot fall below its min
+        T_out = [b_out["const"] + reach * j / n for j in range(n + 1)]
+        T_out = [bottom if bottom > hi else max(bottom, min(hi, t)) for t in T_out]
+        return [(T_ref - t, t) for t in T_out]
+
     def dptc_cost(self, ph, roles, T_in: float, T_out: float) -> float:
         q_in, q_out = ph[roles[0]], ph[roles[1]]
         i_in = self.current_next(q_in, self.flux_target(q_in, T_in))
@@ -309,7 +348,9 @@ class Oracle:
 
     def dptc(self, ph, roles, T_ref, fallback: bool, omega: float, omega_lim: float) -> tuple[Decision, bool]:
         p = self.p
-        if fallback:
+        if p.speed_limit == 0:
+            fallback = False
+        elif fallback:
             fallback = not (omega < p.speed_hysteresis * omega_lim)
         else:
             fallback = omega > omega_lim
@@ -328,7 +369,7 @@ class Oracle:
         T_ref, integrator = self.torque_reference(u, memory.integrator)
         ph = self.phases(u, memory.duty_prev)
         roles = self.roles(ph)
-        omega_lim = self.speed_limit(ph[roles[1]])
+        omega_lim = self.speed_boundary(T_ref) if self.p.speed_limit == 2 else self.speed_limit(ph[roles[1]])
         fallback = memory.fallback
         if self.p.method == DITC:
             d = self.ditc(ph, roles, T_ref, memory.duty_prev)

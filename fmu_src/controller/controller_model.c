@@ -42,6 +42,8 @@ static CtrlParams params_of(const FmuInstance *c)
     p.i_max = r[V_i_max];
     p.speed_hysteresis = r[V_speed_hysteresis];
     p.n_alloc = c->s.i[VI_n_alloc];
+    p.alloc_set = c->s.i[VI_alloc_set];
+    p.speed_limit = c->s.i[VI_speed_limit];
     p.delay_compensation = c->s.b[VB_delay_compensation];
     return p;
 }
@@ -85,6 +87,10 @@ static int check_parameters(FmuInstance *c)
     if (c->s.i[VI_control_mode] != 0 && c->s.i[VI_control_mode] != 1)
         return reject_integer(c, VI_control_mode, "0 (speed) or 1 (torque)");
     if (c->s.i[VI_n_alloc] < 1) return reject_integer(c, VI_n_alloc, ">= 1");
+    if (c->s.i[VI_alloc_set] != ALLOC_SET_SPEC && c->s.i[VI_alloc_set] != ALLOC_SET_SYMMETRIC)
+        return reject_integer(c, VI_alloc_set, "0 (the spec's reading) or 1 (symmetric)");
+    if (c->s.i[VI_speed_limit] < SPEED_LIMIT_OFF || c->s.i[VI_speed_limit] > SPEED_LIMIT_BOUNDARY)
+        return reject_integer(c, VI_speed_limit, "0 (off), 1 (per-period omega_lim) or 2 (speed boundary)");
     struct {
         int slot;
         int ok;
@@ -211,7 +217,7 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
     const double theta = c->s.r[V_theta];
     est_phase_states(&p, i, theta, cp.omega, m->duty_prev, cp.ph);
     cp.roles = roles_at(&p, theta, cp.omega);
-    cp.omega_lim = speed_limit(&p, &cp.ph[cp.roles.outgoing]);
+    cp.omega_lim = speed_limit_of_period(&p, &cp.ph[cp.roles.outgoing], cp.T_ref);
 
     const int method = c->s.i[VI_method];
     const int was_fallback = m->fallback;

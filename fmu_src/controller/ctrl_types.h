@@ -11,6 +11,11 @@
 /* Method selector values (the `method` parameter and the `strategy` output). */
 enum { METHOD_DITC = 1, METHOD_FCS_MPTC = 2, METHOD_PWM_DITC = 3, METHOD_DPTC = 4 };
 
+/* DPTC options (docs/controller.md "DPTC options"): the reading of the allocation set (20)-(24)
+ * and the kind of speed-limit switch (29)-(31). */
+enum { ALLOC_SET_SPEC = 0, ALLOC_SET_SYMMETRIC = 1 };
+enum { SPEED_LIMIT_OFF = 0, SPEED_LIMIT_PERIOD = 1, SPEED_LIMIT_BOUNDARY = 2 };
+
 /* Parameters, resolved once at the end of initialization; angles in rad. */
 typedef struct {
     const MachineData *md;
@@ -21,6 +26,8 @@ typedef struct {
     double i_max;               /* current limit of FCS-MPTC and DPTC */
     double speed_hysteresis;    /* DPTC fallback release factor */
     int n_alloc;                /* DPTC: n_alloc + 1 candidates */
+    int alloc_set;              /* DPTC allocation set: ALLOC_SET_SPEC or ALLOC_SET_SYMMETRIC */
+    int speed_limit;            /* DPTC fallback switch: SPEED_LIMIT_OFF/_PERIOD/_BOUNDARY */
     int delay_compensation;
 } CtrlParams;
 
