@@ -64,7 +64,7 @@
     <ScalarVariable name="duty[3]" valueReference="2" causality="input" variability="continuous" description="Duty command of phase 3, -1..1 (saturated outside)">
       <Real unit="1" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="T_load" valueReference="3" causality="input" variability="continuous" description="Load torque opposing rotation (free speed mode)">
+    <ScalarVariable name="T_load" valueReference="3" causality="input" variability="continuous" description="Load torque (free speed mode): with load_mode 0 a constant torque against positive rotation, with load_mode 1 the brake&apos;s torque magnitude">
       <Real unit="N.m" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="omega_set" valueReference="4" causality="input" variability="continuous" description="Rotor speed imposed in held speed mode">
@@ -178,6 +178,12 @@
     <ScalarVariable name="machine_data" valueReference="3000" causality="parameter" variability="fixed" initial="exact" description="Machine-data file: empty = the file shipped in resources/, otherwise a path or file: URI">
       <String start=""/>
     </ScalarVariable>
+    <ScalarVariable name="load_mode" valueReference="1002" causality="parameter" variability="fixed" initial="exact" description="Load in free speed mode: 0 constant T_load against positive rotation (at standstill it turns the rotor backwards), 1 brake (magnetic powder brake): |T_load| opposes omega and holds the rotor at standstill while |T_e| &lt;= |T_load|">
+      <Integer start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_load" valueReference="38" causality="output" variability="continuous" description="Work the load has taken from the rotor since start, integral of T_load_acting*omega (never negative for the brake)">
+      <Real unit="J"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -206,6 +212,7 @@
       <Unknown index="28" dependencies=""/>
       <Unknown index="29" dependencies=""/>
       <Unknown index="30" dependencies=""/>
+      <Unknown index="43" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="6"/>
@@ -233,6 +240,7 @@
       <Unknown index="28"/>
       <Unknown index="29"/>
       <Unknown index="30"/>
+      <Unknown index="43"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

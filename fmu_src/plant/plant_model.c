@@ -26,6 +26,7 @@ static PlantParams params_of(const FmuInstance *c)
     p.J = c->s.r[V_J];
     p.B = c->s.r[V_B];
     p.T_load = c->s.r[V_T_load];
+    p.load_mode = c->s.i[VI_load_mode];
     p.held_speed = c->s.i[VI_speed_mode] == 1;
     p.max_substep = c->s.r[V_max_substep];
     return p;
@@ -78,6 +79,7 @@ static void write_outputs(FmuInstance *c, const StepAccumulator *acc, double h)
     c->s.r[V_E_in] = s->E_in;
     c->s.r[V_E_cu] = s->E_cu;
     c->s.r[V_E_mech] = s->E_mech;
+    c->s.r[V_E_load] = s->E_load;
     c->s.r[V_W_field] = p.md ? plant_field_energy(&p, s) : 0.0;
 }
 
@@ -132,6 +134,11 @@ static int check_parameters(FmuInstance *c, const char *function)
         fmu_log(c, fmi2Error, LOG_logStatusError,
                 "%s: parameter 'speed_mode' = %d must be 0 (free) or 1 (held)", function,
                 c->s.i[VI_speed_mode]);
+        return 0;
+    }
+    if (c->s.i[VI_load_mode] != LOAD_CONSTANT && c->s.i[VI_load_mode] != LOAD_BRAKE) {
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "%s: parameter 'load_mode' = %d must be 0 (constant) or 1 (brake)", function, c->s.i[VI_load_mode]);
         return 0;
     }
     return 1;

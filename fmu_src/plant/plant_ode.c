@@ -15,14 +15,49 @@ enum {
     Y_INT_TE,
     Y_INT_TE_SQ,
     Y_INT_ISQ,
+    Y_E_LOAD,
     N_Y
 };
+
+/* The mechanics of one RK4 step: the constant load (or held speed), or one of the brake's three
+ * regimes, fixed for the step so that its right-hand side is smooth. */
+enum { MECH_CONSTANT, MECH_FORWARD, MECH_BACKWARD, MECH_STUCK };
 
 typedef struct {
     const PlantParams *p;
     const double *v; /* commanded phase voltages */
     const int *clamped;
+    int mech; /* MECH_* of the present step */
 } OdeContext;
+
+/* Electromagnetic torque at y (the sum over the unclamped phases). */
+static double torque_at(const OdeContext *ctx, const double y[N_Y])
+{
+    const MachineData *md = ctx->p->md;
+    double T_e = 0.0;
+    for (int k = 0; k < PLANT_PHASES; k++) {
+        if (ctx->clamped[k]) continue;
+        int sign;
+        double x = md_fold_position(md, y[Y_THETA] - k * md->stroke, &sign);
+        double psi = y[Y_PSI + k] > 0.0 ? y[Y_PSI + k] : 0.0;
+        T_e += sign * md_lookup(&md->T_xpsi, x, psi);
+    }
+    return T_e;
+}
+
+static double brake_torque(const PlantParams *p) { return fabs(p->T_load); }
+
+/* The brake's regime at a state: moving either way, or at exactly omega = 0, stuck while the
+ * drive torque is within the brake's hold, else breaking away in the torque's direction. */
+static int brake_regime(const OdeContext *ctx, const double y[N_Y])
+{
+    const double omega = y[Y_OMEGA];
+    if (omega > 0.0) return MECH_FORWARD;
+    if (omega < 0.0) return MECH_BACKWARD;
+    const double T_e = torque_at(ctx, y), T_b = brake_torque(ctx->p);
+    if (fabs(T_e) <= T_b) return MECH_STUCK;
+    return T_e > 0.0 ? MECH_FORWARD : MECH_BACKWARD;
+}
 
 /* Right-hand side; also returns the total torque at y (for the step's min/max). */
 static double rhs(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
@@ -48,7 +83,19 @@ static double rhs(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
     }
     double omega = y[Y_OMEGA];
     dy[Y_THETA] = omega;
-    dy[Y_OMEGA] = p->held_speed ? 0.0 : (T_e - p->T_load - p->B * omega) / p->J;
+    double T_L = 0.0; /* the load torque acting against positive rotation */
+    if (p->held_speed) {
+        dy[Y_OMEGA] = 0.0;
+    } else if (ctx->mech == MECH_CONSTANT) {
+        T_L = p->T_load;
+        dy[Y_OMEGA] = (T_e - p->T_load - p->B * omega) / p->J;
+    } else if (ctx->mech == MECH_STUCK) {
+        dy[Y_OMEGA] = 0.0; /* omega stays exactly 0: the brake takes T_e */
+    } else {
+        T_L = ctx->mech == MECH_FORWARD ? brake_torque(p) : -brake_torque(p);
+        dy[Y_OMEGA] = (T_e - T_L - p->B * omega) / p->J;
+    }
+    dy[Y_E_LOAD] = T_L * omega;
     dy[Y_E_IN] = p_in;
     dy[Y_E_CU] = p->R * i_sq;
     dy[Y_E_MECH] = T_e * omega;
@@ -79,18 +126,36 @@ static int crosses(const OdeContext *ctx, const double y1[N_Y], int k)
     return !ctx->clamped[k] && ctx->v[k] <= 0.0 && y1[Y_PSI + k] < 0.0;
 }
 
-/* Step length tau in (0, h] at which the RK4 map puts psi_k at zero (Illinois regula falsi). */
-static double locate_zero_flux(const OdeContext *ctx, const double y0[N_Y], double h, int k)
+/* A quantity that is positive at the start of a step and crosses zero inside it. */
+typedef double (*EventFn)(const OdeContext *ctx, const double y[N_Y], int k);
+
+static double flux_of(const OdeContext *ctx, const double y[N_Y], int k)
 {
-    double a = 0.0, fa = y0[Y_PSI + k], b = h, y[N_Y];
+    (void)ctx;
+    return y[Y_PSI + k];
+}
+
+/* The brake's events: omega reaching zero (forward or backward), |T_e| reaching the hold. */
+static double mech_event(const OdeContext *ctx, const double y[N_Y], int k)
+{
+    (void)k;
+    if (ctx->mech == MECH_FORWARD) return y[Y_OMEGA];
+    if (ctx->mech == MECH_BACKWARD) return -y[Y_OMEGA];
+    return brake_torque(ctx->p) - fabs(torque_at(ctx, y));
+}
+
+/* Step length tau in (0, h] at which the RK4 map puts f at zero (Illinois regula falsi). */
+static double locate_event(const OdeContext *ctx, const double y0[N_Y], double h, EventFn f, int k, double scale)
+{
+    double a = 0.0, fa = f(ctx, y0, k), b = h, y[N_Y];
     rk4(ctx, y0, h, y);
-    double fb = y[Y_PSI + k];
+    double fb = f(ctx, y, k);
     int side = 0;
-    const double tol = 1e-13 * (fabs(y0[Y_PSI + k]) + 1e-12);
+    const double tol = 1e-13 * (fabs(fa) + scale);
     for (int iter = 0; iter < 60 && b - a > 1e-16; iter++) {
         double c = (a * fb - b * fa) / (fb - fa);
         rk4(ctx, y0, c, y);
-        double fc = y[Y_PSI + k];
+        double fc = f(ctx, y, k);
         if (fabs(fc) <= tol) return c;
         if (fc > 0.0) { /* root lies in (c, b] */
             a = c;
@@ -105,6 +170,11 @@ static double locate_zero_flux(const OdeContext *ctx, const double y0[N_Y], doub
         }
     }
     return b;
+}
+
+static double locate_zero_flux(const OdeContext *ctx, const double y0[N_Y], double h, int k)
+{
+    return locate_event(ctx, y0, h, flux_of, k, 1e-12);
 }
 
 /* The phase that reaches zero flux first within the step of length h, and when (tau in (0, h]);
@@ -137,6 +207,7 @@ static void pack(const PlantState *s, double y[N_Y])
     y[Y_INT_TE] = 0.0;
     y[Y_INT_TE_SQ] = 0.0;
     y[Y_INT_ISQ] = 0.0;
+    y[Y_E_LOAD] = s->E_load;
 }
 
 static void note_torque(StepAccumulator *acc, double T_e)
@@ -161,7 +232,9 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
                      StepAccumulator *acc)
 {
     double y[N_Y], y1[N_Y];
-    OdeContext ctx = {p, v_cmd, s->clamped};
+    OdeContext ctx = {p, v_cmd, s->clamped, MECH_CONSTANT};
+    const int brake = p->load_mode == LOAD_BRAKE && !p->held_speed;
+    int forced = -1; /* the regime right after a breakaway, whatever |T_e| rounds to there */
     update_clamps(s, v_cmd);
     pack(s, y);
     double n = ceil(dt / p->max_substep - 1e-9); /* a double: no overflow for any dt */
@@ -172,16 +245,36 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
         double target = (j == n) ? dt : dt * j / n;
         while (done < target) {
             double h = target - done;
+            if (brake) ctx.mech = forced >= 0 ? forced : brake_regime(&ctx, y);
+            forced = -1;
             note_torque(acc, rk4(&ctx, y, h, y1));
             double tau = h;
             int k = first_zero_flux(&ctx, y, y1, h, &tau);
-            if (k >= 0) {
+            /* The brake's event, if it comes first: omega through zero, or the breakaway. */
+            int mech = 0;
+            if (brake && mech_event(&ctx, y1, 0) < 0.0) {
+                double t_m = locate_event(&ctx, y, h, mech_event, 0, ctx.mech == MECH_STUCK ? 1e-3 : 1e-9);
+                if (!(t_m > 0.0)) t_m = h * 1e-12;
+                if (t_m > h) t_m = h;
+                if (k < 0 || t_m < tau) {
+                    mech = 1;
+                    k = -1;
+                    tau = t_m;
+                }
+            }
+            if (k >= 0 || mech) {
                 rk4(&ctx, y, tau, y1);
                 for (int q = 0; q < PLANT_PHASES; q++)
                     if (!s->clamped[q]) acc->int_v[q] += v_cmd[q] * tau;
-                y1[Y_PSI + k] = 0.0;
-                s->clamped[k] = 1;
-                acc->clamp_events++;
+                if (k >= 0) {
+                    y1[Y_PSI + k] = 0.0;
+                    s->clamped[k] = 1;
+                    acc->clamp_events++;
+                } else if (ctx.mech == MECH_STUCK) {
+                    forced = torque_at(&ctx, y1) > 0.0 ? MECH_FORWARD : MECH_BACKWARD;
+                } else {
+                    y1[Y_OMEGA] = 0.0; /* land exactly at standstill; the regime is decided there */
+                }
                 done = (tau >= h) ? target : done + tau;
             } else {
                 for (int q = 0; q < PLANT_PHASES; q++)
@@ -198,6 +291,7 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
     s->E_in = y[Y_E_IN];
     s->E_cu = y[Y_E_CU];
     s->E_mech = y[Y_E_MECH];
+    s->E_load = y[Y_E_LOAD];
     acc->int_T_e += y[Y_INT_TE];
     acc->int_T_e_sq += y[Y_INT_TE_SQ];
     acc->int_i_sq += y[Y_INT_ISQ];

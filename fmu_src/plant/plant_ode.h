@@ -7,9 +7,14 @@
 
 #define PLANT_PHASES 3
 
+/* The load (`load_mode`): a constant torque T_load against positive rotation (today's load), or
+ * a passive brake of at most |T_load| that opposes omega and holds the rotor at standstill. */
+enum { LOAD_CONSTANT = 0, LOAD_BRAKE = 1 };
+
 typedef struct {
     const MachineData *md;
     double R, J, B, T_load;
+    int load_mode;      /* LOAD_CONSTANT or LOAD_BRAKE */
     int held_speed;     /* 1: omega is imposed (dynamometer), 0: free mechanics */
     double max_substep; /* s */
 } PlantParams;
@@ -18,6 +23,7 @@ typedef struct {
     double psi[PLANT_PHASES];
     double theta, omega;
     double E_in, E_cu, E_mech;
+    double E_load; /* work the load takes from the rotor, integral of T_load_acting*omega */
     int clamped[PLANT_PHASES]; /* phase held at psi = 0, i = 0 by the diodes */
 } PlantState;
 
@@ -36,7 +42,10 @@ void plant_phase_quantities(const PlantParams *p, const PlantState *s, double i[
 double plant_field_energy(const PlantParams *p, const PlantState *s);
 
 /* Integrates over dt seconds with the phase voltages v_cmd held constant. A phase whose flux
- * reaches zero while its voltage is not positive is clamped there until the voltage is positive. */
+ * reaches zero while its voltage is not positive is clamped there until the voltage is positive.
+ * With the brake, omega crossing zero is located and landed on exactly; at omega = 0 the rotor
+ * sticks (omega stays exactly 0) while |T_e| <= |T_load|, and the breakaway instant, where |T_e|
+ * reaches |T_load|, is located too. */
 void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLANT_PHASES], double dt,
                      StepAccumulator *acc);
 
