@@ -124,7 +124,9 @@ def test_speed_boundary_depends_on_the_operating_point_only(controller_fmu):
             seen = set()
             for _ in range(20):
                 fmu.start(Params(control_mode=1, speed_limit=2, theta_on=theta_on))
-                u = Inputs(tuple(rng.uniform(0, 8) for _ in range(3)), rng.uniform(0, 6.3), rng.uniform(0, 90), 0, T_ref)
+                u = Inputs(
+                    tuple(rng.uniform(0, 8) for _ in range(3)), rng.uniform(0, 6.3), rng.uniform(0, 90), 0, T_ref
+                )
                 seen.add(fmu.period(u)["omega_lim"])
             assert len(seen) == 1, seen
             rpm = seen.pop() * 30.0 / math.pi

@@ -47,7 +47,9 @@ def test_coasting_against_the_brake_stops_exactly_and_sticks(plant_fmu, open_fmu
             worst = max(worst, abs(theta - theta_stop) / theta_stop)
     assert plant.get("theta") == theta  # and stuck: not a single bit of motion afterwards
     E_load = plant.get("E_load")
-    print(f"\nbrake coast-down: omega/theta error {worst:.1e}; E_load {E_load:.9f} J vs 1/2 J w0^2 {0.5 * J * omega_0**2}")
+    print(
+        f"\nbrake coast-down: omega/theta error {worst:.1e}; E_load {E_load:.9f} J vs 1/2 J w0^2 {0.5 * J * omega_0**2}"
+    )
     assert worst < 1e-9
     assert E_load == pytest.approx(0.5 * J * omega_0**2, rel=1e-9)
 
@@ -113,7 +115,10 @@ def test_breakaway_when_the_torque_exceeds_the_brake(sign, plant_fmu, open_fmu):
     omega_end = free.get("omega")
     assert sign * omega_end > 0.0
     assert free.get("E_load") > 0.0
-    print(f"\nbreakaway ({'forward' if sign > 0 else 'backward'}) at t = {t_break * 1e3:.4f} ms, omega(80 ms) {omega_end:.4f} rad/s")
+    print(
+        f"\nbreakaway ({'forward' if sign > 0 else 'backward'}) at t = {t_break * 1e3:.4f} ms, omega(80 ms) "
+        f"{omega_end:.4f} rad/s"
+    )
 
 
 def phase_positions(theta: float) -> list[float]:

@@ -38,6 +38,7 @@ from .scenario import (
     check_operating_point,
     default_map,
 )
+from .study_cli import add_study_parser, cmd_study
 
 USER_ERRORS = (MapError, ProfileError, GeometryError, CompareInputError, FmuFileError, OSError, ValueError)
 
@@ -632,6 +633,7 @@ def _parsers() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser]:
     sub = parser.add_subparsers(dest="command", required=True)
     run = add_run_parser(sub)
     add_table_parser(sub)
+    add_study_parser(sub, DEFAULT_PLANT, DEFAULT_CONTROLLER)
     i = sub.add_parser("info", help="show an FMU's variables as the connection map sees them")
     i.add_argument("fmu", type=Path)
     add_compare_parser(sub)
@@ -644,6 +646,7 @@ def _parsers() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser]:
 COMMANDS = {
     "run": cmd_run,
     "table": cmd_table,
+    "study": cmd_study,
     "info": cmd_info,
     "compare": cmd_compare,
     "reference": cmd_reference,

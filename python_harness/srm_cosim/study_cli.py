@@ -1,0 +1,43 @@
+"""`srm-cosim study`: its options and command (the work is in study.py and study_report.py,
+imported only when the command runs, as they pull in scipy and matplotlib)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+
+def add_study_parser(sub: Any, default_plant: Path, default_controller: Path) -> None:
+    s = sub.add_parser(
+        "study",
+        help="the paper study: protocol, best angles, copper-loss bound, sweeps, mismatch (docs/study.md)",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    s.add_argument("--output", type=Path, default=Path("results") / "study", help="folder for the figures and CSVs")
+    s.add_argument("--report", type=Path, default=Path("docs") / "study.md", help="the report to (re)write")
+    s.add_argument("--plant", type=Path, default=default_plant, help="the plant FMU")
+    s.add_argument("--controller", type=Path, default=default_controller, help="the controller FMU")
+    s.add_argument("--plant-machine", type=Path, help="machine data for the plant (default: the file it ships)")
+    s.add_argument("--controller-machine", type=Path, help="machine data for the controller (default: its own)")
+    s.add_argument("--quick", action="store_true", help="the reduced form the test suite runs (200 rpm, coarse grids)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    from .study import StudyConfig
+    from .study_report import Plan, run_study
+
+    for option, path in (("--plant-machine", args.plant_machine), ("--controller-machine", args.controller_machine)):
+        if path is not None and not Path(path).is_file():
+            raise FileNotFoundError(f"{option} {path}: no such machine-data file")
+    config = StudyConfig(args.plant, args.controller, args.plant_machine, args.controller_machine)
+    res = run_study(config, Plan.quick() if args.quick else Plan.full(), args.output, args.report, not args.quiet)
+    print(
+        f"study: {res.runs} runs in {res.seconds:.0f} s; wrote {args.report} and {len(res.figures)} figures in "
+        f"{args.output}"
+    )
+    problems = res.bound_below_every_method() + res.best_not_worse_than_neighbours()
+    for p in problems:
+        print(f"check failed: {p}")
+    return 1 if problems else 0

@@ -1,0 +1,105 @@
+"""`srm-cosim study` in its reduced form (Plan.quick: 200 rpm, coarse grids, ~45 runs): the study
+checks its own claims on this run's numbers, and writes its report and figures.
+- the mean-torque copper-loss bound is below every method's I_cu (it is a true lower bound: any
+  drive with that mean torque is above it, whatever its ripple);
+- the constant-torque bound is independently right where the answer is known: with one phase
+  alone it is that phase's current for the torque; and it is above the mean-torque bound;
+- every angle the search found is no worse than its neighbours at +-0.25 deg;
+- the symmetric reading's I_cu varies with theta_on (0..2 deg) by less than the spec reading's."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from srm_cosim.machine_data import lookup
+from srm_cosim.study import DEG, StudyConfig, copper_bound, min_copper_at, operating_torque
+from srm_cosim.study_report import Plan, run_study
+
+
+@pytest.fixture(scope="module")
+def quick_study(plant_fmu, controller_fmu, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("study")
+    config = StudyConfig(plant=plant_fmu, controller=controller_fmu)
+    return run_study(config, Plan.quick(), folder / "results", folder / "study.md", progress=False), folder
+
+
+def test_the_bound_is_below_every_method(quick_study):
+    res, _ = quick_study
+    assert res.bound_below_every_method() == []
+    rows = [*res.protocol, *res.sweep, *(s.row for s in res.searches)]
+    assert len(rows) > 10
+    for r in rows:  # and the constant-torque bound is above the mean-torque one
+        assert res.bounds[r["speed_rpm"]]["I_cu"] > res.bounds_mean[r["speed_rpm"]]["I_cu"]
+
+
+def test_the_found_best_angle_is_no_worse_than_its_neighbours(quick_study):
+    res, _ = quick_study
+    assert res.neighbour_checks and all(len(nb) >= 1 for _, nb in res.neighbour_checks)
+    assert res.best_not_worse_than_neighbours() == []
+    for sr, _ in res.neighbour_checks:  # the search found a point at least as good as its whole grid
+        assert sr.row["I_cu"] <= min(v for _, v in sr.grid) + 1e-12
+
+
+def test_the_symmetric_reading_depends_less_on_theta_on(quick_study):
+    res, _ = quick_study
+    sp = res.theta_on_spreads(200.0)
+    print(f"\nI_cu range over theta_on 0..2 deg at 200 rpm: {sp}")
+    assert sp["DPTC-sym"] < sp["DPTC"]
+
+
+def test_the_report_and_figures_are_written(quick_study):
+    res, folder = quick_study
+    text = (folder / "study.md").read_text()
+    assert "## The static copper-loss bound" in text and "## The study's own checks" in text
+    assert "NO:" not in text
+    for path in res.figures:
+        assert path.is_file() and path.stat().st_size > 1000
+
+
+def test_the_bound_with_one_phase_is_that_phases_current(plant_machine_data):
+    """At an angle where only one phase is motoring there is nothing to share: the bound's sum i^2
+    is the square of the current that makes T there, which this test finds by bisection on the
+    plant's torque table (independent of the bound's interpolation)."""
+    md = plant_machine_data
+    T = operating_torque(200.0)
+    for theta in (10.0 * DEG, 12.0 * DEG):  # phase 1 at 10-12 deg; phase 2 generating, 3 generating
+        xs = [((theta - p * md.stroke) % (2 * md.half_pitch)) for p in range(3)]
+        assert sum(0 < x < md.half_pitch for x in xs) == 1
+        isq, _ = min_copper_at(md, theta, T)
+        lo, hi = 0.0, float(md.axis("psi")[-1])
+        for _ in range(100):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if lookup(md, "T_xpsi", xs[0], mid) < T else (lo, mid)
+        i = float(lookup(md, "i_xpsi", xs[0], 0.5 * (lo + hi)))
+        assert math.sqrt(isq) == pytest.approx(i, rel=1e-6)
+
+
+def test_the_shared_bound_is_below_any_fixed_sharing(plant_machine_data):
+    """The bound's sharing at each angle is no worse than fixed rules (all on the incoming phase,
+    a linear ramp), evaluated independently on the same tables."""
+    md = plant_machine_data
+    T = operating_torque(400.0)
+    bound = copper_bound(md, T, n_theta=60)
+    assert bound["i_sq"].shape == (60,)
+    for theta, isq in zip(bound["theta"], bound["i_sq"]):
+        for frac in (0.0, 0.25, 0.5, 0.75, 1.0):
+            other, _ = _fixed_sharing(md, float(theta), T, frac)
+            assert isq <= other + 1e-9
+
+
+def _fixed_sharing(md, theta, T, frac):
+    xs = [((theta - p * md.stroke) % (2 * md.half_pitch)) for p in range(3)]
+    motoring = [p for p, x in enumerate(xs) if 0 < x < md.half_pitch]
+    shares = [frac * T, (1 - frac) * T] if len(motoring) == 2 else [T]
+    total = 0.0
+    for p, t in zip(motoring, shares):
+        psi = np.linspace(0, md.axis("psi")[-1], 20001)
+        Tp = lookup(md, "T_xpsi", xs[p], psi)
+        k = int(np.searchsorted(np.maximum.accumulate(Tp), t))
+        if k >= len(psi):
+            return math.inf, None
+        total += float(lookup(md, "i_xpsi", xs[p], psi[k])) ** 2
+    return total, None
