@@ -103,3 +103,22 @@ def _fixed_sharing(md, theta, T, frac):
             return math.inf, None
         total += float(lookup(md, "i_xpsi", xs[p], psi[k])) ** 2
     return total, None
+
+
+def test_at_800_rpm_the_voltage_limit_not_the_switch_makes_dptc_equal_pwm_ditc(plant_fmu, controller_fmu):
+    """docs/comparison.md's attribution, measured: with the speed-limit switch off DPTC at 800 rpm
+    (default theta_on = 2 deg) still equals PWM-DITC and has no negative torque, and the cause is
+    the voltage limit: demagnetising the outgoing phase takes more rotation than is left."""
+    from srm_cosim.study import Point, demagnetisation_angle, row_of, run_point
+
+    config = StudyConfig(plant=plant_fmu, controller=controller_fmu)
+    pwm = row_of(p := Point.of("PWM-DITC", 800.0), run_point(p, config))
+    off = row_of(q := Point.of("DPTC", 800.0, speed_limit=0), run_point(q, config))
+    print(
+        f"\n800 rpm: PWM-DITC I_cu {pwm['I_cu']:.4f} A, DPTC switch off {off['I_cu']:.4f} A, T_e min {off['T_min']:.2f}"
+    )
+    assert off["fallback_share"] == 0.0  # the switch was really off
+    assert abs(off["I_cu"] - pwm["I_cu"]) < 0.005 * pwm["I_cu"]
+    assert off["T_min"] > 0.0
+    d = demagnetisation_angle(config, 800.0, 2 * DEG)
+    assert d["demag_deg"] > d["left_deg"]

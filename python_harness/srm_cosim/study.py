@@ -288,6 +288,29 @@ def operating_torque(speed_rpm: float, load: float = LOAD) -> float:
     return load + FRICTION * rpm_to_rad_per_s(speed_rpm)
 
 
+def demagnetisation_angle(
+    config: StudyConfig, speed: float, theta_on: float, U_dc: float = 300.0, R: float = 0.9
+) -> dict:
+    """Why the commutation is voltage-limited: the outgoing phase's flux at commutation start
+    (carrying T alone at x_c = theta_on + stroke) and the rotor angle -U_dc takes to remove it at
+    this speed, against the angle left to alignment."""
+    md = plant_machine_data(config)
+    x_c = theta_on + md.stroke
+    T = operating_torque(speed, config.load)
+    psi = float(lookup(md, "psi_xT", x_c, T))
+    i = float(lookup(md, "i_xpsi", x_c, psi))
+    omega = rpm_to_rad_per_s(speed)
+    angle = omega * psi / (U_dc + R * i)
+    return {
+        "speed_rpm": speed,
+        "theta_on_deg": theta_on / DEG,
+        "psi_c": psi,
+        "i_c": i,
+        "demag_deg": angle / DEG,
+        "left_deg": (md.half_pitch - x_c) / DEG,
+    }
+
+
 # ------------------------------------------------------------------------------------------------
 # Angle searches: a grid, then a bounded scalar search (theta_on) or Nelder-Mead (DITC's two).
 

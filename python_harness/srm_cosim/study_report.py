@@ -32,6 +32,7 @@ from .study import (  # noqa: E402
     StudyConfig,
     copper_bound,
     copper_bound_mean_torque,
+    demagnetisation_angle,
     neighbours,
     operating_torque,
     plant_machine_data,
@@ -41,7 +42,6 @@ from .study import (  # noqa: E402
     spread,
     theta_on_sweep,
 )
-from .units import rpm_to_rad_per_s  # noqa: E402
 
 PAPER_METHOD = {"DITC": 1, "FCS-MPTC": 2, "PWM-DITC": 3, "DPTC": 4}
 
@@ -160,29 +160,6 @@ def generate_mismatch_machines(folder: Path) -> dict[str, Path]:
     return out
 
 
-def demagnetisation(config: StudyConfig, speed: float, theta_on: float) -> dict:
-    """Why the commutation is voltage-limited: the outgoing phase's flux at commutation start
-    (carrying T alone at x_c = theta_on + stroke) and the rotor angle -U_dc takes to remove it at
-    this speed, against the angle left to alignment."""
-    from .machine_data import lookup
-
-    md = plant_machine_data(config)
-    x_c = theta_on + md.stroke
-    T = operating_torque(speed, config.load)
-    psi = float(lookup(md, "psi_xT", x_c, T))
-    i = float(lookup(md, "i_xpsi", x_c, psi))
-    omega = rpm_to_rad_per_s(speed)
-    angle = omega * psi / (300.0 + 0.9 * i)
-    return {
-        "speed_rpm": speed,
-        "theta_on_deg": theta_on / DEG,
-        "psi_c": psi,
-        "i_c": i,
-        "demag_deg": angle / DEG,
-        "left_deg": (md.half_pitch - x_c) / DEG,
-    }
-
-
 def run_study(config: StudyConfig, plan: Plan, output: Path, report: Path | None, progress: bool = True) -> StudyResult:
     t0 = time.perf_counter()
     output.mkdir(parents=True, exist_ok=True)
@@ -266,7 +243,7 @@ def run_study(config: StudyConfig, plan: Plan, output: Path, report: Path | None
             res.negative.append({**r, "theta_on_deg": theta_on / DEG, "speed_limit": None})
     for s in sorted({*plan.speeds, *plan.negative_speeds}):
         for theta_on in (0.0, 2 * DEG):
-            res.demag.append(demagnetisation(config, s, theta_on))
+            res.demag.append(demagnetisation_angle(config, s, theta_on))
 
     # 6. model mismatch
     if plan.mismatch:
@@ -610,6 +587,16 @@ def findings(res: StudyResult) -> list[str]:
             f"{d['left_deg']:.1f} deg overlap, so there is no room to share the torque differently: the voltage "
             "limit, not "
             "the switch, makes DPTC equal PWM-DITC there."
+        )
+    top = max((r for r in res.gain_speed if r["theta_on_deg"] == 0), key=lambda r: r["speed_rpm"], default=None)
+    if top is not None:
+        p = top["PWM-DITC"]
+        out.append(
+            f"- **What the switch does**: at {top['speed_rpm']:g} rpm (theta_on = 0) the symmetric reading without the "
+            f"switch is {pct(top['sym-off'], p)} against PWM-DITC, with it {pct(top['sym-on'], p)}: where the "
+            "demagnetisation cannot be delayed, delaying it costs copper, as the paper's section 5 says, and "
+            "the switch "
+            f"avoids that. For the spec reading: {pct(top['off'], p)} without, {pct(top['on'], p)} with it."
         )
     ud = [r for r in res.gain_udc if r["speed_rpm"] == 800]
     if ud:
