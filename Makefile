@@ -9,6 +9,7 @@
 #   make tolerances  the measurements behind the reference traces' tolerances (about 30 s)
 #   make bench  cost figures: plant step, controller period, master overhead, scenario wall times
 #   make table  the paper's comparison: 4 methods x 200/400/800 rpm, written to results/table/
+#   make study  the paper study (docs/study.md regenerated, figures in results/study/; a few minutes)
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -50,7 +51,7 @@ AngleProbe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/angle_probe/*) tests/fmus
 PY_SOURCES := python_harness tests build_scripts
 C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h)
 
-.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table tolerances wheel clean
+.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table study tolerances wheel clean
 all: fmus
 
 $(STAMP): pyproject.toml
@@ -115,6 +116,9 @@ tolerances: fmus
 
 table: fmus
 	$(VENV)/bin/srm-cosim table --output results/table
+
+study: fmus
+	$(VENV)/bin/srm-cosim study --output results/study --report docs/study.md
 
 clean:
 	rm -rf build dist results

@@ -29,7 +29,8 @@ static double candidate(const AllocationSet *set, int j)
 /* Steps 5-6: commutation factor (18) and the modified boundaries (19)-(24). CHOICE (beyond the
  * spec): the slow end is clamped into the modified range, so every candidate is reachable
  * whenever T_ref is (the paper's claim); the spec's unclamped slow end may lie outside it. */
-static AllocationSet allocation_set_spec(double T_ref, const ReachableRange *in, const ReachableRange *out, int n)
+static AllocationSet allocation_set_spec(double T_ref, const ReachableRange *in, const ReachableRange *out,
+                                         int n)
 {
     const double lambda = T_ref - (in->T_const + out->T_const);
     AllocationSet set;
@@ -59,21 +60,23 @@ static AllocationSet allocation_set_spec(double T_ref, const ReachableRange *in,
  * outgoing one for lambda < 0), the other phase taking the rest, each candidate clamped so that
  * the other phase's torque stays within its reachable range. j = 0 keeps the first phase's flux,
  * j = n is the spec's fast end. */
-static AllocationSet allocation_set_symmetric(double T_ref, const ReachableRange *in, const ReachableRange *out,
-                                              int n)
+static AllocationSet allocation_set_symmetric(double T_ref, const ReachableRange *in,
+                                              const ReachableRange *out, int n)
 {
     const double lambda = T_ref - (in->T_const + out->T_const);
     AllocationSet set;
     if (lambda >= 0.0) {
-        double T_in_max = in->T_at_max < T_ref - out->T_at_min ? in->T_at_max : T_ref - out->T_at_min; /* (19) */
-        double d_max = T_in_max - in->T_const;                                                           /* (20) */
+        double T_in_max =
+            in->T_at_max < T_ref - out->T_at_min ? in->T_at_max : T_ref - out->T_at_min; /* (19) */
+        double d_max = T_in_max - in->T_const;                                           /* (20) */
         set.T0 = in->T_const;
         set.step = d_max / n;
         set.lo = T_ref - out->T_at_max; /* T_out <= T_out,max */
         set.hi = T_in_max;
     } else {
-        double T_out_min = out->T_at_min > T_ref - in->T_at_max ? out->T_at_min : T_ref - in->T_at_max; /* (22) */
-        double d_max = T_out_min - out->T_const;                                                          /* (23) */
+        double T_out_min =
+            out->T_at_min > T_ref - in->T_at_max ? out->T_at_min : T_ref - in->T_at_max; /* (22) */
+        double d_max = T_out_min - out->T_const;                                         /* (23) */
         /* T_out(j) = T_out_c + d_max*j/n within [T_out_min, T_ref - T_in,min], in incoming terms: */
         set.T0 = T_ref - out->T_const;
         set.step = -d_max / n;
@@ -103,8 +106,9 @@ void method_dptc(const ControlPeriod *cp, int *fallback, MethodDecision *out)
     est_reachable(p, in, &r_in);
     est_reachable(p, o, &r_out);
     const int n = p->n_alloc;
-    AllocationSet set = p->alloc_set == ALLOC_SET_SYMMETRIC ? allocation_set_symmetric(cp->T_ref, &r_in, &r_out, n)
-                                                            : allocation_set_spec(cp->T_ref, &r_in, &r_out, n);
+    AllocationSet set = p->alloc_set == ALLOC_SET_SYMMETRIC
+                            ? allocation_set_symmetric(cp->T_ref, &r_in, &r_out, n)
+                            : allocation_set_spec(cp->T_ref, &r_in, &r_out, n);
     /* Steps 7-8: cost (25)-(28) on the predicted phase currents only; the first minimum wins. */
     double best_J = 0.0, best_T_in = 0.0, best_psi_in = 0.0, best_psi_out = 0.0;
     int best = -1;

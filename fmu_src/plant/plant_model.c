@@ -138,7 +138,8 @@ static int check_parameters(FmuInstance *c, const char *function)
     }
     if (c->s.i[VI_load_mode] != LOAD_CONSTANT && c->s.i[VI_load_mode] != LOAD_BRAKE) {
         fmu_log(c, fmi2Error, LOG_logStatusError,
-                "%s: parameter 'load_mode' = %d must be 0 (constant) or 1 (brake)", function, c->s.i[VI_load_mode]);
+                "%s: parameter 'load_mode' = %d must be 0 (constant) or 1 (brake)", function,
+                c->s.i[VI_load_mode]);
         return 0;
     }
     return 1;

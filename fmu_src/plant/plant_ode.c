@@ -145,7 +145,8 @@ static double mech_event(const OdeContext *ctx, const double y[N_Y], int k)
 }
 
 /* Step length tau in (0, h] at which the RK4 map puts f at zero (Illinois regula falsi). */
-static double locate_event(const OdeContext *ctx, const double y0[N_Y], double h, EventFn f, int k, double scale)
+static double locate_event(const OdeContext *ctx, const double y0[N_Y], double h, EventFn f, int k,
+                           double scale)
 {
     double a = 0.0, fa = f(ctx, y0, k), b = h, y[N_Y];
     rk4(ctx, y0, h, y);
