@@ -181,9 +181,6 @@
     <ScalarVariable name="load_mode" valueReference="1002" causality="parameter" variability="fixed" initial="exact" description="Load in free speed mode: 0 constant T_load against positive rotation (at standstill it turns the rotor backwards), 1 brake (magnetic powder brake): |T_load| opposes omega and holds the rotor at standstill while |T_e| &lt;= |T_load|">
       <Integer start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="E_load" valueReference="38" causality="output" variability="continuous" description="Work the load has taken from the rotor since start, integral of T_load_acting*omega (never negative for the brake)">
-      <Real unit="J"/>
-    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -212,7 +209,6 @@
       <Unknown index="28" dependencies=""/>
       <Unknown index="29" dependencies=""/>
       <Unknown index="30" dependencies=""/>
-      <Unknown index="43" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="6"/>
@@ -240,7 +236,6 @@
       <Unknown index="28"/>
       <Unknown index="29"/>
       <Unknown index="30"/>
-      <Unknown index="43"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

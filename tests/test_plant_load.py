@@ -5,8 +5,9 @@
 - at standstill a torque within the hold leaves the rotor exactly at rest, either sign;
 - a torque beyond it breaks the rotor away at the instant |T_e| reaches the hold (located, not
   stepped through), in the torque's direction;
-- the brake never does positive work on the rotor (E_load never decreases), the mechanical
-  balance 1/2 J omega^2 = E_mech - E_load closes (B = 0), the electrical one still closes;
+- the brake never does positive work on the rotor: with B = 0 its work E_mech - 1/2 J omega^2
+  never decreases and equals |T_load| times the path the rotor travelled; the electrical balance
+  still closes;
 - the constant load (default) spins a rotor at rest backwards, as it always did."""
 
 from __future__ import annotations
@@ -46,12 +47,10 @@ def test_coasting_against_the_brake_stops_exactly_and_sticks(plant_fmu, open_fmu
             assert omega == 0.0, (t, omega)  # landed on zero, not stepped through it
             worst = max(worst, abs(theta - theta_stop) / theta_stop)
     assert plant.get("theta") == theta  # and stuck: not a single bit of motion afterwards
-    E_load = plant.get("E_load")
-    print(
-        f"\nbrake coast-down: omega/theta error {worst:.1e}; E_load {E_load:.9f} J vs 1/2 J w0^2 {0.5 * J * omega_0**2}"
-    )
+    brake_work = T_b * (plant.get("theta") - 0.1)  # the brake's work: its torque times the path
+    print(f"\nbrake coast-down: omega/theta error {worst:.1e}; brake work {brake_work:.9f} J vs 1/2 J w0^2")
     assert worst < 1e-9
-    assert E_load == pytest.approx(0.5 * J * omega_0**2, rel=1e-9)
+    assert brake_work == pytest.approx(0.5 * J * omega_0**2, rel=1e-9)
 
 
 def test_the_brake_stops_the_rotor_inside_a_step(plant_fmu, open_fmu):
@@ -62,8 +61,7 @@ def test_the_brake_stops_the_rotor_inside_a_step(plant_fmu, open_fmu):
     for _ in range(40):
         plant.do_step(1e-3)
     assert plant.get("omega") == 0.0
-    assert plant.get("theta") == pytest.approx(0.5 * omega_0**2 * J / T_b, rel=1e-9)
-    assert plant.get("E_load") == pytest.approx(0.5 * J * omega_0**2, rel=1e-9)
+    assert plant.get("theta") == pytest.approx(0.5 * omega_0**2 * J / T_b, rel=1e-9)  # T_b*theta = 1/2 J w0^2
 
 
 @pytest.mark.parametrize("x_deg", [11.25, 33.75], ids=["motoring", "generating"])
@@ -78,7 +76,7 @@ def test_standstill_holds_a_torque_within_the_brake(x_deg, plant_fmu, open_fmu):
         plant.do_step(1e-4)
         peak = max(peak, abs(plant.get("T_e")))
         assert plant.get("omega") == 0.0 and plant.get("theta") == x_deg * DEG
-    assert plant.get("E_load") == 0.0 and plant.get("E_mech") == 0.0
+    assert plant.get("E_mech") == 0.0
     assert 3.0 < peak < 7.0, peak  # the torque was real, and within the hold
 
 
@@ -114,7 +112,6 @@ def test_breakaway_when_the_torque_exceeds_the_brake(sign, plant_fmu, open_fmu):
     assert t_break is not None
     omega_end = free.get("omega")
     assert sign * omega_end > 0.0
-    assert free.get("E_load") > 0.0
     print(
         f"\nbreakaway ({'forward' if sign > 0 else 'backward'}) at t = {t_break * 1e3:.4f} ms, omega(80 ms) "
         f"{omega_end:.4f} rad/s"
@@ -125,13 +122,16 @@ def phase_positions(theta: float) -> list[float]:
     return [(theta - p * 15 * DEG) % (45 * DEG) for p in range(3)]
 
 
-def test_the_brake_never_does_positive_work_and_both_balances_close(plant_fmu, open_fmu):
+def test_the_brake_never_does_positive_work_and_the_balances_close(plant_fmu, open_fmu):
     """Against a 1.5 N.m brake with B = 0 (carrier PWM): a phase drives the rotor forward, all
     phases off let the brake stop it, a phase in its generating half pushes it backwards, off
-    again. E_load never decreases, 1/2 J omega^2 = E_mech - E_load, E_in = E_cu + E_mech + W_field."""
+    again. The brake's work W = E_mech - 1/2 J omega^2 (B = 0) never decreases and equals T_b times
+    the path travelled, sum |d theta|; E_in = E_cu + E_mech + W_field."""
     plant = open_fmu(plant_fmu, {**BRAKE, "pwm_mode": 1, "theta_0": 4 * DEG})
     plant.set({"T_load": 1.5})
-    E_prev, stuck_steps, signs = 0.0, 0, set()
+    T_b = 1.5
+    E_prev, stuck_steps, signs, path = 0.0, 0, set(), 0.0
+    theta_prev = plant.get("theta")
     for k in range(4000):
         segment = k // 1000
         duty = [-1.0, -1.0, -1.0]
@@ -142,17 +142,19 @@ def test_the_brake_never_does_positive_work_and_both_balances_close(plant_fmu, o
             duty = [0.3 if 28 * DEG < xp < 42 * DEG else -1.0 for xp in x]
         set_duties(plant, duty)
         plant.do_step(1e-4)
-        E_load, omega = plant.get("E_load"), plant.get("omega")
-        assert E_load >= E_prev - 1e-15, (k, E_load, E_prev)
-        E_prev = E_load
+        omega, theta = plant.get("omega"), plant.get("theta")
+        W = plant.get("E_mech") - 0.5 * J * omega**2
+        assert W >= E_prev - 1e-9, (k, W, E_prev)  # the brake only ever takes energy
+        E_prev = W
+        path += abs(theta - theta_prev)
+        theta_prev = theta
         stuck_steps += omega == 0.0
         signs.add(float(np.sign(omega)))
-        kinetic = 0.5 * J * omega**2
-        assert kinetic == pytest.approx(plant.get("E_mech") - E_load, abs=1e-9 + 1e-7 * E_load)
+        assert W == pytest.approx(T_b * path, abs=1e-9, rel=1e-6), k
     E_in, E_cu, E_mech, W = (plant.get(n) for n in ("E_in", "E_cu", "E_mech", "W_field"))
     residual = E_in - E_cu - E_mech - W
     print(
-        f"\nbrake run: E_load {E_prev:.4f} J, {stuck_steps} steps at rest, directions {sorted(signs)}, "
+        f"\nbrake run: brake work {E_prev:.4f} J, {stuck_steps} steps at rest, directions {sorted(signs)}, "
         f"residual {residual / E_in:.1e} of E_in"
     )
     assert stuck_steps >= 5 and {-1.0, 1.0} <= signs  # the run did stick, and moved both ways
@@ -166,7 +168,6 @@ def test_the_constant_load_turns_a_rotor_at_rest_backwards(plant_fmu, open_fmu):
     for _ in range(100):
         plant.do_step(1e-4)
     assert plant.get("omega") == pytest.approx(-5.0 / J * 0.01, rel=1e-12)
-    assert plant.get("E_load") == pytest.approx(-0.5 * J * plant.get("omega") ** 2, rel=1e-9)
 
 
 def test_a_load_mode_outside_its_values_is_refused_naming_it(plant_fmu, open_fmu):

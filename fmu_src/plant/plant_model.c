@@ -79,7 +79,6 @@ static void write_outputs(FmuInstance *c, const StepAccumulator *acc, double h)
     c->s.r[V_E_in] = s->E_in;
     c->s.r[V_E_cu] = s->E_cu;
     c->s.r[V_E_mech] = s->E_mech;
-    c->s.r[V_E_load] = s->E_load;
     c->s.r[V_W_field] = p.md ? plant_field_energy(&p, s) : 0.0;
 }
 

@@ -15,7 +15,6 @@ enum {
     Y_INT_TE,
     Y_INT_TE_SQ,
     Y_INT_ISQ,
-    Y_E_LOAD,
     N_Y
 };
 
@@ -83,19 +82,16 @@ static double rhs(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
     }
     double omega = y[Y_OMEGA];
     dy[Y_THETA] = omega;
-    double T_L = 0.0; /* the load torque acting against positive rotation */
     if (p->held_speed) {
         dy[Y_OMEGA] = 0.0;
     } else if (ctx->mech == MECH_CONSTANT) {
-        T_L = p->T_load;
         dy[Y_OMEGA] = (T_e - p->T_load - p->B * omega) / p->J;
     } else if (ctx->mech == MECH_STUCK) {
         dy[Y_OMEGA] = 0.0; /* omega stays exactly 0: the brake takes T_e */
     } else {
-        T_L = ctx->mech == MECH_FORWARD ? brake_torque(p) : -brake_torque(p);
+        const double T_L = ctx->mech == MECH_FORWARD ? brake_torque(p) : -brake_torque(p);
         dy[Y_OMEGA] = (T_e - T_L - p->B * omega) / p->J;
     }
-    dy[Y_E_LOAD] = T_L * omega;
     dy[Y_E_IN] = p_in;
     dy[Y_E_CU] = p->R * i_sq;
     dy[Y_E_MECH] = T_e * omega;
@@ -208,7 +204,6 @@ static void pack(const PlantState *s, double y[N_Y])
     y[Y_INT_TE] = 0.0;
     y[Y_INT_TE_SQ] = 0.0;
     y[Y_INT_ISQ] = 0.0;
-    y[Y_E_LOAD] = s->E_load;
 }
 
 static void note_torque(StepAccumulator *acc, double T_e)
@@ -292,7 +287,6 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
     s->E_in = y[Y_E_IN];
     s->E_cu = y[Y_E_CU];
     s->E_mech = y[Y_E_MECH];
-    s->E_load = y[Y_E_LOAD];
     acc->int_T_e += y[Y_INT_TE];
     acc->int_T_e_sq += y[Y_INT_TE_SQ];
     acc->int_i_sq += y[Y_INT_ISQ];

@@ -23,7 +23,6 @@ typedef struct {
     double psi[PLANT_PHASES];
     double theta, omega;
     double E_in, E_cu, E_mech;
-    double E_load;             /* work the load takes from the rotor, integral of T_load_acting*omega */
     int clamped[PLANT_PHASES]; /* phase held at psi = 0, i = 0 by the diodes */
 } PlantState;
 

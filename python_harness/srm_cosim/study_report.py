@@ -580,7 +580,7 @@ def findings(res: StudyResult) -> list[str]:
     if g800 and d800:
         r, d = g800[0], d800[0]
         out.append(
-            f"- **800 rpm**: DPTC's gain is {pct(r['on'], r['PWM-DITC'])} with the switch and "
+            f"- **800 rpm**: DPTC's I_cu against PWM-DITC is {pct(r['on'], r['PWM-DITC'])} with the switch and "
             f"{pct(r['off'], r['PWM-DITC'])} "
             f"without it: removing the outgoing phase's {d['psi_c']:.2f} Wb under -U_dc takes "
             f"{d['demag_deg']:.1f} deg of the "
@@ -601,7 +601,7 @@ def findings(res: StudyResult) -> list[str]:
     ud = [r for r in res.gain_udc if r["speed_rpm"] == 800]
     if ud:
         out.append(
-            "- **Voltage margin**: at 800 rpm the gain is "
+            "- **Voltage margin**: at 800 rpm DPTC's I_cu against PWM-DITC is "
             + ", ".join(f"{pct(r['off'], r['PWM-DITC'])} at {r['U_dc']:g} V" for r in ud)
             + " (switch off): the paper's 800 rpm gain appears once the DC link leaves room for the commutation."
         )
@@ -618,9 +618,8 @@ def findings(res: StudyResult) -> list[str]:
                 "- **Model mismatch** (controller tables +-10 % inductance, R +20 %) moves DPTC's K_pk by "
                 f"{min(deltas):+.1f} to "
                 f"{max(deltas):+.1f} points: it explains little of the gap between our 7-11 % and the paper's "
-                "18-39 %. The rest is "
-                "what our plant does not have (sensor noise and quantisation, dead time, the paper's machine "
-                "and its measurement)."
+                "18-39 %. What else differs is not modelled here, so not measured: sensor noise and "
+                "quantisation, dead time, the paper's machine."
             )
     out.append("")
     return out
