@@ -857,6 +857,12 @@ def markdown(res: StudyResult, output: Path, report: Path) -> str:
             ("paper_energy_switching.png", "copper loss, efficiency, switching counts"),
         ):
             add(f"![{caption}]({rel}/{name})\n")
+            if name == "paper_steps.png":
+                add(
+                    "At rest the brake holds the rotor (it does not turn backwards, as the constant load would); the "
+                    "speed then approaches 400 rpm slowly: the paper's PI gains (Kp 0.14 N.m/rpm, Ki 0.18 N.m/(rpm.s)) "
+                    "after a start-up at the T_max = 12 N.m clamp with conditional integration.\n"
+                )
     add("## The study's own checks\n")
     bad = res.bound_below_every_method()
     add(
