@@ -122,3 +122,19 @@ def test_at_800_rpm_the_voltage_limit_not_the_switch_makes_dptc_equal_pwm_ditc(p
     assert off["T_min"] > 0.0
     d = demagnetisation_angle(config, 800.0, 2 * DEG)
     assert d["demag_deg"] > d["left_deg"]
+
+
+def test_study_command_names_a_missing_machine_data_file(tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "srm_cosim.cli", "study", "--quick", "--controller-machine", str(tmp_path / "none.txt")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        f"srm-cosim: --controller-machine {tmp_path / 'none.txt'}: no such machine-data file"
+    ]

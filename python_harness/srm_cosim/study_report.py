@@ -857,6 +857,11 @@ def markdown(res: StudyResult, output: Path, report: Path) -> str:
             ("paper_energy_switching.png", "copper loss, efficiency, switching counts"),
         ):
             add(f"![{caption}]({rel}/{name})\n")
+            if name == "paper_commutation_400rpm.png":
+                add(
+                    "The candidate set itself is not an output of the controller FMU, so the figure shows the "
+                    "allocations applied and the index chosen, not the other candidates.\n"
+                )
             if name == "paper_steps.png":
                 add(
                     "At rest the brake holds the rotor (it does not turn backwards, as the constant load would); the "
