@@ -26,6 +26,7 @@ static PlantParams params_of(const FmuInstance *c)
     p.J = c->s.r[V_J];
     p.B = c->s.r[V_B];
     p.T_load = c->s.r[V_T_load];
+    p.load_mode = c->s.i[VI_load_mode];
     p.held_speed = c->s.i[VI_speed_mode] == 1;
     p.max_substep = c->s.r[V_max_substep];
     return p;
@@ -134,6 +135,12 @@ static int check_parameters(FmuInstance *c, const char *function)
         fmu_log(c, fmi2Error, LOG_logStatusError,
                 "%s: parameter 'speed_mode' = %d must be 0 (free) or 1 (held)", function,
                 c->s.i[VI_speed_mode]);
+        return 0;
+    }
+    if (c->s.i[VI_load_mode] != LOAD_CONSTANT && c->s.i[VI_load_mode] != LOAD_BRAKE) {
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "%s: parameter 'load_mode' = %d must be 0 (constant) or 1 (brake)", function,
+                c->s.i[VI_load_mode]);
         return 0;
     }
     return 1;
