@@ -138,3 +138,25 @@ def test_study_command_names_a_missing_machine_data_file(tmp_path):
     assert proc.stderr.strip().splitlines() == [
         f"srm-cosim: --controller-machine {tmp_path / 'none.txt'}: no such machine-data file"
     ]
+
+
+@pytest.mark.slow
+def test_the_study_rows_on_a_local_cluster_equal_the_serial_ones(plant_fmu, controller_fmu):
+    """evaluate on the sweep's engine (two worker processes) gives the serial rows bit for bit,
+    so the study's searches can run on a cluster without changing a figure."""
+    from distributed import Client, LocalCluster
+
+    from srm_cosim.engine import Engine
+    from srm_cosim.study import Point, evaluate
+
+    config = StudyConfig(plant_fmu, controller_fmu, stop_periods=8)
+    points = [Point.of("PWM-DITC", 200.0, theta_on=0.0), Point.of("DPTC-sym", 400.0, theta_on=1.0 * DEG)]
+    serial = evaluate(points, config)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with Client(cluster) as client, Engine(client=client, progress=False) as engine:
+            remote = evaluate(points, config, engine=engine)
+    assert len(remote) == len(serial) == 2
+    for a, b in zip(serial, remote):
+        assert a.keys() == b.keys()
+        for key in a:
+            assert a[key] == b[key] or (a[key] != a[key] and b[key] != b[key]), key

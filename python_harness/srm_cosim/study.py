@@ -22,11 +22,14 @@ from scipy.optimize import minimize, minimize_scalar
 
 from .comparison import LOAD, plant_geometry, table_scenario
 from .drive import DriveRun, run_drive
+from .engine import Base, Engine
+from .engine import Point as EnginePoint
 from .fmu import unpacked
 from .geometry import Geometry, default_stop_time
 from .machine_data import MachineData, load, lookup
+from .master import Session
 from .metrics import steady_window
-from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, Profile
+from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, Profile, Scenario, default_map
 from .units import rpm_to_rad_per_s
 
 DITC, FCS_MPTC, PWM_DITC, DPTC = 1, 2, 3, 4
@@ -87,18 +90,23 @@ def overrides_of(point: Point, config: StudyConfig) -> dict[str, dict[str, Any]]
     return {"controller": controller, "plant": plant}
 
 
-def run_point(point: Point, config: StudyConfig) -> DriveRun:
+def scenario_of(point: Point, config: StudyConfig) -> Scenario:
     geometry = plant_geometry(config.plant)
     stop = default_stop_time(geometry.period_time(point.speed_rpm), config.stop_periods)
     scenario = table_scenario(point.method, point.speed_rpm, stop)
     if config.load != LOAD:
         scenario = replace(scenario, load=Profile.constant(config.load))
+    return scenario
+
+
+def run_point(point: Point, config: StudyConfig, session: Session | None = None) -> DriveRun:
     return run_drive(
-        scenario,
+        scenario_of(point, config),
         plant=config.plant,
         controller=config.controller,
         progress=False,
         overrides=overrides_of(point, config),
+        session=session,
     )
 
 
@@ -149,27 +157,57 @@ def row_of(point: Point, run: DriveRun) -> dict[str, Any]:
     }
 
 
-def evaluate(points: Sequence[Point], config: StudyConfig, progress: Callable[[int], None] | None = None) -> list[dict]:
-    """Points in, rows out (in the points' order)."""
+def evaluate(
+    points: Sequence[Point],
+    config: StudyConfig,
+    progress: Callable[[int], None] | None = None,
+    engine: Engine | None = None,
+) -> list[dict]:
+    """Points in, rows out (in the points' order): in this process on one Session (instances
+    reset between runs), or on the sweep's engine (a Dask cluster) when one is given; the same
+    rows either way."""
+    if engine is not None and not engine.serial:
+        return _evaluate_on(engine, points, config, progress)
     rows = []
-    for point in points:
-        rows.append(row_of(point, run_point(point, config)))
-        if progress is not None:
-            progress(1)
+    with Session() as session:
+        for point in points:
+            rows.append(row_of(point, run_point(point, config, session)))
+            if progress is not None:
+                progress(1)
+    return rows
+
+
+def _evaluate_on(
+    engine: Engine, points: Sequence[Point], config: StudyConfig, progress: Callable[[int], None] | None
+) -> list[dict]:
+    jobs = [EnginePoint(scenario_of(p, config), overrides_of(p, config), keep="run") for p in points]
+    done = engine.run(
+        Base(default_map(config.plant, config.controller)),
+        jobs,
+        on_row=(lambda _row: progress(1)) if progress is not None else None,
+        desc="study",
+    )
+    rows = []
+    for point, row in zip(points, done):
+        if row.outcome.run is None:
+            raise ValueError(f"{point}: {row.outcome.message}")
+        rows.append(row_of(point, row.outcome.run))
     return rows
 
 
 class Cache:
     """Rows by point, so a search never runs the same point twice."""
 
-    def __init__(self, config: StudyConfig, progress: Callable[[int], None] | None = None):
-        self.config, self.progress = config, progress
+    def __init__(
+        self, config: StudyConfig, progress: Callable[[int], None] | None = None, engine: Engine | None = None
+    ):
+        self.config, self.progress, self.engine = config, progress, engine
         self.rows: dict[Point, dict] = {}
 
     def get(self, points: Iterable[Point]) -> list[dict]:
         points = list(points)
         todo = [p for p in dict.fromkeys(points) if p not in self.rows]
-        for p, row in zip(todo, evaluate(todo, self.config, self.progress)):
+        for p, row in zip(todo, evaluate(todo, self.config, self.progress, self.engine)):
             self.rows[p] = row
         return [self.rows[p] for p in points]
 

@@ -22,6 +22,8 @@ def add_study_parser(sub: Any, default_plant: Path, default_controller: Path) ->
     s.add_argument("--controller-machine", type=Path, help="machine data for the controller (default: its own)")
     s.add_argument("--quick", action="store_true", help="the reduced form the test suite runs (200 rpm, coarse grids)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--workers", type=int, help="run the simulations on a local Dask cluster of N worker processes")
+    s.add_argument("--scheduler", help="run the simulations on a running Dask cluster (its scheduler's address)")
 
 
 def cmd_study(args: argparse.Namespace) -> int:
@@ -31,8 +33,17 @@ def cmd_study(args: argparse.Namespace) -> int:
     for option, path in (("--plant-machine", args.plant_machine), ("--controller-machine", args.controller_machine)):
         if path is not None and not Path(path).is_file():
             raise FileNotFoundError(f"{option} {path}: no such machine-data file")
+    if args.workers is not None and args.scheduler:
+        raise ValueError("--workers: a local cluster; with --scheduler the cluster's workers run the simulations")
     config = StudyConfig(args.plant, args.controller, args.plant_machine, args.controller_machine)
-    res = run_study(config, Plan.quick() if args.quick else Plan.full(), args.output, args.report, not args.quiet)
+    plan = Plan.quick() if args.quick else Plan.full()
+    if args.workers is None and not args.scheduler:
+        res = run_study(config, plan, args.output, args.report, not args.quiet)
+    else:
+        from .engine import Engine
+
+        with Engine(workers=args.workers, scheduler=args.scheduler, progress=False, use_env=False) as engine:
+            res = run_study(config, plan, args.output, args.report, not args.quiet, engine)
     print(
         f"study: {res.runs} runs in {res.seconds:.0f} s; wrote {args.report} and {len(res.figures)} figures in "
         f"{args.output}"

@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 
 from .comparison import PAPER_I_CU, PAPER_K_PK  # noqa: E402
 from .drive import run_drive  # noqa: E402
+from .engine import Engine  # noqa: E402
 from .scenario import Profile, Scenario  # noqa: E402
 from .study import (  # noqa: E402
     DEG,
@@ -160,7 +161,16 @@ def generate_mismatch_machines(folder: Path) -> dict[str, Path]:
     return out
 
 
-def run_study(config: StudyConfig, plan: Plan, output: Path, report: Path | None, progress: bool = True) -> StudyResult:
+def run_study(
+    config: StudyConfig,
+    plan: Plan,
+    output: Path,
+    report: Path | None,
+    progress: bool = True,
+    engine: Engine | None = None,
+) -> StudyResult:
+    """The whole study; engine: the sweep engine to run the simulations on (default: in this
+    process)."""
     t0 = time.perf_counter()
     output.mkdir(parents=True, exist_ok=True)
     bar = None
@@ -168,7 +178,7 @@ def run_study(config: StudyConfig, plan: Plan, output: Path, report: Path | None
         from tqdm import tqdm
 
         bar = tqdm(desc="study", unit="run", leave=False)
-    cache = Cache(config, (lambda n: bar.update(n)) if bar is not None else None)
+    cache = Cache(config, (lambda n: bar.update(n)) if bar is not None else None, engine)
     res = StudyResult(plan, config)
     md = plant_machine_data(config)
     for s in plan.speeds:
