@@ -229,7 +229,7 @@ def run() -> list[Row]:
     load_after = os.getloadavg()[0]
     h = scenario.step_size
     rows: list[Row] = [
-        (f"kernel bench: load average {load_before:.2f} before, {load_after:.2f} after (2 cores)", 0.0, ""),
+        ("kernel bench: load average (1 min, 2 cores) before / after", load_before, f"/ {load_after:.2f}"),
         ("drive step, plain C loop (drive_loop.c, median of 5 x 10,000 steps)", c_step * 1e6, "us"),
         ("drive step, master + native kernel (same run)", native_step * 1e6, "us"),
         ("drive step, master + Python loop (same run)", python_step * 1e6, "us"),
