@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 from .connections import ConnectionMap, map_from_dict
@@ -64,12 +65,14 @@ def angle_probe_map(converted: bool) -> ConnectionMap:
     )
 
 
-def master_cost(steps: int, cmap: ConnectionMap | None = None) -> float:
-    """The master's wall time per step; by default on the Probe pair, recording one output each."""
+def master_cost(steps: int, cmap: ConnectionMap | None = None, kernel: str = "python") -> float:
+    """The master's wall time per step (its Python loop, or the native kernel); by default on the
+    Probe pair, recording one output each."""
     if cmap is None:
-        master = Master(probe_map(), step_size=1e-4, record={"controller": ["y"], "plant": ["clock"]}, progress=False)
+        record = {"controller": ["y"], "plant": ["clock"]}
+        master = Master(probe_map(), step_size=1e-4, record=record, progress=False, kernel=kernel)
     else:
-        master = Master(cmap, step_size=1e-4, record={name: [] for name in cmap.fmus}, progress=False)
+        master = Master(cmap, step_size=1e-4, record={name: [] for name in cmap.fmus}, progress=False, kernel=kernel)
     t0 = time.perf_counter()
     master.run(steps * 1e-4)
     return (time.perf_counter() - t0) / steps
@@ -108,14 +111,18 @@ def master_rows() -> list[Row]:
     steps = 100_000
     floor = best_of(floor_cost, steps)
     master = best_of(master_cost, steps)
+    native = best_of(partial(master_cost, kernel="native"), steps)
     plain = best_of(lambda n: master_cost(n, angle_probe_map(converted=False)), steps)
     converted = best_of(lambda n: master_cost(n, angle_probe_map(converted=True)), steps)
+    native_converted = best_of(lambda n: master_cost(n, angle_probe_map(converted=True), "native"), steps)
     return [
-        ("master step, 2 trivial FMUs, Jacobi (best of 5)", master * 1e6, "us"),
+        ("master step, 2 trivial FMUs, Jacobi, Python loop (best of 5)", master * 1e6, "us"),
         ("raw ctypes floor, same 6 FMI calls (best of 5)", floor * 1e6, "us"),
-        ("master / floor", master / floor, "x"),
-        ("master step, 2 AngleProbes, 3 connections as they are", plain * 1e6, "us"),
+        ("master (Python loop) / floor", master / floor, "x"),
+        ("master step, 2 trivial FMUs, Jacobi, native kernel (best of 5)", native * 1e6, "us"),
+        ("master step, 2 AngleProbes, 3 connections as they are, Python loop", plain * 1e6, "us"),
         ("  the same with one connection converted (K -> degC)", converted * 1e6, "us"),
+        ("  the same converted, native kernel", native_converted * 1e6, "us"),
     ]
 
 
