@@ -252,6 +252,42 @@ def machine_data(grid: str, build_dir: Path) -> Path:
     return out
 
 
+def packed_machine_data(text: Path, build_dir: Path) -> Path:
+    """text's packed form (machine_data_<grid>.bin next to it): the tables as the FMUs' own
+    loader reads them, which it takes instead of parsing the text when the packed file names
+    the text's size and checksum (machine_data.c, docs/machine-data-format.md). Written by
+    fmu_src/machine/md_pack.c, compiled here with the FMUs' flags; the same bytes every build."""
+    compiler = target_compiler(TARGETS[NATIVE])
+    if compiler is None:
+        raise SystemExit(f"build_fmu: the packed machine data: {missing_compiler(TARGETS[NATIVE])}")
+    machine = ROOT / "fmu_src" / "machine"
+    tools = build_dir / "tools"
+    tools.mkdir(parents=True, exist_ok=True)
+    tool = tools / f"md_pack.{os.getpid()}"  # private names: a parallel build never meets a half-written file
+    out = text.with_suffix(".bin")
+    partial = out.with_name(f"{out.name}.{os.getpid()}.partial")
+    flags = [f for f in CFLAGS if f not in ("-fPIC", "-fvisibility=hidden")]
+    try:
+        run(
+            [
+                *compiler,
+                *flags,
+                f"-I{machine}",
+                str(machine / "md_pack.c"),
+                str(machine / "machine_data.c"),
+                "-o",
+                str(tool),
+                "-lm",
+            ]
+        )
+        run([str(tool), str(text), str(partial)])
+        os.replace(partial, out)
+    finally:
+        tool.unlink(missing_ok=True)
+        partial.unlink(missing_ok=True)
+    return out
+
+
 # ----------------------------------------------------------------------------------------------
 # Compiling and packing
 
@@ -407,7 +443,9 @@ def build(
         raise SystemExit(f"build_fmu: {model_id}: no compiler for any of {', '.join(chosen)}")
     entries.update({f"sources/{path.name}": staged / path.name for path in sources + headers})
     if recipe.grid:
-        entries["resources/machine_data.txt"] = machine_data(recipe.grid, build_dir)
+        text = machine_data(recipe.grid, build_dir)
+        entries["resources/machine_data.txt"] = text
+        entries["resources/machine_data.bin"] = packed_machine_data(text, build_dir)
         entries["documentation/machine-data-format.md"] = ROOT / "docs" / "machine-data-format.md"
     if recipe.doc:
         entries[f"documentation/{recipe.doc}"] = ROOT / "docs" / recipe.doc

@@ -581,11 +581,12 @@ def md_dump(tmp_path_factory) -> Path:
     return out
 
 
-def c_tables(md_dump: Path, path: Path) -> dict[str, np.ndarray]:
+def c_tables(md_dump: Path, path: Path, source: str = "text") -> dict[str, np.ndarray]:
+    """The tables as the C loader read them, having read them from `source` (text or packed)."""
     proc = subprocess.run([str(md_dump), str(path)], capture_output=True, text=True, check=True)
-    return {
-        line.split()[0]: np.array([float.fromhex(v) for v in line.split()[1:]]) for line in proc.stdout.splitlines()
-    }
+    lines = proc.stdout.splitlines()
+    assert lines[-1] == f"source {source}"
+    return {line.split()[0]: np.array([float.fromhex(v) for v in line.split()[1:]]) for line in lines[:-1]}
 
 
 def assert_tables_read_as_python_reads_them(md_dump: Path, path: Path) -> None:
@@ -648,3 +649,91 @@ def test_the_c_loader_reads_awkward_numbers_as_strtod_does(md_dump, coarse_path,
     path.write_text("\n".join(text) + "\n")
     assert_tables_read_as_python_reads_them(md_dump, path)
     assert np.signbit(c_tables(md_dump, path)["T_xi"][1]) and c_tables(md_dump, path)["T_xi"][1] == 0.0
+
+
+# ---- the packed form next to the text (build_fmu.packed_machine_data) ----------------------------
+
+
+@pytest.fixture(scope="module")
+def packed_copy(tmp_path_factory, coarse_path) -> Path:
+    """The coarse grid with its packed form next to it, as an FMU ships them."""
+    sys.path.insert(0, str(ROOT / "build_scripts"))
+    import build_fmu
+
+    folder = tmp_path_factory.mktemp("packed")
+    text = folder / "machine_data.txt"
+    text.write_bytes(coarse_path.read_bytes())
+    build_fmu.packed_machine_data(text, folder / "build")
+    assert (folder / "machine_data.bin").is_file()
+    return text
+
+
+def test_the_packed_form_gives_the_tables_the_text_gives(md_dump, packed_copy):
+    packed = c_tables(md_dump, packed_copy, source="packed")
+    for name, values in c_tables_without_packed(md_dump, packed_copy).items():
+        assert packed[name].tobytes() == values.tobytes(), name
+
+
+def c_tables_without_packed(md_dump: Path, text: Path) -> dict[str, np.ndarray]:
+    alone = text.parent / "alone" / text.name
+    alone.parent.mkdir(exist_ok=True)
+    alone.write_bytes(text.read_bytes())
+    return c_tables(md_dump, alone, source="text")
+
+
+@pytest.mark.parametrize("damage", ["text edited", "packed truncated", "packed byte flipped", "packed of other text"])
+def test_a_packed_form_that_does_not_fit_its_text_is_not_taken(md_dump, packed_copy, tmp_path, damage):
+    """The loader reads the text itself, and gets what the text says, when the packed form next to
+    it is of another text (one number changed, or another file's) or is damaged."""
+    text, packed = tmp_path / "machine_data.txt", tmp_path / "machine_data.bin"
+    lines = packed_copy.read_text().splitlines()
+    row = next(k for k, line in enumerate(lines) if line.startswith("table T_xi ")) + 1
+    data = packed_copy.with_suffix(".bin").read_bytes()
+    if damage == "text edited":
+        values = lines[row].split()
+        values[3] = repr(float(values[3]) + 0.5)
+        lines[row] = " ".join(values)
+    elif damage == "packed truncated":
+        data = data[:-9]
+    elif damage == "packed byte flipped":
+        data = data[: len(data) // 2] + bytes([data[len(data) // 2] ^ 1]) + data[len(data) // 2 + 1 :]
+    else:  # a packed form of the fine grid next to the coarse text
+        sys.path.insert(0, str(ROOT / "build_scripts"))
+        import build_fmu
+
+        other = tmp_path / "other" / "machine_data.txt"
+        other.parent.mkdir()
+        other.write_bytes(machine_data_text("fine", tmp_path))
+        data = build_fmu.packed_machine_data(other, tmp_path / "build").read_bytes()
+    text.write_text("\n".join(lines) + "\n")
+    packed.write_bytes(data)
+    ours = c_tables(md_dump, text, source="text")
+    expected = machine_data.load(text)
+    for name in TABLES:
+        assert ours[name].tobytes() == expected.table(name).ravel().tobytes(), name
+
+
+def machine_data_text(grid: str, folder: Path) -> bytes:
+    path = folder / f"{grid}.txt"
+    generate("--grid", grid, "-o", path)
+    return path.read_bytes()
+
+
+def test_an_fmu_steps_the_same_with_and_without_its_packed_tables(plant_fmu, tmp_path):
+    """SRMPlant from a copy of its unpacked folder without resources/machine_data.bin (the text
+    parsed) and from the folder as shipped (the packed form taken): the same outputs, bit for bit."""
+    from importers import copy_unpacked
+    from srm_cosim.fmu import Fmu
+
+    copy = copy_unpacked(plant_fmu, tmp_path / "fmu")
+    (copy / "resources" / "machine_data.bin").unlink()
+    outputs = []
+    for unzipdir in (None, copy):
+        with Fmu(plant_fmu, "plant", unzipdir=unzipdir) as fmu:
+            fmu.initialize({"omega_0": 30.0}, 0.0, 1.0)
+            names = [v.name for v in fmu.model_description.modelVariables if v.causality == "output"]
+            for k in range(300):
+                fmu.set_reals(["duty[1]", "duty[2]"], [0.8 if k % 7 < 4 else -0.3, 0.5])
+                fmu.do_step(1e-4)
+            outputs.append(fmu.get_reals(names))
+    assert outputs[0] == outputs[1]

@@ -1,7 +1,8 @@
 /* Prints the tables of a srm-machine-data file as the C loader read them: one line per table,
- * its name, then every value in C99's hexadecimal floating-point form (%a, every bit). For the
- * test that the loader's number parser reads exactly what strtod, and Python's float, read
- * (tests/test_machine_data.py).
+ * its name, then every value in C99's hexadecimal floating-point form (%a, every bit), then
+ * "source packed" or "source text" (whether the packed form next to the file was taken). For the
+ * tests that the loader's number parser reads exactly what strtod, and Python's float, read, and
+ * that the packed form gives the same tables (tests/test_machine_data.py).
  *
  * usage: md_dump <machine_data.txt> */
 #include <stdio.h>
@@ -35,6 +36,7 @@ int main(int argc, char **argv)
     dump("Wf_xpsi", &md->Wf_xpsi);
     dump("psi_xT", &md->psi_xT);
     dump("i_xT", &md->i_xT);
+    printf("source %s\n", md->packed ? "packed" : "text");
     md_free(md);
     return 0;
 }

@@ -412,6 +412,218 @@ static int parse(Parser *p, MachineData *md)
     return 0;
 }
 
+/* ---------------------------------------------------------------- the packed form
+ * The tables of a text file as the loader read them, written by the build next to the file
+ * (build_scripts/build_fmu.py, md_pack.c; docs/machine-data-format.md): the loader takes them
+ * instead of parsing the text when the packed file names the text's size and checksum, and is
+ * whole (its own checksum at the end); otherwise it parses the text as always. All integers are
+ * 64-bit little-endian, the doubles their IEEE bits as such. */
+static const char PACKED_MAGIC[] = "srm-md-packed-1"; /* and its NUL: 16 bytes */
+
+enum { N_AXES = 4, N_TABLES = 8, NAME_BYTES = 256 };
+
+static MdAxis *axes_of(MachineData *md, int k)
+{
+    MdAxis *axes[N_AXES] = {&md->ax_x, &md->ax_i, &md->ax_psi, &md->ax_T};
+    return axes[k];
+}
+
+/* The tables in file order, with the index of each one's second axis (the first is x). */
+static MdTable *table_of(MachineData *md, int k, int *y_axis)
+{
+    MdTable *tables[N_TABLES] = {&md->psi_xi, &md->T_xi,    &md->Wc_xi,  &md->i_xpsi,
+                                 &md->T_xpsi, &md->Wf_xpsi, &md->psi_xT, &md->i_xT};
+    static const int y_axes[N_TABLES] = {1, 1, 1, 2, 2, 2, 3, 3};
+    *y_axis = y_axes[k];
+    return tables[k];
+}
+
+static void put_u64(unsigned char *b, unsigned long long v)
+{
+    for (int j = 0; j < 8; j++) b[j] = (unsigned char)(v >> (8 * j));
+}
+
+static unsigned long long get_u64(const unsigned char *b)
+{
+    unsigned long long v = 0;
+    for (int j = 7; j >= 0; j--) v = v << 8 | b[j];
+    return v;
+}
+
+static void put_double(unsigned char *b, double x)
+{
+    unsigned long long bits;
+    memcpy(&bits, &x, sizeof bits);
+    put_u64(b, bits);
+}
+
+static double get_double(const unsigned char *b)
+{
+    const unsigned long long bits = get_u64(b);
+    double x;
+    memcpy(&x, &bits, sizeof x);
+    return x;
+}
+
+/* n doubles from their little-endian IEEE bits at b: one copy where the host is little-endian. */
+static void get_doubles(const unsigned char *b, double *out, size_t n)
+{
+    const unsigned one = 1;
+    unsigned char first;
+    memcpy(&first, &one, 1);
+    if (first == 1) {
+        memcpy(out, b, 8 * n);
+        return;
+    }
+    for (size_t j = 0; j < n; j++) out[j] = get_double(b + 8 * j);
+}
+
+/* The packed file of a text file: machine_data.txt -> machine_data.bin, anything else + ".bin". */
+static char *packed_path(const char *path)
+{
+    const size_t n = strlen(path);
+    char *out = malloc(n + 5);
+    if (!out) return NULL;
+    memcpy(out, path, n + 1);
+    if (n > 4 && strcmp(path + n - 4, ".txt") == 0)
+        memcpy(out + n - 4, ".bin", 5);
+    else
+        memcpy(out + n, ".bin", 5);
+    return out;
+}
+
+static size_t packed_header_bytes(void) { return sizeof PACKED_MAGIC + 5 * 8 + NAME_BYTES + N_AXES * 8; }
+
+/* Frees what a failed reading of the packed form allocated, so the text is parsed from scratch. */
+static void clear_tables(MachineData *md)
+{
+    for (int k = 0; k < N_AXES; k++) {
+        free(axes_of(md, k)->v);
+        memset(axes_of(md, k), 0, sizeof(MdAxis));
+    }
+    for (int k = 0; k < N_TABLES; k++) {
+        int y;
+        MdTable *t = table_of(md, k, &y);
+        free(t->data);
+        memset(t, 0, sizeof *t);
+    }
+}
+
+/* The packed form of the text of `text_size` bytes with checksum md->checksum into md; 0 if it
+ * was there, whole and of this text, else -1 with md as it was. */
+static int load_packed(const char *path, long text_size, MachineData *md)
+{
+    char *name = packed_path(path);
+    FILE *f = name ? fopen(name, "rb") : NULL;
+    free(name);
+    if (!f) return -1;
+    long size = -1;
+    if (fseek(f, 0, SEEK_END) == 0) size = ftell(f);
+    unsigned char *b = size > 0 && fseek(f, 0, SEEK_SET) == 0 ? malloc((size_t)size) : NULL;
+    const int read = b && fread(b, 1, (size_t)size, f) == (size_t)size;
+    fclose(f);
+    const size_t header = packed_header_bytes();
+    if (!read || (size_t)size < header + 8 || memcmp(b, PACKED_MAGIC, sizeof PACKED_MAGIC) != 0 ||
+        get_u64(b + (size_t)size - 8) != checksum((const char *)b, (size_t)size - 8)) {
+        free(b);
+        return -1;
+    }
+    const unsigned char *h = b + sizeof PACKED_MAGIC;
+    unsigned long long n[N_AXES], doubles = 0;
+    int ok = get_u64(h) == (unsigned long long)text_size && get_u64(h + 8) == md->checksum;
+    for (int k = 0; k < N_AXES; k++) {
+        n[k] = get_u64(h + 40 + NAME_BYTES + 8 * k);
+        ok = ok && n[k] >= 2 && n[k] <= 1000000;
+        doubles += n[k];
+    }
+    for (int k = 0; ok && k < N_TABLES; k++) {
+        int y;
+        table_of(md, k, &y);
+        doubles += n[0] * n[y];
+    }
+    ok = ok && (size_t)size == header + 8 * doubles + 8;
+    if (ok) {
+        md->phases = (int)get_u64(h + 16);
+        md->stator_poles = (int)get_u64(h + 24);
+        md->rotor_poles = (int)get_u64(h + 32);
+        memcpy(md->name, h + 40, NAME_BYTES);
+        md->name[NAME_BYTES - 1] = '\0';
+        ok = md->phases > 0 && md->stator_poles > 0 && md->rotor_poles > 0;
+    }
+    const unsigned char *v = b + header;
+    for (int k = 0; ok && k < N_AXES; k++) {
+        MdAxis *a = axes_of(md, k);
+        a->n = (int)n[k];
+        a->v = malloc(sizeof(double) * n[k]);
+        ok = a->v != NULL;
+        if (!ok) break;
+        get_doubles(v, a->v, (size_t)n[k]);
+        v += 8 * n[k];
+        axis_finish(a);
+    }
+    for (int k = 0; ok && k < N_TABLES; k++) {
+        int y;
+        MdTable *t = table_of(md, k, &y);
+        const unsigned long long cells = n[0] * n[y];
+        t->x = axes_of(md, 0);
+        t->y = axes_of(md, y);
+        t->data = malloc(sizeof(double) * cells);
+        ok = t->data != NULL;
+        if (!ok) break;
+        get_doubles(v, t->data, (size_t)cells);
+        v += 8 * cells;
+    }
+    free(b);
+    if (!ok) {
+        clear_tables(md);
+        md->phases = md->stator_poles = md->rotor_poles = 0;
+        md->name[0] = '\0';
+        return -1;
+    }
+    return 0;
+}
+
+int md_write_packed(const MachineData *md, const char *path)
+{
+    MachineData *m = (MachineData *)md; /* read only: the accessors take a non-const pointer */
+    size_t doubles = 0;
+    for (int k = 0; k < N_AXES; k++) doubles += (size_t)axes_of(m, k)->n;
+    for (int k = 0; k < N_TABLES; k++) {
+        int y;
+        table_of(m, k, &y);
+        doubles += (size_t)axes_of(m, 0)->n * (size_t)axes_of(m, y)->n;
+    }
+    const size_t header = packed_header_bytes(), size = header + 8 * doubles + 8;
+    unsigned char *b = calloc(1, size);
+    if (!b) return -1;
+    memcpy(b, PACKED_MAGIC, sizeof PACKED_MAGIC);
+    unsigned char *h = b + sizeof PACKED_MAGIC;
+    put_u64(h, (unsigned long long)md->text_size);
+    put_u64(h + 8, md->checksum);
+    put_u64(h + 16, (unsigned long long)md->phases);
+    put_u64(h + 24, (unsigned long long)md->stator_poles);
+    put_u64(h + 32, (unsigned long long)md->rotor_poles);
+    memcpy(h + 40, md->name, strlen(md->name)); /* zero-padded: the same bytes on every build */
+    unsigned char *v = b + header;
+    for (int k = 0; k < N_AXES; k++) {
+        const MdAxis *a = axes_of(m, k);
+        put_u64(h + 40 + NAME_BYTES + 8 * k, (unsigned long long)a->n);
+        for (int j = 0; j < a->n; j++, v += 8) put_double(v, a->v[j]);
+    }
+    for (int k = 0; k < N_TABLES; k++) {
+        int y;
+        const MdTable *t = table_of(m, k, &y);
+        const size_t cells = (size_t)t->x->n * (size_t)t->y->n;
+        for (size_t j = 0; j < cells; j++, v += 8) put_double(v, t->data[j]);
+    }
+    put_u64(b + size - 8, checksum((const char *)b, size - 8));
+    FILE *f = fopen(path, "wb");
+    const int ok = f && fwrite(b, 1, size, f) == size;
+    free(b);
+    if (f && fclose(f) != 0) return -1;
+    return ok ? 0 : -1;
+}
+
 MachineData *md_load(const char *path, char *err, size_t err_len)
 {
     Parser p = {path, NULL, NULL, NULL, 0, err, err_len};
@@ -446,6 +658,15 @@ MachineData *md_load(const char *path, char *err, size_t err_len)
     }
     const unsigned long long hash = checksum(p.text, (size_t)size);
     md->checksum = hash ? hash : 1;
+    md->text_size = size;
+    if (load_packed(path, size, md) == 0) {
+        md->packed = 1;
+        md->half_pitch = M_PI / md->rotor_poles;
+        md->stroke = 2.0 * M_PI / (md->phases * md->rotor_poles);
+        md->inv_period = 1.0 / (2.0 * md->half_pitch);
+        free(p.text);
+        return md;
+    }
     p.cursor = p.text;
     p.text_end = p.text + size;
     int rc = parse(&p, md);

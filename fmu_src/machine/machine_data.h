@@ -28,8 +28,10 @@ typedef struct {
     double half_pitch; /* S [rad], aligned position */
     double stroke;     /* 2*pi/(phases*rotor_poles) [rad] */
     double inv_period; /* 1/(2S) */
-    unsigned long long
-        checksum; /* of the file's bytes (machine_data.c): which tables an FMU state was made with */
+    long text_size;    /* bytes of the file it was read from */
+    int packed;        /* 1: its tables came from the packed form (machine_data.c) */
+    /* of the file's bytes (machine_data.c): which tables an FMU state was made with */
+    unsigned long long checksum;
     MdAxis ax_x, ax_i, ax_psi, ax_T;
     MdTable psi_xi, T_xi, Wc_xi;     /* over (x, i)   */
     MdTable i_xpsi, T_xpsi, Wf_xpsi; /* over (x, psi) */
@@ -39,6 +41,10 @@ typedef struct {
 /* Loads and checks a file. On failure returns NULL and writes "<file>:<line>: <reason>" into err. */
 MachineData *md_load(const char *path, char *err, size_t err_len);
 void md_free(MachineData *md);
+
+/* Writes the packed form of md, loaded from a file of md->text_size bytes, to path (the build
+ * writes it next to the file, see machine_data.c); 0 on success. */
+int md_write_packed(const MachineData *md, const char *path);
 
 /* Wraps a mechanical angle (any real, rad) into [0, 2S), one rotor pole pitch: the one angle
  * wrap of both FMUs. floor rather than fmod: the product period * n rounds (within an ulp of x)
