@@ -9,6 +9,7 @@
 #   make tolerances  the measurements behind the reference traces' tolerances (about 30 s)
 #   make bench  cost figures: plant step, controller period, master overhead, scenario wall times
 #   make table  the paper's comparison: 4 methods x 200/400/800 rpm, written to results/table/
+#   make fea    recompute the finite-element machine (docs/machine-fea.md; the fea extra, 15-25 min)
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -50,7 +51,7 @@ AngleProbe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/angle_probe/*) tests/fmus
 PY_SOURCES := python_harness tests build_scripts
 C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h)
 
-.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table tolerances wheel clean
+.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table fea tolerances wheel clean
 all: fmus
 
 $(STAMP): pyproject.toml
@@ -108,6 +109,11 @@ wheel: fmus
 	cp $(FMUS) python_harness/srm_cosim/fmus/
 	rm -rf build/lib build/bdist.*  # setuptools' staging: a module deleted since must not ship
 	$(PY) -m pip wheel --quiet --no-deps --wheel-dir dist .
+
+# Its outputs (python_harness/srm_cosim/machines/fea_12_8*) are committed: nothing else needs NGSolve.
+fea: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[fea]'
+	$(PY) build_scripts/gen_machine_fea.py python_harness/srm_cosim/machines/fea_12_8.toml
 
 tolerances: fmus
 	$(PY) build_scripts/reference_spread.py --markdown
