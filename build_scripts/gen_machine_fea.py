@@ -287,8 +287,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"gen_machine_fea: error: {exc}", file=sys.stderr)
         return 1
     agreement = torque_agreement(fe)
+    written = [out, out.with_name(out.stem + "_coarse.txt")] + ([] if args.from_fe_csv else [fe_csv])
     print(
-        f"wrote {fe_csv}, {out}, {out.with_name(out.stem + '_coarse.txt')}; torque co-energy vs Maxwell stress: "
+        f"wrote {', '.join(map(str, written))}; torque co-energy vs Maxwell stress: "
         f"max {100 * agreement['max_dev_over_peak']:.2f} % of peak {agreement['peak_T']:.3f} N.m; "
         f"field W' vs int psi di: {100 * agreement['coenergy_field_vs_integral']:.3f} %"
     )
