@@ -99,7 +99,11 @@ class FeaMagnetisation:
             "slope_x": gmd._RowPolynomials(flux_x_rows.derivative())(end),
         }
         if np.any(self._end["slope"] <= 0.0):
-            raise gmd.InputError("psi must increase with i at the largest FE current")
+            row = int(np.argmax(self._end["slope"][:, 0] <= 0.0))
+            raise gmd.InputError(
+                f"psi must increase with i at the largest FE current ({self.current_end:g} A), but its spline "
+                f"falls at x = {np.degrees(self.x[row]):.6g} deg: the FE currents are too sparse there"
+            )
 
     def _split(self, current: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         inside = current <= self.current_end

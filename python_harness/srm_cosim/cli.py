@@ -1,7 +1,7 @@
 """The `srm-cosim` command: a thin shell over srm_cosim's functions.
 
 srm-cosim run [--method dptc] [--speed 400] [--load 5] [--output results] ...
-srm-cosim table [--output results/table]
+srm-cosim table [--output results/table] [--machine analytic|fea|FILE ...]
 srm-cosim info FMU
 srm-cosim compare RESULT REFERENCE [--mode strict|tube] [--signals 'i[*]'] [--junit FILE]
 srm-cosim reference [--update] [--output DIR]
@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
+from functools import partial
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -406,12 +407,15 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_table(args: argparse.Namespace) -> int:
-    from .comparison import run_table
+    from .comparison import run_machine_tables, run_table
+    from .machines import resolve
 
     sets = parse_sets(args.sets)
     cmap = default_map(args.plant, args.controller)
     check_sets(sets, {name: model_description(spec.path) for name, spec in cmap.fmus.items()})
-    run_table(
+    machines = [resolve(m) for m in args.machines]
+    run = run_table if not machines else partial(run_machine_tables, machines=machines)
+    run(
         args.output,
         plant=args.plant,
         controller=args.controller,
@@ -592,6 +596,14 @@ def add_table_parser(sub: Any) -> None:
         default=[],
         metavar="FMU.VAR=VALUE",
         help="a parameter for every run, e.g. controller.theta_on=0",
+    )
+    t.add_argument(
+        "--machine",
+        dest="machines",
+        action="append",
+        default=[],
+        metavar="analytic|fea|FILE",
+        help="the machine of both FMUs (repeatable: one table per machine, side by side; docs/machine-fea.md)",
     )
     t.add_argument("--quiet", action="store_true", help="no progress bar")
 

@@ -18,6 +18,7 @@ from tqdm import tqdm  # noqa: E402
 
 from .drive import DriveRun, run_drive  # noqa: E402
 from .geometry import Geometry, GeometryError, default_stop_time, plot_window  # noqa: E402
+from .machines import Machine  # noqa: E402
 from .metrics import steady_window  # noqa: E402
 from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHOD_NAMES, Profile, Scenario  # noqa: E402
 
@@ -184,3 +185,66 @@ def run_table(output: Path, **kwargs: Any) -> list[dict[str, Any]]:
     print(markdown(rows))
     print("wrote " + ", ".join(map(str, [output / "table.md", output / "table.csv", *figures])))
     return rows
+
+
+def _merged(machine: Machine, overrides: dict[str, dict[str, Any]] | None) -> dict[str, dict[str, Any]]:
+    """The machine's FMU parameters with the user's --set on top."""
+    merged = machine.overrides()
+    for fmu, values in (overrides or {}).items():
+        merged.setdefault(fmu, {}).update(values)
+    return merged
+
+
+def side_by_side(tables: dict[str, list[dict[str, Any]]]) -> str:
+    """One row per (speed, method), the figures of each machine next to each other, and DPTC's
+    copper-loss index against PWM-DITC's per machine and speed."""
+    labels = list(tables)
+    keyed = {label: {(r["speed_rpm"], r["method"]): r for r in rows} for label, rows in tables.items()}
+    keys = sorted({k for rows in keyed.values() for k in rows}, key=lambda k: (k[0], METHODS_ORDER.get(k[1], 9)))
+    head = "| speed [rpm] | method | " + " | ".join(
+        f"{lab} T_avg | {lab} K_pk [%] | {lab} I_cu [A] | {lab} peak i [A]" for lab in labels
+    )
+    lines = [head + " |", "|---|---|" + "---|---|---|---|" * len(labels)]
+    for speed, method in keys:
+        cells = []
+        for lab in labels:
+            r = keyed[lab].get((speed, method))
+            cells.append(
+                " | | | " if r is None else f"{r['T_avg']:.3f} | {r['K_pk']:.1f} | {r['I_cu']:.4f} | {r['i_peak']:.2f}"
+            )
+        lines.append(f"| {speed:g} | {method} | " + " | ".join(cells) + " |")
+    lines += ["", "DPTC's I_cu below PWM-DITC's (the copper-loss gain), per machine:", ""]
+    lines += ["| speed [rpm] | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels)]
+    for speed in sorted({k[0] for k in keys}):
+        cells = []
+        for lab in labels:
+            pwm, dptc = keyed[lab].get((speed, METHOD_NAMES[3])), keyed[lab].get((speed, METHOD_NAMES[4]))
+            cells.append("" if pwm is None or dptc is None else f"{100 * (1 - dptc['I_cu'] / pwm['I_cu']):.2f} %")
+        lines.append(f"| {speed:g} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "Copper-loss bound per machine: not computed here (no bound function in this branch; issue 13).",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+METHODS_ORDER = {name: number for number, name in METHOD_NAMES.items()}
+
+
+def run_machine_tables(
+    output: Path, *, machines: Sequence[Machine], overrides: dict[str, dict[str, Any]] | None = None, **kwargs: Any
+) -> dict[str, list[dict[str, Any]]]:
+    """The table for each machine (srm-cosim table --machine ...): one machine writes to `output`
+    as run_table does; several write one folder each and machines.md with them side by side."""
+    if len(machines) == 1:
+        return {machines[0].label: run_table(output, overrides=_merged(machines[0], overrides), **kwargs)}
+    labels = [m.label for m in machines]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"--machine: each machine once, got {', '.join(labels)}")
+    tables = {m.label: run_table(output / m.label, overrides=_merged(m, overrides), **kwargs) for m in machines}
+    output.mkdir(parents=True, exist_ok=True)
+    text = side_by_side(tables)
+    (output / "machines.md").write_text(text)
+    print(text)
+    print(f"wrote {output / 'machines.md'}")
+    return tables
