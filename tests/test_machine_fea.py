@@ -154,7 +154,6 @@ def test_table_refuses_an_unknown_machine_in_one_line():
 # ---- the closed loop on the FEA machine ----------------------------------------------------------
 
 
-@pytest.mark.slow
 def test_closed_loop_on_the_fea_machine_all_methods_and_speeds(plant_fmu, controller_fmu):
     """All four methods at 200/400/800 rpm on the FEA machine: every run completes with figures,
     the speed loop keeps the speed near its reference (a few per cent: DITC's hysteresis band
