@@ -11,6 +11,7 @@
 #   make bench  cost figures: plant step, controller period, master overhead, scenario wall times
 #   make table  the paper's comparison: 4 methods x 200/400/800 rpm, written to results/table/
 #   make study  the paper study (docs/study.md regenerated, figures in results/study/; a few minutes)
+#   make fea    recompute the finite-element machine (docs/machine-fea.md; the fea extra, 15-25 min)
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -55,7 +56,7 @@ AngleProbe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/angle_probe/*) tests/fmus
 PY_SOURCES := python_harness tests build_scripts
 C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h)
 
-.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table study tolerances wheel clean
+.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table study fea tolerances wheel clean
 all: fmus
 
 $(STAMP): pyproject.toml
@@ -118,6 +119,11 @@ wheel: fmus
 	cp $(KERNEL) python_harness/srm_cosim/native/
 	rm -rf build/lib build/bdist.*  # setuptools' staging: a module deleted since must not ship
 	$(PY) -m pip wheel --quiet --no-deps --wheel-dir dist .
+
+# Its outputs (python_harness/srm_cosim/machines/fea_12_8*) are committed: nothing else needs NGSolve.
+fea: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[fea]'
+	$(PY) build_scripts/gen_machine_fea.py python_harness/srm_cosim/machines/fea_12_8.toml
 
 tolerances: fmus
 	$(PY) build_scripts/reference_spread.py --markdown
