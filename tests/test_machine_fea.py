@@ -173,6 +173,35 @@ def test_closed_loop_on_the_fea_machine_all_methods_and_speeds(plant_fmu, contro
         assert 0 < r["i_peak"] < 30.0, r
 
 
+def test_two_machine_table_side_by_side_with_each_machines_copper_bound(plant_fmu, controller_fmu, tmp_path):
+    """`table --machine analytic --machine fea`: one table per machine and machines.md with both,
+    including each machine's static copper-loss bound, which is the study's bound on that machine's
+    own plant tables and lies below the I_cu of PWM-DITC and DPTC (both make the torque at every
+    angle, the bound's premise)."""
+    from srm_cosim.comparison import run_machine_tables
+    from srm_cosim.fmu import unpacked
+    from srm_cosim.study import copper_bound, operating_torque
+
+    machines = [resolve("analytic"), resolve("fea")]
+    tables = run_machine_tables(
+        tmp_path,
+        machines=machines,
+        plant=plant_fmu,
+        controller=controller_fmu,
+        speeds=(200.0,),
+        methods=(3, 4),
+        progress=False,
+    )
+    text = (tmp_path / "machines.md").read_text()
+    assert (tmp_path / "analytic" / "table.csv").is_file() and (tmp_path / "fea" / "table.csv").is_file()
+    shipped = Path(unpacked(plant_fmu)) / "resources" / "machine_data.txt"
+    for machine, data in zip(machines, (shipped, FINE)):
+        bound = copper_bound(machine_data.load(data), operating_torque(200.0))["I_cu"]
+        assert f"{bound:.4f}" in text, machine.label
+        for row in tables[machine.label]:
+            assert row["I_cu"] > bound, (machine.label, row["method"])
+
+
 # ---- the FE model against known answers (needs NGSolve) ------------------------------------------
 
 MU_R_LINEAR = 1e4

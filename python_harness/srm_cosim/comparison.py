@@ -17,9 +17,10 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from .drive import DriveRun, run_drive  # noqa: E402
+from .fmu import unpacked  # noqa: E402
 from .geometry import Geometry, GeometryError, default_stop_time, plot_window  # noqa: E402
-from .master import Session  # noqa: E402
 from .machines import Machine  # noqa: E402
+from .master import Session  # noqa: E402
 from .metrics import steady_window  # noqa: E402
 from .scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHOD_NAMES, Profile, Scenario  # noqa: E402
 
@@ -237,9 +238,10 @@ def _merged(machine: Machine, overrides: dict[str, dict[str, Any]] | None) -> di
     return merged
 
 
-def side_by_side(tables: dict[str, list[dict[str, Any]]]) -> str:
-    """One row per (speed, method), the figures of each machine next to each other, and DPTC's
-    copper-loss index against PWM-DITC's per machine and speed."""
+def side_by_side(tables: dict[str, list[dict[str, Any]]], bounds: dict[str, dict[float, float]] | None = None) -> str:
+    """One row per (speed, method), the figures of each machine next to each other, DPTC's
+    copper-loss index against PWM-DITC's per machine and speed, and (bounds: I_cu per machine and
+    speed) the static copper-loss bound with each method's distance to it."""
     labels = list(tables)
     keyed = {label: {(r["speed_rpm"], r["method"]): r for r in rows} for label, rows in tables.items()}
     keys = sorted({k for rows in keyed.values() for k in rows}, key=lambda k: (k[0], METHODS_ORDER.get(k[1], 9)))
@@ -263,11 +265,41 @@ def side_by_side(tables: dict[str, list[dict[str, Any]]]) -> str:
             pwm, dptc = keyed[lab].get((speed, METHOD_NAMES[3])), keyed[lab].get((speed, METHOD_NAMES[4]))
             cells.append("" if pwm is None or dptc is None else f"{100 * (1 - dptc['I_cu'] / pwm['I_cu']):.2f} %")
         lines.append(f"| {speed:g} | " + " | ".join(cells) + " |")
-    lines += [
-        "",
-        "Copper-loss bound per machine: not computed here (no bound function in this branch; issue 13).",
-    ]
+    if bounds:
+        lines += [
+            "",
+            "The static copper-loss bound (the least I_cu of any torque sharing that makes T_load + B*omega at "
+            "every angle, srm_cosim.study.copper_bound on the plant's tables) and each method's I_cu above it:",
+            "",
+            "| speed [rpm] | " + " | ".join(f"{lab} bound [A] | {lab} above it" for lab in labels) + " |",
+            "|---|" + "---|---|" * len(labels),
+        ]
+        for speed in sorted({k[0] for k in keys}):
+            cells = []
+            for lab in labels:
+                bound = bounds.get(lab, {}).get(speed)
+                if bound is None:
+                    cells.append(" | ")
+                    continue
+                above = [
+                    f"{method} {100 * (keyed[lab][(speed, method)]['I_cu'] / bound - 1):+.2f} %"
+                    for method in METHODS_ORDER
+                    if (speed, method) in keyed[lab]
+                ]
+                cells.append(f"{bound:.4f} | " + ", ".join(above))
+            lines.append(f"| {speed:g} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def machine_bounds(machine: Machine, plant: Path, speeds: Sequence[float]) -> dict[float, float]:
+    """The static copper-loss bound's I_cu at each speed (the paper's load plus friction) on the
+    machine's plant tables (its file, or the one the plant FMU ships)."""
+    from .machine_data import load
+    from .study import copper_bound, operating_torque
+
+    data = machine.plant_data or Path(unpacked(plant)) / "resources" / "machine_data.txt"
+    md = load(data)
+    return {float(s): float(copper_bound(md, operating_torque(float(s)))["I_cu"]) for s in speeds}
 
 
 METHODS_ORDER = {name: number for number, name in METHOD_NAMES.items()}
@@ -285,7 +317,9 @@ def run_machine_tables(
         raise ValueError(f"--machine: each machine once, got {', '.join(labels)}")
     tables = {m.label: run_table(output / m.label, overrides=_merged(m, overrides), **kwargs) for m in machines}
     output.mkdir(parents=True, exist_ok=True)
-    text = side_by_side(tables)
+    plant = kwargs.get("plant", DEFAULT_PLANT)
+    speeds = sorted({r["speed_rpm"] for rows in tables.values() for r in rows})
+    text = side_by_side(tables, {m.label: machine_bounds(m, plant, speeds) for m in machines})
     (output / "machines.md").write_text(text)
     print(text)
     print(f"wrote {output / 'machines.md'}")
