@@ -160,3 +160,39 @@ def test_the_study_rows_on_a_local_cluster_equal_the_serial_ones(plant_fmu, cont
         assert a.keys() == b.keys()
         for key in a:
             assert a[key] == b[key] or (a[key] != a[key] and b[key] != b[key]), key
+
+
+def test_study_machine_option_sets_both_fmus_and_refuses_a_second_source(tmp_path):
+    """--machine fea gives both FMUs their FEA tables and the machine's R (as `table --machine`
+    does); with --plant-machine as well it is a one-line error."""
+    import subprocess
+    import sys
+
+    from srm_cosim.machines import resolve
+    from srm_cosim.study import Point, overrides_of
+
+    m = resolve("fea")
+    config = StudyConfig(
+        plant_machine=m.plant_data, controller_machine=m.controller_data, machine_parameters=tuple(m.parameters.items())
+    )
+    o = overrides_of(Point.of("DPTC", 400.0, theta_on=0.0), config)
+    assert o["plant"]["machine_data"] == str(m.plant_data) and o["controller"]["machine_data"] == str(m.controller_data)
+    assert o["plant"]["R"] == o["controller"]["R"] == m.parameters["R"] != 0.9
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "srm_cosim.cli",
+            "study",
+            "--quick",
+            "--machine",
+            "fea",
+            "--plant-machine",
+            str(m.plant_data),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2 and proc.stderr.strip().count("\n") == 0
+    assert "--machine: sets both FMUs' machine data" in proc.stderr

@@ -54,6 +54,8 @@ class StudyConfig:
     controller_machine: Path | None = None  # the controller's tables (None: the file it ships)
     stop_periods: int = 12
     load: float = LOAD
+    # parameters a machine sets on both FMUs (srm_cosim.machines: the FEA machine's R)
+    machine_parameters: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,9 @@ class Point:
 def overrides_of(point: Point, config: StudyConfig) -> dict[str, dict[str, Any]]:
     controller = point.controller_parameters()
     plant = dict(point.plant)
+    for name, value in config.machine_parameters:
+        controller.setdefault(name, value)
+        plant.setdefault(name, value)
     if config.controller_machine is not None:
         controller.setdefault("machine_data", str(Path(config.controller_machine).resolve()))
     if config.plant_machine is not None:

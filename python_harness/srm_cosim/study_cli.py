@@ -18,6 +18,11 @@ def add_study_parser(sub: Any, default_plant: Path, default_controller: Path) ->
     s.add_argument("--report", type=Path, default=Path("docs") / "study.md", help="the report to (re)write")
     s.add_argument("--plant", type=Path, default=default_plant, help="the plant FMU")
     s.add_argument("--controller", type=Path, default=default_controller, help="the controller FMU")
+    s.add_argument(
+        "--machine",
+        metavar="analytic|fea|FILE",
+        help="the machine of both FMUs, as for srm-cosim table (docs/machine-fea.md); or the two options below",
+    )
     s.add_argument("--plant-machine", type=Path, help="machine data for the plant (default: the file it ships)")
     s.add_argument("--controller-machine", type=Path, help="machine data for the controller (default: its own)")
     s.add_argument("--quick", action="store_true", help="the reduced form the test suite runs (200 rpm, coarse grids)")
@@ -36,6 +41,17 @@ def cmd_study(args: argparse.Namespace) -> int:
     if args.workers is not None and args.scheduler:
         raise ValueError("--workers: a local cluster; with --scheduler the cluster's workers run the simulations")
     config = StudyConfig(args.plant, args.controller, args.plant_machine, args.controller_machine)
+    if args.machine is not None:
+        from .machines import resolve
+
+        if args.plant_machine is not None or args.controller_machine is not None:
+            raise ValueError(
+                "--machine: sets both FMUs' machine data; not with --plant-machine or --controller-machine"
+            )
+        m = resolve(args.machine)
+        config = StudyConfig(
+            args.plant, args.controller, m.plant_data, m.controller_data, machine_parameters=tuple(m.parameters.items())
+        )
     plan = Plan.quick() if args.quick else Plan.full()
     if args.workers is None and not args.scheduler:
         res = run_study(config, plan, args.output, args.report, not args.quiet)
