@@ -37,15 +37,16 @@
 #define MASK_fmi2SetBoolean SET_MASK
 #define MASK_fmi2SetString SET_MASK
 #define MASK_fmi2DoStep ST_STEP_COMPLETE
-#define MASK_fmi2CancelStep ANY_STATE
+#define MASK_fmi2CancelStep 0 /* stepInProgress only: our steps complete synchronously */
 #define MASK_fmi2SetRealInputDerivatives ANY_STATE
 #define MASK_fmi2GetRealOutputDerivatives ANY_STATE
 #define MASK_fmi2GetDirectionalDerivative ANY_STATE
-#define MASK_fmi2GetStatus ANY_STATE
-#define MASK_fmi2GetRealStatus ANY_STATE
-#define MASK_fmi2GetIntegerStatus ANY_STATE
-#define MASK_fmi2GetBooleanStatus ANY_STATE
-#define MASK_fmi2GetStringStatus ANY_STATE
+#define STATUS_MASK (ST_STEP_COMPLETE | ST_TERMINATED) /* and stepInProgress, stepFailed: never ours */
+#define MASK_fmi2GetStatus STATUS_MASK
+#define MASK_fmi2GetRealStatus STATUS_MASK
+#define MASK_fmi2GetIntegerStatus STATUS_MASK
+#define MASK_fmi2GetBooleanStatus STATUS_MASK
+#define MASK_fmi2GetStringStatus STATUS_MASK
 #define MASK_fmi2GetFMUstate ANY_STATE
 #define MASK_fmi2SetFMUstate ANY_STATE
 #define MASK_fmi2FreeFMUstate ANY_STATE
@@ -322,12 +323,22 @@ static const VarInfo *var_info(VarType type, fmi2ValueReference vr, int *slot)
 
 static const char *const TYPE_NAME[] = {"Real", "Integer", "Boolean", "String"};
 
-/* nvr > 0 with a NULL array is a caller error worth a message. */
+/* nvr > 0 with a NULL array is a caller error worth a message; like every other fault of a
+ * variable access it puts the instance in the error state (FMI 2.0 section 2.1.3). */
 static int arrays_ok(FmuInstance *c, const char *function, size_t nvr, const void *vr, const void *value)
 {
     if (nvr == 0 || (vr && value)) return 1;
     fmu_log(c, fmi2Error, error_category(), "%s: %zu values announced, but the %s array is NULL", function,
             nvr, vr ? "value" : "value reference");
+    fail(c, fmi2Error);
+    return 0;
+}
+
+/* A NULL out or in pointer of a function that changes nothing: a message, the state stays. */
+static int pointer_ok(FmuInstance *c, const char *function, const void *pointer, const char *what)
+{
+    if (pointer) return 1;
+    fmu_log(c, fmi2Error, error_category(), "%s: the argument '%s' is NULL", function, what);
     return 0;
 }
 
@@ -504,6 +515,12 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
                 function, t, h);
         return fail(c, fmi2Error);
     }
+    if (!(t + h > t)) { /* below the clock's resolution at t: time would not advance */
+        fmu_log(c, fmi2Error, error_category(),
+                "%s: the step size %g is too small to advance the time %.17g (below its resolution)",
+                function, h, t);
+        return fail(c, fmi2Error);
+    }
     /* The master's time and ours may differ by rounding only: the tolerance scales with the
      * step and the clock, never an absolute constant. */
     double tol = 1e-6 * h + 16.0 * 2.220446049250313e-16 * fabs(c->s.time);
@@ -567,7 +584,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
 fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *value)
 {
     BEGIN_FUNCTION(fmi2GetStatus);
-    if (!value) return fmi2Error;
+    if (!pointer_ok(c, function, value, "value")) return fmi2Error;
     if (s == fmi2DoStepStatus) {
         *value = c->s.call_state == ST_ERROR ? fmi2Error : fmi2OK;
         return fmi2OK;
@@ -578,7 +595,7 @@ fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status 
 fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *value)
 {
     BEGIN_FUNCTION(fmi2GetRealStatus);
-    if (!value) return fmi2Error;
+    if (!pointer_ok(c, function, value, "value")) return fmi2Error;
     if (s == fmi2LastSuccessfulTime) {
         *value = c->s.time;
         return fmi2OK;
@@ -597,7 +614,7 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2
 fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *value)
 {
     BEGIN_FUNCTION(fmi2GetBooleanStatus);
-    if (!value) return fmi2Error;
+    if (!pointer_ok(c, function, value, "value")) return fmi2Error;
     if (s == fmi2Terminated) {
         *value = fmi2False;
         return fmi2OK;
@@ -618,7 +635,7 @@ fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2S
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state)
 {
     BEGIN_FUNCTION(fmi2GetFMUstate);
-    if (!state) return fmi2Error;
+    if (!pointer_ok(c, function, state, "FMUstate")) return fmi2Error;
     FmuSnapshot *snap = *state ? (FmuSnapshot *)*state : malloc(sizeof *snap);
     if (!snap) return fmi2Error;
     memcpy(snap, &c->s, sizeof *snap);
@@ -634,7 +651,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state)
         return fmi2Error;
     }
     const FmuSnapshot *snap = state;
-    const int legal = ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED;
+    const int legal = ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR;
     if ((snap->call_state & legal) == 0 || (snap->call_state & (snap->call_state - 1)) != 0 ||
         !isfinite(snap->time) || !isfinite(snap->start_time)) {
         fmu_log(c, fmi2Error, error_category(), "%s: the state is corrupt (call-sequence state %d, time %g)",
@@ -659,7 +676,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state)
 fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *state)
 {
     BEGIN_FUNCTION(fmi2FreeFMUstate);
-    if (!state) return fmi2Error;
+    if (!pointer_ok(c, function, state, "FMUstate")) return fmi2Error;
     free(*state);
     *state = NULL;
     return fmi2OK;
@@ -682,7 +699,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate state, si
 {
     BEGIN_FUNCTION(fmi2SerializedFMUstateSize);
     (void)state;
-    if (!size) return fmi2Error;
+    if (!pointer_ok(c, function, size, "size")) return fmi2Error;
     *size = serialized_size();
     return fmi2OK;
 }
@@ -707,7 +724,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
                                    fmi2FMUstate *state)
 {
     BEGIN_FUNCTION(fmi2DeSerializeFMUstate);
-    if (!state) return fmi2Error;
+    if (!pointer_ok(c, function, state, "FMUstate")) return fmi2Error;
     SnapshotHeader h;
     const char *why = NULL;
     if (!serializedState || size < sizeof h) {

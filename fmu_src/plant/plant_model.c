@@ -171,8 +171,12 @@ static int carrier_edges(const FmuInstance *c, double t, double h, double *edges
     const double T_pwm = c->s.r[V_T_pwm], t0 = c->s.start_time;
     int n = 0;
     double k0 = floor((t - t0) / T_pwm) - 1.0;
-    for (double k = k0; t0 + k * T_pwm < t + h && n < max_edges - 2 * PLANT_PHASES; k += 1.0) {
-        double start = t0 + k * T_pwm;
+    /* counted periods, not k += 1 until past t + h: at a clock far from t0 (a restored state), k + 1
+     * rounds to k and such a loop would never end */
+    const int periods = (int)ceil(h / T_pwm) + 2;
+    for (int j = 0; j <= periods && n < max_edges - 2 * PLANT_PHASES; j++) {
+        double start = t0 + (k0 + j) * T_pwm;
+        if (!(start < t + h)) break;
         for (int q = 0; q < PLANT_PHASES; q++) {
             double d = fabs(c->s.r[V_DUTY[q]]);
             if (d <= 0.0 || d >= 1.0) continue;
