@@ -23,6 +23,8 @@ MODELS := SRMPlant DPTCController
 FMUS   := $(MODELS:%=dist/%.fmu)
 SANITIZED := $(MODELS:%=build/sanitize/%.fmu)
 TEST_FMUS := build/test_fmus/Probe.fmu build/test_fmus/HysteresisController.fmu build/test_fmus/AngleProbe.fmu
+# every FMU built with ThreadSanitizer, for the two-threads test (tests/test_threads.py)
+TSAN_FMUS := $(MODELS:%=build/tsan/%.fmu) $(TEST_FMUS:build/test_fmus/%=build/tsan/%)
 # libstdc++ too: ASan's __cxa_throw interceptor needs the real one loaded up front, or the first
 # C++ exception in an extension module (matplotlib's ft2font at import) aborts the process
 ASAN_RUNTIME = $(shell $(CC) -print-file-name=libasan.so) $(shell $(CC) -print-file-name=libstdc++.so)
@@ -48,9 +50,9 @@ HysteresisController_INPUTS := $(COMMON_C) $(wildcard tests/fmus/hysteresis/*) t
 AngleProbe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/angle_probe/*) tests/fmus/AngleProbe.xml
 
 PY_SOURCES := python_harness tests build_scripts
-C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h)
+C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h tests/c/*.c tests/c/*.h)
 
-.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table tolerances wheel clean
+.PHONY: all venv fmus sanitize tsan run test test-fast test-sanitize lint format bench table tolerances wheel clean
 all: fmus
 
 $(STAMP): pyproject.toml
@@ -68,14 +70,17 @@ build/sanitize/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 	$(PY) build_scripts/build_fmu.py $* --sanitize
 build/test_fmus/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 	$(PY) build_scripts/build_fmu.py $*
+build/tsan/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
+	$(PY) build_scripts/build_fmu.py $* --extra-cflags '-fsanitize=thread -g -O1' --build-dir build/tsan --out-dir build/tsan
 
 fmus: $(FMUS)
 sanitize: $(SANITIZED)
+tsan: $(TSAN_FMUS)
 
 run: fmus
 	$(VENV)/bin/srm-cosim run --output results
 
-test: fmus sanitize $(TEST_FMUS)
+test: fmus sanitize tsan $(TEST_FMUS)
 	$(PY) -m pytest tests
 	$(MAKE) --no-print-directory test-sanitize
 
