@@ -87,6 +87,7 @@ def test_a_non_finite_input_is_an_error_naming_the_variable(controller_fmu, open
         ({"method": 0}, "method"),
         ({"method": 5}, "method"),
         ({"n_alloc": 0}, "n_alloc"),
+        ({"n_alloc": 2**31 - 1}, "n_alloc"),  # bounded: INT_MAX made the costing loop overflow and never end
         ({"theta_on": 0.2, "theta_off": 0.2}, "theta_off"),
         ({"theta_on": 0.3, "theta_off": 0.1}, "theta_off"),
         ({"Ts": 0.0}, "Ts"),

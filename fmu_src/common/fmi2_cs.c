@@ -658,6 +658,16 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state)
                 function, (int)snap->call_state, snap->time);
         return fmi2Error;
     }
+    /* Inputs and parameters are finite whenever fmi2SetReal stored them; a state with a NaN or an
+     * infinity there was not made by this FMU. */
+    for (int k = 0; k < N_REAL; k++) {
+        const int kind = REAL_VARS[k].causality;
+        if ((kind == CAUS_INPUT || kind == CAUS_PARAMETER) && !isfinite(snap->r[k])) {
+            fmu_log(c, fmi2Error, error_category(), "%s: the state is corrupt ('%s' = %g, must be finite)",
+                    function, REAL_VARS[k].name, snap->r[k]);
+            return fmi2Error;
+        }
+    }
     /* The model checks the restored values against this instance (parameters, loaded tables);
      * if they do not fit, the instance is left as it was. */
     FmuSnapshot *backup = malloc(sizeof *backup);

@@ -84,7 +84,9 @@ static int check_parameters(FmuInstance *c)
         return reject_integer(c, VI_method, "1 (DITC), 2 (FCS-MPTC), 3 (PWM-DITC) or 4 (DPTC)");
     if (c->s.i[VI_control_mode] != 0 && c->s.i[VI_control_mode] != 1)
         return reject_integer(c, VI_control_mode, "0 (speed) or 1 (torque)");
-    if (c->s.i[VI_n_alloc] < 1) return reject_integer(c, VI_n_alloc, ">= 1");
+    /* bounded: n_alloc + 1 allocations are costed every commutation period */
+    if (c->s.i[VI_n_alloc] < 1 || c->s.i[VI_n_alloc] > 10000)
+        return reject_integer(c, VI_n_alloc, "within 1..10000");
     struct {
         int slot;
         int ok;

@@ -9,9 +9,10 @@ PhaseRoles roles_at(const CtrlParams *p, double theta, double omega)
     /* one rotor pole pitch = 3 strokes for a three-phase machine */
     double theta_base = p->delay_compensation ? theta + omega * p->Ts : theta;
     double r = md_wrap_position(md, theta_base - p->theta_on);
-    int sector = (int)floor(r / md->stroke);
-    if (sector < 0) sector = 0;
-    if (sector > CTRL_PHASES - 1) sector = CTRL_PHASES - 1;
+    /* clamped as a double: a NaN or far-off angle (|theta| ~ 1e300 wraps to garbage) never reaches
+     * the int conversion out of range */
+    const double q = floor(r / md->stroke);
+    int sector = !(q > 0.0) ? 0 : q > CTRL_PHASES - 1 ? CTRL_PHASES - 1 : (int)q;
     /* Phase q (0-based) is in sector (sector - q) mod 3: the incoming one is in sector 0. */
     PhaseRoles roles;
     roles.incoming = sector;

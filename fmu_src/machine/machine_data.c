@@ -21,6 +21,7 @@ typedef struct {
     int line; /* number of the line last returned */
     char *err;
     size_t err_len;
+    size_t size; /* of the whole text */
 } Parser;
 
 static int fault(Parser *p, const char *fmt, ...)
@@ -105,6 +106,11 @@ static int parse_numbers(Parser *p, const char *what, int n, double *out)
     return 0;
 }
 
+/* How many numbers the file can hold at most (each takes a character and a blank): what a
+ * record's announced size is checked against before anything is allocated for it. A file cut
+ * short is still reported where it ends. */
+static size_t values_left(const Parser *p) { return p->size / 2 + 1; }
+
 static void axis_finish(MdAxis *a)
 {
     a->step = (a->v[a->n - 1] - a->v[0]) / (a->n - 1);
@@ -134,6 +140,8 @@ static int read_axis(Parser *p, AxisSpec *spec, int n, double half_pitch_deg)
     if (spec->line) return fault(p, "axis '%s' appears twice (first on line %d)", spec->name, spec->line);
     spec->line = p->line;
     if (n < 2) return fault(p, "axis '%s' needs at least 2 points, got %d", spec->name, n);
+    if ((size_t)n > values_left(p))
+        return fault(p, "axis '%s' announces %d points, more than the file holds", spec->name, n);
     a->n = n;
     a->v = malloc(sizeof(double) * (size_t)n);
     if (!a->v) return fault(p, "out of memory");
@@ -163,6 +171,9 @@ static int read_table(Parser *p, TableSpec *spec, int rows, int cols, const MdAx
     if (rows != x->n || cols != y->n)
         return fault(p, "table '%s' must be %d x %d (axes 'x' x '%s'), header says %d x %d", spec->name, x->n,
                      y->n, spec->y_axis, rows, cols);
+    if ((size_t)rows * (size_t)cols > values_left(p))
+        return fault(p, "table '%s' announces %d x %d values, more than the file holds", spec->name, rows,
+                     cols);
     t->x = x;
     t->y = y;
     t->data = malloc(sizeof(double) * (size_t)rows * (size_t)cols);
@@ -325,7 +336,6 @@ static int parse(Parser *p, MachineData *md)
 
 MachineData *md_load(const char *path, char *err, size_t err_len)
 {
-    Parser p = {path, NULL, NULL, 0, err, err_len};
     FILE *f = fopen(path, "rb");
     if (!f) {
         snprintf(err, err_len, "%s:0: cannot open the machine-data file", path);
@@ -338,25 +348,40 @@ MachineData *md_load(const char *path, char *err, size_t err_len)
         snprintf(err, err_len, "%s:0: cannot read the machine-data file", path);
         return NULL;
     }
-    p.text = malloc((size_t)size + 1);
-    MachineData *md = calloc(1, sizeof *md);
-    if (!p.text || !md || fread(p.text, 1, (size_t)size, f) != (size_t)size) {
+    char *text = malloc((size_t)size + 1);
+    if (!text || fread(text, 1, (size_t)size, f) != (size_t)size) {
         fclose(f);
-        free(p.text);
-        free(md);
+        free(text);
         snprintf(err, err_len, "%s:0: cannot read the machine-data file", path);
         return NULL;
     }
     fclose(f);
-    p.text[size] = '\0';
-    if (memchr(p.text, '\0', (size_t)size)) {
+    MachineData *md = md_parse(path, text, (size_t)size, err, err_len);
+    free(text);
+    return md;
+}
+
+MachineData *md_parse(const char *name, const char *bytes, size_t size, char *err, size_t err_len)
+{
+    Parser p = {name, NULL, NULL, 0, err, err_len, size};
+    p.text = malloc(size + 1);
+    MachineData *md = calloc(1, sizeof *md);
+    if (!p.text || !md) {
         free(p.text);
         free(md);
-        snprintf(err, err_len, "%s:0: not a text file (NUL byte)", path);
+        snprintf(err, err_len, "%s:0: out of memory", name);
+        return NULL;
+    }
+    if (size) memcpy(p.text, bytes, size);
+    p.text[size] = '\0';
+    if (memchr(p.text, '\0', size)) {
+        free(p.text);
+        free(md);
+        snprintf(err, err_len, "%s:0: not a text file (NUL byte)", name);
         return NULL;
     }
     unsigned long long hash = 1469598103934665603ull;
-    for (long k = 0; k < size; k++) hash = (hash ^ (unsigned char)p.text[k]) * 1099511628211ull;
+    for (size_t k = 0; k < size; k++) hash = (hash ^ (unsigned char)p.text[k]) * 1099511628211ull;
     md->checksum = hash ? hash : 1;
     p.cursor = p.text;
     int rc = parse(&p, md);

@@ -37,6 +37,8 @@ typedef struct {
 
 /* Loads and checks a file. On failure returns NULL and writes "<file>:<line>: <reason>" into err. */
 MachineData *md_load(const char *path, char *err, size_t err_len);
+/* The same from `size` bytes in memory (need not end in NUL); `name` stands for the file in messages. */
+MachineData *md_parse(const char *name, const char *bytes, size_t size, char *err, size_t err_len);
 void md_free(MachineData *md);
 
 /* Wraps a mechanical angle (any real, rad) into [0, 2S), one rotor pole pitch: the one angle
