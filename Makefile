@@ -120,6 +120,9 @@ wheel: fmus
 fuzz: fmus
 	$(PY) build_scripts/fuzz.py
 
+soak: fmus
+	$(PY) build_scripts/soak.py
+
 tolerances: fmus
 	$(PY) build_scripts/reference_spread.py --markdown
 	$(PY) build_scripts/measure_spreads.py
