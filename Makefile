@@ -25,7 +25,8 @@ export CC
 MODELS := SRMPlant DPTCController
 FMUS   := $(MODELS:%=dist/%.fmu)
 SANITIZED := $(MODELS:%=build/sanitize/%.fmu)
-TEST_FMUS := build/test_fmus/Probe.fmu build/test_fmus/HysteresisController.fmu build/test_fmus/AngleProbe.fmu
+TEST_FMUS := build/test_fmus/Probe.fmu build/test_fmus/HysteresisController.fmu build/test_fmus/AngleProbe.fmu \
+             build/test_fmus/Fault.fmu
 # every FMU built with ThreadSanitizer, for the two-threads test (tests/test_threads.py)
 TSAN_FMUS := $(MODELS:%=build/tsan/%.fmu) $(TEST_FMUS:build/test_fmus/%=build/tsan/%)
 # libstdc++ too: ASan's __cxa_throw interceptor needs the real one loaded up front, or the first
@@ -51,6 +52,7 @@ DPTCController_INPUTS := $(COMMON_C) $(MACHINE_C) $(wildcard fmu_src/controller/
 Probe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/probe/*) tests/fmus/Probe.xml
 HysteresisController_INPUTS := $(COMMON_C) $(wildcard tests/fmus/hysteresis/*) tests/fmus/HysteresisController.xml
 AngleProbe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/angle_probe/*) tests/fmus/AngleProbe.xml
+Fault_INPUTS := $(COMMON_C) $(wildcard tests/fmus/fault/*) tests/fmus/Fault.xml
 
 PY_SOURCES := python_harness tests build_scripts
 C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h tests/c/*.c tests/c/*.h tests/fuzz/*.c)

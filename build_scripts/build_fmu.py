@@ -87,6 +87,10 @@ RECIPES = {
         True,
         shared=("common",),
     ),
+    # fails on purpose at a given step (fmi2Error, fmi2Fatal or a crash): the master under faults
+    "Fault": FmuRecipe(
+        ROOT / "tests" / "fmus" / "fault", ROOT / "tests" / "fmus" / "Fault.xml", None, True, shared=("common",)
+    ),
     # inputs in units of its own (deg, degC): the master's unit conversions against known answers
     "AngleProbe": FmuRecipe(
         ROOT / "tests" / "fmus" / "angle_probe",

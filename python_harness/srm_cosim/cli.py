@@ -177,6 +177,12 @@ def add_run_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-plot", action="store_true", help="write no figure")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument(
+        "--isolate",
+        action="store_true",
+        help="run the FMUs in a child process: if one crashes (a segmentation fault), what was recorded until "
+        "then is still written and the message names the FMU and the time (Linux, macOS)",
+    )
+    p.add_argument(
         "--allow-unit-mismatch",
         action="store_true",
         help="run connections whose units differ in dimension or cannot be checked, unconverted (noted)",
@@ -387,6 +393,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             progress=False if args.quiet else None,
             allow_unit_mismatch=args.allow_unit_mismatch,
             window=args.window,
+            isolate=args.isolate,
         )
     except WindowError as exc:
         raise ValueError(f"--window {args.window[0]:g}:{args.window[1]:g}: {exc.reason}") from None

@@ -105,6 +105,7 @@ def run_drive(
     allow_unit_mismatch: bool = False,
     apply_scenario: bool = True,
     window: tuple[float, float] | None = None,
+    isolate: bool = False,
 ) -> DriveRun:
     """Couples plant and controller (the default map, or cmap) and runs the scenario.
 
@@ -155,7 +156,12 @@ def run_drive(
         allow_unit_mismatch=allow_unit_mismatch,
     )
     setup = describe_setup(cmap, master.descriptions, inputs, params)
-    result = master.run(scenario.stop_time)
+    if isolate:  # the FMU calls in a child process: a crash keeps what was recorded (isolate.py)
+        from .isolate import run_isolated
+
+        result = run_isolated(master, scenario.stop_time)
+    else:
+        result = master.run(scenario.stop_time)
     return summarize(scenario, result, machine_geometry(cmap), decimation, setup=setup, window=window)
 
 

@@ -192,6 +192,7 @@ class Fmu:
         self.messages: list[str] = []
         self.grid = (0.0, 0.0, 0)  # (t0, h, k): the current communication point is t0 + k*h
         self.freed = False
+        self.fatal = False  # a call returned fmi2Fatal: no further call to this FMU is allowed
         self._logger = fmi2CallbackLoggerTYPE(self._log)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = self._logger
@@ -234,6 +235,7 @@ class Fmu:
     def check(self, function: str, status: int, time: float | None = None) -> int:
         """Raises FmuCallError for a status above Warning; returns the status otherwise."""
         if status > FMI2_WARNING:
+            self.fatal = self.fatal or status == FMI2_FATAL
             raise FmuCallError(self.name, function, status, self.time if time is None else time, self.messages)
         return status
 
@@ -243,6 +245,7 @@ class Fmu:
             return call(*args)
         except Exception as exc:
             status = getattr(exc, "status", FMI2_ERROR)
+            self.fatal = self.fatal or status == FMI2_FATAL
             raise FmuCallError(self.name, function, status, self.time, self.messages) from None
 
     # ------------------------------------------------------------------ set-up
@@ -359,10 +362,14 @@ class Fmu:
 
     # ------------------------------------------------------------------ end
     def close(self) -> None:
-        """fmi2Terminate (refused after an error: ignored) and fmi2FreeInstance; idempotent."""
+        """fmi2Terminate (refused after an error: ignored) and fmi2FreeInstance; idempotent. After
+        fmi2Fatal nothing: FMI 2.0 allows no further call to the FMU, not even fmi2FreeInstance (the
+        instance's memory is left to the process's end)."""
         if self.freed:
             return
         self.freed = True
+        if self.fatal:
+            return
         try:
             self.fmpy.terminate()
         except Exception:

@@ -115,6 +115,7 @@ class Master:
         self.structure: SystemStructure = build_structure(
             cmap, self.descriptions, self.order, self.recorded, self.conversions
         )
+        self.allocate: Any = np.zeros  # the observer's matrices (isolate.py puts them in shared memory)
 
     def _check_inputs(self) -> None:
         for s in self.inputs:
@@ -185,7 +186,7 @@ class Master:
         h = self.step_size
         n = step_count(start_time, stop_time, h)
         fmus = self._instantiate(start_time, stop_time)
-        observer = Observer(self.structure, n, self.decimation)
+        observer = Observer(self.structure, n, self.decimation, self.allocate)
         algorithm = ALGORITHMS[self.coupling](fmus, self.structure, observer, start_time, h)
         show = self.progress if self.progress is not None else n >= 50_000
         bar = tqdm(total=n, unit="step", disable=not show, mininterval=0.5, leave=False)

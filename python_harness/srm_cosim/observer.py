@@ -9,6 +9,8 @@ so the rows of t_k and t_k+1 never coincide); Integer outputs are never inputs a
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -19,17 +21,24 @@ INT32 = ctypes.sizeof(ctypes.c_int32)
 
 
 class Observer:
-    """Parameters: the system's row layout, the number of steps, record every n-th point."""
+    """Parameters: the system's row layout, the number of steps, record every n-th point, and
+    what allocates the two matrices (shape, dtype) -> zeroed array (isolate.py: shared memory)."""
 
-    def __init__(self, structure: SystemStructure, steps: int, decimation: int = 1):
+    def __init__(
+        self,
+        structure: SystemStructure,
+        steps: int,
+        decimation: int = 1,
+        allocate: Callable[[tuple[int, int], Any], np.ndarray] = np.zeros,
+    ):
         if decimation < 1:
             raise ValueError(f"decimation must be >= 1, got {decimation}")
         self.structure = structure
         self.decimation = decimation
         self.steps = steps
         self.rows = steps // decimation + 1 + (1 if steps % decimation else 0)
-        self.real = np.zeros((self.rows + 2, max(structure.width, 1)))
-        self.integer = np.zeros((self.rows + 1, max(structure.int_width, 1)), dtype=np.int32)
+        self.real = allocate((self.rows + 2, max(structure.width, 1)), np.float64)
+        self.integer = allocate((self.rows + 1, max(structure.int_width, 1)), np.int32)
         self._real_row = self.real.shape[1] * DOUBLE
         self._int_row = self.integer.shape[1] * INT32
         self._real_base = self.real.ctypes.data  # the arrays are never reallocated
