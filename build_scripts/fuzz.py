@@ -218,8 +218,9 @@ def fuzz(target: str, binary: Path, runs: int, max_time: int) -> Report:
         )
         keep = minimised if minimised.is_file() else crash
         regression.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(keep, regression / crash.name)
-        findings.append(f"{crash.name} ({keep.stat().st_size} bytes, in {regression.relative_to(ROOT)})")
+        shutil.copyfile(keep, regression / f"{crash.name}.bin")  # raw bytes: the text lint skips .bin
+        kept = regression.relative_to(ROOT) / f"{crash.name}.bin"
+        findings.append(f"{crash.name} ({keep.stat().st_size} bytes, kept as {kept})")
     if result.returncode != 0 and not findings:
         findings.append(f"libFuzzer exited with {result.returncode} (see {WORK / (target + '.log')})")
     minimal = WORK / "min" / target
