@@ -209,7 +209,12 @@ def fuzz(target: str, binary: Path, runs: int, max_time: int) -> Report:
     log = result.stdout + result.stderr
     (WORK / f"{target}.log").write_text(log)
     findings = []
-    for crash in sorted(artifacts.iterdir()):
+    # a unit slower than libFuzzer's report threshold (10 s) is written as slow-unit-*: a figure of
+    # the machine's load as much as of the input, listed, not a finding (-timeout=10 makes a hang one)
+    slow = sorted(p.name for p in artifacts.glob("slow-unit-*"))
+    if slow:
+        print(f"fuzz: {target}: {len(slow)} input(s) ran longer than 10 s once (machine load?): {', '.join(slow)}")
+    for crash in sorted(p for p in artifacts.iterdir() if not p.name.startswith("slow-unit-")):
         minimised = artifacts / f"minimised-{crash.name}"
         subprocess.run(
             [str(binary), "-minimize_crash=1", "-runs=20000", f"-exact_artifact_path={minimised}", str(crash)],
