@@ -7,9 +7,9 @@ value an FMU's fmi2GetReal wrote into them is there for the parent whatever beco
 The columns the FMUs write at every step start as NaN: after a crash, the recorded points are the
 rows in which every one of them was written. In the child each FMU's stepping calls (Fmu.c_*)
 first note in shared memory which FMU and which function they call, which names the FMU that
-crashed (one more Python call per FMU call, not measured; a kernel that calls the FMUs' C functions by itself bypasses the
-note, and the message then says "an FMU"). A child that ends normally hands its Result (or its
-SimulationError) back through a pipe. Needs fork: Linux and macOS."""
+crashed (one more Python call per FMU call, its cost not measured; a kernel that calls the FMUs'
+C functions by itself bypasses the note, and the message then says "an FMU"). A child that ends
+normally hands its Result (or its SimulationError) back through a pipe. Needs fork: Linux, macOS."""
 
 from __future__ import annotations
 
