@@ -12,6 +12,9 @@
 #   make table  the paper's comparison: 4 methods x 200/400/800 rpm, written to results/table/
 #   make study  the paper study (docs/study.md regenerated, figures in results/study/; a few minutes)
 #   make fea    recompute the finite-element machine (docs/machine-fea.md; the fea extra, 15-25 min)
+#   make fuzz   libFuzzer + ASan/UBSan on the machine-data loader and the FMU-state deserializer,
+#               >= 1,000,000 executions each (installs clang-14 as root if missing; else skips)
+#   make soak   60 s simulated closed loop (600,000 steps): time grid, energy, memory; valgrind
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -28,7 +31,10 @@ SANITIZED := $(MODELS:%=build/sanitize/%.fmu)
 # the master's native stepping kernel: host-native, built with the FMUs (every target that runs the
 # master depends on `fmus`)
 KERNEL := build/kernel/linux64/libsrm_kernel.so
-TEST_FMUS := build/test_fmus/Probe.fmu build/test_fmus/HysteresisController.fmu build/test_fmus/AngleProbe.fmu
+TEST_FMUS := build/test_fmus/Probe.fmu build/test_fmus/HysteresisController.fmu build/test_fmus/AngleProbe.fmu \
+             build/test_fmus/Fault.fmu
+# every FMU built with ThreadSanitizer, for the two-threads test (tests/test_threads.py)
+TSAN_FMUS := $(MODELS:%=build/tsan/%.fmu) $(TEST_FMUS:build/test_fmus/%=build/tsan/%)
 # libstdc++ too: ASan's __cxa_throw interceptor needs the real one loaded up front, or the first
 # C++ exception in an extension module (matplotlib's ft2font at import) aborts the process
 ASAN_RUNTIME = $(shell $(CC) -print-file-name=libasan.so) $(shell $(CC) -print-file-name=libstdc++.so)
@@ -52,11 +58,12 @@ DPTCController_INPUTS := $(COMMON_C) $(MACHINE_C) $(wildcard fmu_src/controller/
 Probe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/probe/*) tests/fmus/Probe.xml
 HysteresisController_INPUTS := $(COMMON_C) $(wildcard tests/fmus/hysteresis/*) tests/fmus/HysteresisController.xml
 AngleProbe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/angle_probe/*) tests/fmus/AngleProbe.xml
+Fault_INPUTS := $(COMMON_C) $(wildcard tests/fmus/fault/*) tests/fmus/Fault.xml
 
 PY_SOURCES := python_harness tests build_scripts
-C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h)
+C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h tests/c/*.c tests/c/*.h tests/fuzz/*.c)
 
-.PHONY: all venv fmus sanitize run test test-fast test-sanitize lint format bench table study fea tolerances wheel clean
+.PHONY: all venv fmus sanitize tsan fuzz soak run test test-fast test-sanitize lint format bench table study fea tolerances wheel clean
 all: fmus
 
 $(STAMP): pyproject.toml
@@ -74,17 +81,20 @@ build/sanitize/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 	$(PY) build_scripts/build_fmu.py $* --sanitize
 build/test_fmus/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 	$(PY) build_scripts/build_fmu.py $*
+build/tsan/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
+	$(PY) build_scripts/build_fmu.py $* --extra-cflags '-fsanitize=thread -g -O1' --build-dir build/tsan --out-dir build/tsan
 
 $(KERNEL): $(STAMP) $(BUILD_SCRIPTS) $(wildcard fmu_src/kernel/*)
 	$(PY) build_scripts/build_fmu.py --kernel
 
 fmus: $(FMUS) $(KERNEL)
 sanitize: $(SANITIZED)
+tsan: $(TSAN_FMUS)
 
 run: fmus
 	$(VENV)/bin/srm-cosim run --output results
 
-test: fmus sanitize $(TEST_FMUS)
+test: fmus sanitize tsan $(TEST_FMUS)
 	$(PY) -m pytest tests
 	$(MAKE) --no-print-directory test-sanitize
 
@@ -124,6 +134,12 @@ wheel: fmus
 fea: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[fea]'
 	$(PY) build_scripts/gen_machine_fea.py python_harness/srm_cosim/machines/fea_12_8.toml
+
+fuzz: fmus
+	$(PY) build_scripts/fuzz.py
+
+soak: fmus
+	$(PY) build_scripts/soak.py
 
 tolerances: fmus
 	$(PY) build_scripts/reference_spread.py --markdown

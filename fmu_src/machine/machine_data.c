@@ -22,6 +22,7 @@ typedef struct {
     int line;       /* number of the line last returned */
     char *err;
     size_t err_len;
+    size_t size; /* of the whole text */
 } Parser;
 
 static int fault(Parser *p, const char *fmt, ...)
@@ -194,6 +195,11 @@ static int parse_numbers(Parser *p, const char *what, int n, double *out)
     return 0;
 }
 
+/* How many numbers the file can hold at most (each takes a character and a blank): what a
+ * record's announced size is checked against before anything is allocated for it. A file cut
+ * short is still reported where it ends. */
+static size_t values_left(const Parser *p) { return p->size / 2 + 1; }
+
 static void axis_finish(MdAxis *a)
 {
     a->step = (a->v[a->n - 1] - a->v[0]) / (a->n - 1);
@@ -223,6 +229,8 @@ static int read_axis(Parser *p, AxisSpec *spec, int n, double half_pitch_deg)
     if (spec->line) return fault(p, "axis '%s' appears twice (first on line %d)", spec->name, spec->line);
     spec->line = p->line;
     if (n < 2) return fault(p, "axis '%s' needs at least 2 points, got %d", spec->name, n);
+    if ((size_t)n > values_left(p))
+        return fault(p, "axis '%s' announces %d points, more than the file holds", spec->name, n);
     a->n = n;
     a->v = malloc(sizeof(double) * (size_t)n);
     if (!a->v) return fault(p, "out of memory");
@@ -252,6 +260,9 @@ static int read_table(Parser *p, TableSpec *spec, int rows, int cols, const MdAx
     if (rows != x->n || cols != y->n)
         return fault(p, "table '%s' must be %d x %d (axes 'x' x '%s'), header says %d x %d", spec->name, x->n,
                      y->n, spec->y_axis, rows, cols);
+    if ((size_t)rows * (size_t)cols > values_left(p))
+        return fault(p, "table '%s' announces %d x %d values, more than the file holds", spec->name, rows,
+                     cols);
     t->x = x;
     t->y = y;
     t->data = malloc(sizeof(double) * (size_t)rows * (size_t)cols);
@@ -624,9 +635,53 @@ int md_write_packed(const MachineData *md, const char *path)
     return ok ? 0 : -1;
 }
 
+/* The tables of `text` (size bytes, NUL-terminated, malloc'd; freed here) named `name` in
+ * messages; packed_source: the text file whose packed form may stand in for the parse (NULL:
+ * always parse, as for bytes in memory). */
+static MachineData *parse_owned(const char *name, char *text, size_t size, const char *packed_source,
+                                char *err, size_t err_len)
+{
+    MachineData *md = calloc(1, sizeof *md);
+    if (!md) {
+        free(text);
+        snprintf(err, err_len, "%s:0: out of memory", name);
+        return NULL;
+    }
+    if (memchr(text, '\0', size)) {
+        free(text);
+        free(md);
+        snprintf(err, err_len, "%s:0: not a text file (NUL byte)", name);
+        return NULL;
+    }
+    const unsigned long long hash = checksum(text, size);
+    md->checksum = hash ? hash : 1;
+    md->text_size = size;
+    if (packed_source && load_packed(packed_source, (long)size, md) == 0) {
+        md->packed = 1;
+        md->half_pitch = M_PI / md->rotor_poles;
+        md->stroke = 2.0 * M_PI / (md->phases * md->rotor_poles);
+        md->inv_period = 1.0 / (2.0 * md->half_pitch);
+        free(text);
+        return md;
+    }
+    Parser p = {.path = name,
+                .text = text,
+                .cursor = text,
+                .text_end = text + size,
+                .err = err,
+                .err_len = err_len,
+                .size = size};
+    int rc = parse(&p, md);
+    free(text);
+    if (rc) {
+        md_free(md);
+        return NULL;
+    }
+    return md;
+}
+
 MachineData *md_load(const char *path, char *err, size_t err_len)
 {
-    Parser p = {path, NULL, NULL, NULL, 0, err, err_len};
     FILE *f = fopen(path, "rb");
     if (!f) {
         snprintf(err, err_len, "%s:0: cannot open the machine-data file", path);
@@ -639,43 +694,28 @@ MachineData *md_load(const char *path, char *err, size_t err_len)
         snprintf(err, err_len, "%s:0: cannot read the machine-data file", path);
         return NULL;
     }
-    p.text = malloc((size_t)size + 1);
-    MachineData *md = calloc(1, sizeof *md);
-    if (!p.text || !md || fread(p.text, 1, (size_t)size, f) != (size_t)size) {
+    char *text = malloc((size_t)size + 1);
+    if (!text || fread(text, 1, (size_t)size, f) != (size_t)size) {
         fclose(f);
-        free(p.text);
-        free(md);
+        free(text);
         snprintf(err, err_len, "%s:0: cannot read the machine-data file", path);
         return NULL;
     }
     fclose(f);
-    p.text[size] = '\0';
-    if (memchr(p.text, '\0', (size_t)size)) {
-        free(p.text);
-        free(md);
-        snprintf(err, err_len, "%s:0: not a text file (NUL byte)", path);
+    text[size] = '\0';
+    return parse_owned(path, text, (size_t)size, path, err, err_len);
+}
+
+MachineData *md_parse(const char *name, const char *bytes, size_t size, char *err, size_t err_len)
+{
+    char *text = malloc(size + 1);
+    if (!text) {
+        snprintf(err, err_len, "%s:0: out of memory", name);
         return NULL;
     }
-    const unsigned long long hash = checksum(p.text, (size_t)size);
-    md->checksum = hash ? hash : 1;
-    md->text_size = size;
-    if (load_packed(path, size, md) == 0) {
-        md->packed = 1;
-        md->half_pitch = M_PI / md->rotor_poles;
-        md->stroke = 2.0 * M_PI / (md->phases * md->rotor_poles);
-        md->inv_period = 1.0 / (2.0 * md->half_pitch);
-        free(p.text);
-        return md;
-    }
-    p.cursor = p.text;
-    p.text_end = p.text + size;
-    int rc = parse(&p, md);
-    free(p.text);
-    if (rc) {
-        md_free(md);
-        return NULL;
-    }
-    return md;
+    if (size) memcpy(text, bytes, size);
+    text[size] = '\0';
+    return parse_owned(name, text, size, NULL, err, err_len);
 }
 
 void md_free(MachineData *md)

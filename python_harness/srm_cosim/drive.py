@@ -107,6 +107,7 @@ def run_drive(
     window: tuple[float, float] | None = None,
     kernel: str | None = None,
     session: Session | None = None,
+    isolate: bool = False,
 ) -> DriveRun:
     """Couples plant and controller (the default map, or cmap) and runs the scenario.
 
@@ -148,7 +149,14 @@ def run_drive(
         kernel=kernel,
     )
     setup = describe_setup(cmap, master.descriptions, inputs, params)
-    result = master.run(scenario.stop_time, session=session)
+    if isolate:  # the FMU calls in a child process: a crash keeps what was recorded (isolate.py)
+        from .isolate import run_isolated
+
+        if session is not None:
+            raise ValueError("isolate: the FMUs run in a child process, so instances cannot be kept in a session")
+        result = run_isolated(master, scenario.stop_time)
+    else:
+        result = master.run(scenario.stop_time, session=session)
     return summarize(scenario, result, machine_geometry(cmap), decimation, setup=setup, window=window)
 
 

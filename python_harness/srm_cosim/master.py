@@ -175,6 +175,7 @@ class Master:
         # wall times [s] of the last run: "setup" (instantiate or reset, and initialize every FMU)
         # and "stepping" (every step, scenario inputs included), for the benchmarks
         self.timing: dict[str, float] = {}
+        self.allocate: Any = np.zeros  # the observer's matrices (isolate.py puts them in shared memory)
 
     def _check_inputs(self) -> None:
         for s in self.inputs:
@@ -265,6 +266,9 @@ class Master:
         except BaseException:
             release()
             raise
+        fmus = self._instantiate(start_time, stop_time)
+        observer = Observer(self.structure, n, self.decimation, self.allocate)
+        algorithm = ALGORITHMS[self.coupling](fmus, self.structure, observer, start_time, h)
         show = self.progress if self.progress is not None else n >= 50_000
         bar = tqdm(total=n, unit="step", disable=not show, mininterval=0.5, leave=False)
         failure = None
