@@ -46,8 +46,8 @@ def fault_map(fault_fmu, probe_fmu, kind: str | None) -> dict:
     }
 
 
-def run(fault_fmu, probe_fmu, kind, isolated: bool):
-    master = Master(map_from_dict(fault_map(fault_fmu, probe_fmu, kind)), step_size=H, progress=False)
+def run(fault_fmu, probe_fmu, kind, isolated: bool, kernel: str | None = None):
+    master = Master(map_from_dict(fault_map(fault_fmu, probe_fmu, kind)), step_size=H, progress=False, kernel=kernel)
     return run_isolated(master, 0.1) if isolated else master.run(0.1)
 
 
@@ -66,11 +66,15 @@ def assert_kept_until_the_fault(result, clean):
             np.testing.assert_array_equal(result.signals[fmu][name], values[: FAULT_STEP + 1], err_msg=f"{fmu}.{name}")
 
 
-@pytest.mark.parametrize("isolated", [False, True], ids=["in-process", "isolated"])
+@pytest.mark.parametrize(
+    ("isolated", "kernel"),
+    [(False, "native"), (False, "python"), (True, None)],
+    ids=["in-process-native", "in-process-python", "isolated"],
+)
 @pytest.mark.parametrize("kind", ["error", "fatal"])
-def test_an_error_or_fatal_status_keeps_every_recorded_point(fault_fmu, probe_fmu, clean, kind, isolated):
+def test_an_error_or_fatal_status_keeps_every_recorded_point(fault_fmu, probe_fmu, clean, kind, isolated, kernel):
     with pytest.raises(SimulationError) as err:
-        run(fault_fmu, probe_fmu, kind, isolated)
+        run(fault_fmu, probe_fmu, kind, isolated, kernel)
     label = {"error": "fmi2Error", "fatal": "fmi2Fatal"}[kind]
     assert f"faulty: fmi2DoStep returned {label} at t = 0.03 s" in str(err.value)
     assert "fails on purpose" in str(err.value)
@@ -89,7 +93,11 @@ def test_a_crash_in_isolation_keeps_every_recorded_point_and_names_the_fmu(fault
 
 
 def test_isolation_gives_the_in_process_result_of_a_clean_run(fault_fmu, probe_fmu, clean):
+    """Bit for bit what an in-process run gives (on whichever kernel it ran); the isolated child
+    steps in the Python loop, whose calls it notes, and says so."""
     isolated = run(fault_fmu, probe_fmu, None, True)
+    assert isolated.kernel == "python"
+    assert any(note.startswith("isolated: the steps ran in the Python loop") for note in isolated.notes)
     np.testing.assert_array_equal(isolated.time, clean.time)
     for fmu, signals in clean.signals.items():
         for name, values in signals.items():

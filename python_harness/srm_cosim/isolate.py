@@ -7,8 +7,9 @@ value an FMU's fmi2GetReal wrote into them is there for the parent whatever beco
 The columns the FMUs write at every step start as NaN: after a crash, the recorded points are the
 rows in which every one of them was written. In the child each FMU's stepping calls (Fmu.c_*)
 first note in shared memory which FMU and which function they call, which names the FMU that
-crashed (one more Python call per FMU call, its cost not measured; a kernel that calls the FMUs'
-C functions by itself bypasses the note, and the message then says "an FMU"). A child that ends
+crashed (one more Python call per FMU call, its cost not measured). The native stepping kernel
+calls the FMUs' C functions by itself, past the note, so an isolated run steps in the Python loop
+(bit-identical, tests/test_kernel.py) and its Result's notes say so. A child that ends
 normally hands its Result (or its SimulationError) back through a pipe. Needs fork: Linux, macOS."""
 
 from __future__ import annotations
@@ -95,6 +96,12 @@ def run_isolated(master: Master, stop_time: float, start_time: float = 0.0) -> R
         os.close(read_end)
         try:
             master.allocate = lambda shape, dtype: matrices[np.dtype(dtype)]
+            if master.kernel != "python":
+                master.kernel = "python"
+                master.notes.append(
+                    "isolated: the steps ran in the Python loop, which names the FMU of every call "
+                    "(the native kernel gives the same numbers)"
+                )
             _note_calls(list(master.order), note)
             try:
                 payload: tuple = ("ok", master.run(stop_time, start_time))
