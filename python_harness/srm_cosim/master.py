@@ -259,16 +259,13 @@ class Master:
                 for fmu in fmus:
                     fmu.close()
 
-        observer = Observer(self.structure, n, self.decimation)
+        observer = Observer(self.structure, n, self.decimation, self.allocate)
         algorithms = NATIVE if self.kernel == "native" else ALGORITHMS
         try:
             algorithm = algorithms[self.coupling](fmus, self.structure, observer, start_time, h)
         except BaseException:
             release()
             raise
-        fmus = self._instantiate(start_time, stop_time)
-        observer = Observer(self.structure, n, self.decimation, self.allocate)
-        algorithm = ALGORITHMS[self.coupling](fmus, self.structure, observer, start_time, h)
         show = self.progress if self.progress is not None else n >= 50_000
         bar = tqdm(total=n, unit="step", disable=not show, mininterval=0.5, leave=False)
         failure = None
@@ -291,7 +288,8 @@ class Master:
             release()
         completed = algorithm.completed
         points = start_time + observer.kept_points(completed) * h  # the same t0 + k*h as the steps
-        result = Result(points, observer.signals(completed), self.coupling, h, failure, list(self.notes), self.kernel)
+        ran = "native" if type(algorithm) in NATIVE.values() else "python"  # what stepped, not what was asked
+        result = Result(points, observer.signals(completed), self.coupling, h, failure, list(self.notes), ran)
         if failure:
             raise SimulationError(f"co-simulation stopped: {failure}", result)
         return result
