@@ -20,6 +20,7 @@ import math
 import os
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -255,8 +256,20 @@ def run_remote(base: Base, points: Sequence[Point], fmu_hashes: Mapping[str, str
     """The task a Dask worker runs: a batch of points on this worker's copies of the FMUs
     (engine_upload.FmuUpload wrote them)."""
     paths = {name: local_fmu(digest, name, None) for name, digest in fmu_hashes.items()}
-    with Session() as session:
-        return [execute(base, point, paths, session) for point in points]
+    session = worker_session()
+    return [execute(base, point, paths, session) for point in points]
+
+
+_WORKER = threading.local()  # a Session per worker thread: FMU instances are not shared across threads
+
+
+def worker_session() -> Session:
+    """This worker thread's Session, kept for all the batches it runs (an FMU is instantiated once
+    per worker, then reset for every point: bit-identical results, tests/test_kernel.py)."""
+    session = getattr(_WORKER, "session", None)
+    if session is None:
+        session = _WORKER.session = Session()
+    return session
 
 
 def batch_size(points: int, workers: int, per_worker: int = 4, largest: int = 8) -> int:
