@@ -69,7 +69,7 @@ all: fmus
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[build,test,sweep]'
+	$(PY) -m pip install --quiet -e '.[build,test,sweep,fea]'
 	touch $@
 venv: $(STAMP)
 
