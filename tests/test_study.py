@@ -35,6 +35,22 @@ def test_the_bound_is_below_every_method(quick_study):
         assert res.bounds[r["speed_rpm"]]["I_cu"] > res.bounds_mean[r["speed_rpm"]]["I_cu"]
 
 
+def test_a_search_only_takes_runs_that_hold_their_operating_point(quick_study):
+    """A run whose speed loop lost the speed or whose torque is not load + friction makes less
+    torque than asked and can have any copper loss: the searches score it +inf, so a found best
+    always holds its operating point (on the FEA machine some angles do not)."""
+    from srm_cosim.study import LOAD, holds_operating_point, operating_torque, score
+
+    res, _ = quick_study
+    assert res.searches and all(holds_operating_point(s.row) for s in res.searches)
+    T = operating_torque(200.0)
+    held = {"speed_rpm": 200.0, "T_avg": T * 1.005, "speed_error_rpm": -1.5, "I_cu": 5.2}
+    assert holds_operating_point(held) and score(held, "I_cu") == 5.2
+    for off in ({"T_avg": T * 0.98}, {"speed_error_rpm": 2.5}):
+        row = {**held, **off}
+        assert not holds_operating_point(row, LOAD) and score(row, "I_cu") == math.inf
+
+
 def test_the_found_best_angle_is_no_worse_than_its_neighbours(quick_study):
     res, _ = quick_study
     assert res.neighbour_checks and all(len(nb) >= 1 for _, nb in res.neighbour_checks)

@@ -331,6 +331,22 @@ def operating_torque(speed_rpm: float, load: float = LOAD) -> float:
     return load + FRICTION * rpm_to_rad_per_s(speed_rpm)
 
 
+HOLD = 0.01  # a run holds its operating point: T_avg and the speed within 1 % of the target
+
+
+def holds_operating_point(row: dict[str, Any], load: float = LOAD) -> bool:
+    """Whether a run made the operating point it was asked for (the speed loop kept the speed and
+    the torque is load + friction); a run that did not is no candidate of a search and no test of
+    the copper-loss bound, which is for that torque."""
+    T = operating_torque(row["speed_rpm"], load)
+    return abs(row["T_avg"] / T - 1.0) <= HOLD and abs(row["speed_error_rpm"]) <= HOLD * row["speed_rpm"]
+
+
+def score(row: dict[str, Any], objective: str, load: float = LOAD) -> float:
+    """The search objective of a run: its figure, or +inf when it does not hold the operating point."""
+    return float(row[objective]) if holds_operating_point(row, load) else math.inf
+
+
 def demagnetisation_angle(
     config: StudyConfig, speed: float, theta_on: float, U_dc: float = 300.0, R: float = 0.9
 ) -> dict:
@@ -399,16 +415,19 @@ def search_theta_on(
     def point(theta_on: float) -> Point:
         return Point.of(variant, speed, tag="search", theta_on=round(float(theta_on), 12), **extra)
 
+    load = cache.config.load
     rows = cache.get(point(t) for t in grid)
-    values = [r[objective] for r in rows]
+    values = [score(r, objective, load) for r in rows]
     k = int(np.argmin(values))
     lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
     before = len(cache.rows)
-    res = minimize_scalar(
-        lambda t: cache.one(point(t))[objective], bounds=(lo, hi), method="bounded", options={"xatol": xatol}
-    )
+
+    def f(t: float) -> float:
+        return score(cache.one(point(t)), objective, load)
+
+    res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": xatol})
     best_t = float(res.x) if res.fun <= values[k] else float(grid[k])
-    best_t = polish(lambda t: cache.one(point(t))[objective], best_t, POLISH_STEP, lower=0.0)
+    best_t = polish(f, best_t, POLISH_STEP, lower=0.0)
     best_row = cache.one(point(best_t))
     return SearchResult(
         variant,
@@ -436,9 +455,10 @@ def search_ditc(
     def point(on: float, off: float) -> Point:
         return Point.of("DITC", speed, tag="search", theta_on=round(float(on), 12), theta_off=round(float(off), 12))
 
+    load = cache.config.load
     cells = [(on, off) for on in on_grid for off in off_grid]
     rows = cache.get(point(*c) for c in cells)
-    values = [r[objective] for r in rows]
+    values = [score(r, objective, load) for r in rows]
     k = int(np.argmin(values))
     before = len(cache.rows)
     step_on = (on_grid[1] - on_grid[0]) if len(on_grid) > 1 else DEG
@@ -448,7 +468,7 @@ def search_ditc(
         on, off = float(v[0]), float(v[1])
         if not (0.0 <= on < 22.5 * DEG and on < off <= on + 30 * DEG):
             return math.inf
-        return cache.one(point(on, off))[objective]
+        return score(cache.one(point(on, off)), objective, load)
 
     x0 = np.array(cells[k])
     simplex = np.array([x0, x0 + [step_on / 2, 0.0], x0 + [0.0, step_off / 2]])
@@ -491,11 +511,19 @@ def neighbours(
             out.append(
                 (
                     moved,
-                    cache.one(
-                        Point(
-                            result.variant, result.speed_rpm, tuple(sorted({**extra, **angles}.items())), (), "search"
-                        )
-                    )[objective],
+                    score(
+                        cache.one(
+                            Point(
+                                result.variant,
+                                result.speed_rpm,
+                                tuple(sorted({**extra, **angles}.items())),
+                                (),
+                                "search",
+                            )
+                        ),
+                        objective,
+                        cache.config.load,
+                    ),
                 )
             )
     return out

@@ -34,6 +34,7 @@ from .study import (  # noqa: E402
     copper_bound,
     copper_bound_mean_torque,
     demagnetisation_angle,
+    holds_operating_point,
     neighbours,
     operating_torque,
     plant_machine_data,
@@ -111,10 +112,24 @@ class StudyResult:
         bad = []
         rows = [*self.protocol, *self.sweep, *(s.row for s in self.searches)]
         for r in rows:
+            if not holds_operating_point(r, self.config.load):
+                continue  # not at the bound's torque: listed by off_operating_point instead
             b = self.bounds_mean[r["speed_rpm"]]["I_cu"] if r["speed_rpm"] in self.bounds_mean else None
             if b is not None and not r["I_cu"] > b:
                 bad.append(f"{r['variant']} at {r['speed_rpm']:g} rpm: I_cu {r['I_cu']:.4f} <= bound {b:.4f}")
         return bad
+
+    def off_operating_point(self) -> list[str]:
+        """The runs that did not make their operating point (T_avg or speed more than 1 % off): no
+        candidate of a search, no test of the bound; a found best among them means that no angle
+        of the search held the operating point."""
+        rows = [*self.protocol, *self.sweep, *(s.row for s in self.searches)]
+        out = []
+        for r in rows:
+            if not holds_operating_point(r, self.config.load):
+                label = f"{r['variant']} at {r['speed_rpm']:g} rpm, theta_on {r.get('theta_on', 0.0) / DEG:.2f} deg"
+                out.append(f"{label}: T_avg {r['T_avg']:.3f} N.m, speed error {r['speed_error_rpm']:.1f} rpm")
+        return list(dict.fromkeys(out))
 
     def best_not_worse_than_neighbours(self) -> list[str]:
         bad = []
@@ -881,8 +896,14 @@ def markdown(res: StudyResult, output: Path, report: Path) -> str:
     add("## The study's own checks\n")
     bad = res.bound_below_every_method()
     add(
-        "- the mean-torque bound is below every method's I_cu in every run: "
+        "- the mean-torque bound is below every method's I_cu in every run that holds its operating point: "
         f"{'yes' if not bad else 'NO: ' + '; '.join(bad)}"
+    )
+    missed = res.off_operating_point()
+    add(
+        "- runs that did not hold their operating point (T_avg or speed more than 1 % off; no search candidate, "
+        "no test of the bound): "
+        + ("none" if not missed else f"{len(missed)}: " + "; ".join(missed[:6]) + (" ..." if len(missed) > 6 else ""))
     )
     below = [
         f"{r['variant']} {r['speed_rpm']:g} rpm theta_on {r['theta_on'] / DEG:g}: {r['I_cu']:.4f} < "
