@@ -174,3 +174,23 @@ def test_a_load_mode_outside_its_values_is_refused_naming_it(plant_fmu, open_fmu
     with pytest.raises(FmuCallError) as error:
         open_fmu(plant_fmu, {"load_mode": 2})
     assert any("parameter 'load_mode'" in m for m in error.value.messages), error.value.messages
+
+
+def test_a_chattering_brake_gives_the_step_up_with_a_message_instead_of_hanging(plant_fmu, open_fmu):
+    """A rotor of almost no inertia held by the brake while a phase pulls: every breakaway lands
+    back at standstill a moment later, and the events come ever closer. A state found by the
+    state fuzzer (tests/fuzz/regression/state_SRMPlant/timeout-*) made one fmi2DoStep run for
+    minutes; now the step is given up after PLANT_MAX_EVENTS events with fmi2Error naming J."""
+    plant = open_fmu(plant_fmu, {**BRAKE, "J": 1e-9, "omega_0": 0.0, "theta_0": 0.3})
+    plant.set({"T_load": 1.0, "duty[1]": 1.0, "duty[2]": 0.0, "duty[3]": 0.0})
+    with pytest.raises(FmuCallError) as err:
+        for _ in range(200):
+            plant.do_step(1e-4)
+    text = str(err.value)
+    assert "given up after 10000 events" in text and "J = 1e-09 kg.m2" in text, text
+    # the same pull with a real rotor's inertia runs on (the budget is far from a drive's events)
+    plant = open_fmu(plant_fmu, {**BRAKE, "J": 1e-6, "omega_0": 0.0, "theta_0": 0.3})
+    plant.set({"T_load": 1.0, "duty[1]": 1.0, "duty[2]": 0.0, "duty[3]": 0.0})
+    for _ in range(200):
+        plant.do_step(1e-4)
+    assert math.isfinite(plant.get("omega"))

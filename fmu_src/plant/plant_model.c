@@ -259,6 +259,14 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
     acc.T_e_max = -INFINITY;
     fmi2Status status = integrate_step(c, t, h, &acc);
     if (status != fmi2OK) return status;
+    if (acc.stalled) {
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "fmi2DoStep: the step from t = %.9g s was given up after %d events (zero flux, the brake's "
+                "standstill and breakaway): the mechanics chatter; J = %g kg.m2 is too small for the brake "
+                "torque or max_substep = %g s too large",
+                t, PLANT_MAX_EVENTS, c->s.r[V_J], c->s.r[V_max_substep]);
+        return fmi2Error;
+    }
     const PlantState *s = &c->s.model.plant;
     const char *bad = NULL;
     for (int k = 0; k < PLANT_PHASES && !bad; k++)

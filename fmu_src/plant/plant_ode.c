@@ -227,6 +227,7 @@ static void update_clamps(PlantState *s, const double v_cmd[PLANT_PHASES])
 void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLANT_PHASES], double dt,
                      StepAccumulator *acc)
 {
+    if (acc->stalled) return; /* the step was given up */
     double y[N_Y], y1[N_Y];
     OdeContext ctx = {p, v_cmd, s->clamped, MECH_CONSTANT};
     const int brake = p->load_mode == LOAD_BRAKE && !p->held_speed;
@@ -259,6 +260,10 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
                 }
             }
             if (k >= 0 || mech) {
+                if (++acc->events > PLANT_MAX_EVENTS) {
+                    acc->stalled = 1;
+                    break;
+                }
                 rk4(&ctx, y, tau, y1);
                 for (int q = 0; q < PLANT_PHASES; q++)
                     if (!s->clamped[q]) acc->int_v[q] += v_cmd[q] * tau;
@@ -279,6 +284,7 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
             }
             for (int q = 0; q < N_Y; q++) y[q] = y1[q];
         }
+        if (acc->stalled) break;
     }
     for (int k = 0; k < PLANT_PHASES; k++)
         s->psi[k] = s->clamped[k] ? 0.0 : (y[Y_PSI + k] > 0.0 ? y[Y_PSI + k] : 0.0);

@@ -31,7 +31,14 @@ typedef struct {
     double int_T_e, int_T_e_sq, int_i_sq, int_v[PLANT_PHASES];
     double T_e_min, T_e_max;
     int clamp_events;
+    int events;  /* located events (zero flux, the brake's standstill and breakaway) so far */
+    int stalled; /* set when `events` passed PLANT_MAX_EVENTS: the step was given up */
 } StepAccumulator;
+
+/* Events one communication step may locate before it is given up: a real drive has a few per
+ * step; a chattering mechanics (a rotor of almost no inertia at the brake's standstill) would
+ * otherwise take ever smaller event steps and never end. */
+#define PLANT_MAX_EVENTS 10000
 
 /* Phase current and torque at the present state (0 for a clamped phase). */
 void plant_phase_quantities(const PlantParams *p, const PlantState *s, double i[PLANT_PHASES],
