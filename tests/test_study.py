@@ -212,3 +212,21 @@ def test_study_machine_option_sets_both_fmus_and_refuses_a_second_source(tmp_pat
     )
     assert proc.returncode == 2 and proc.stderr.strip().count("\n") == 0
     assert "--machine: sets both FMUs' machine data" in proc.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["--workers", "0"], "--workers"),
+        (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "--workers: a local cluster"),
+    ],
+)
+def test_study_engine_options_refuse_bad_values_in_one_line(args, says):
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "srm_cosim.cli", "study", "--quick", *args], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().count("\n") == 0 and says in proc.stderr and "Traceback" not in proc.stderr

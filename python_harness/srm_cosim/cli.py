@@ -28,7 +28,7 @@ from .connections import ConnectionMap, MapError, load_map
 from .fmu import FmuCallError, FmuFileError, model_description
 from .geometry import GeometryError
 from .master import SimulationError
-from .options import check_sets, check_window, method_number, parse_sets, positive, window_span
+from .options import add_engine_options, check_sets, check_window, method_number, parse_sets, positive, window_span
 from .scenario import (
     DEFAULT_CONTROLLER,
     DEFAULT_PLANT,
@@ -627,26 +627,6 @@ def add_table_parser(sub: Any) -> None:
     )
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     add_engine_options(t, serial_default=True)
-
-
-def add_engine_options(p: argparse.ArgumentParser, serial_default: bool) -> None:
-    """Where the runs go: this process, a local Dask cluster, or a running one."""
-    p.add_argument(
-        "--workers",
-        type=positive("worker processes", integer=True),
-        default=None,
-        help="a local Dask cluster of this many single-threaded worker processes"
-        + (" (default: one per core)" if not serial_default else " (default: the runs one after the other here)"),
-    )
-    p.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        default=None,
-        help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786"
-        + (" (default: DASK_SCHEDULER_ADDRESS, else a local cluster)" if not serial_default else ""),
-    )
-    if not serial_default:
-        p.add_argument("--serial", action="store_true", help="run the points one after the other here, no Dask")
 
 
 def add_sweep_parser(sub: Any) -> None:

@@ -120,3 +120,23 @@ def check_sets(
                 coerce(var, value, fmu)
             except ValueError as exc:
                 raise MapError(f"{option} {exc}") from None
+
+
+def add_engine_options(p: argparse.ArgumentParser, serial_default: bool) -> None:
+    """Where the runs go: this process, a local Dask cluster, or a running one."""
+    p.add_argument(
+        "--workers",
+        type=positive("worker processes", integer=True),
+        default=None,
+        help="a local Dask cluster of this many single-threaded worker processes"
+        + (" (default: one per core)" if not serial_default else " (default: the runs one after the other here)"),
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786"
+        + (" (default: DASK_SCHEDULER_ADDRESS, else a local cluster)" if not serial_default else ""),
+    )
+    if not serial_default:
+        p.add_argument("--serial", action="store_true", help="run the points one after the other here, no Dask")

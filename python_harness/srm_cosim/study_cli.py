@@ -7,6 +7,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from .options import add_engine_options
+
 
 def add_study_parser(sub: Any, default_plant: Path, default_controller: Path) -> None:
     s = sub.add_parser(
@@ -27,8 +29,7 @@ def add_study_parser(sub: Any, default_plant: Path, default_controller: Path) ->
     s.add_argument("--controller-machine", type=Path, help="machine data for the controller (default: its own)")
     s.add_argument("--quick", action="store_true", help="the reduced form the test suite runs (200 rpm, coarse grids)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
-    s.add_argument("--workers", type=int, help="run the simulations on a local Dask cluster of N worker processes")
-    s.add_argument("--scheduler", help="run the simulations on a running Dask cluster (its scheduler's address)")
+    add_engine_options(s, serial_default=True)
 
 
 def cmd_study(args: argparse.Namespace) -> int:
