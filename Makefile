@@ -49,7 +49,7 @@ COMMON_C      := $(wildcard fmu_src/common/*)
 MACHINE_C     := $(wildcard fmu_src/machine/*)
 DATA_WRITERS  := $(shell $(PYTHON) build_scripts/build_fmu.py --list-data-writers)
 MACHINE_DOCS  := docs/machine-data-format.md
-REFERENCES    := python_harness/srm_cosim/references
+REFERENCES    := python_harness/srm_cosim/traces/references
 SRMPlant_INPUTS := $(COMMON_C) $(MACHINE_C) $(wildcard fmu_src/plant/*) modelDescription/SRMPlant.xml \
                    docs/plant.md $(MACHINE_DOCS) $(DATA_WRITERS) $(wildcard $(REFERENCES)/SRMPlant/*/*)
 DPTCController_INPUTS := $(COMMON_C) $(MACHINE_C) $(wildcard fmu_src/controller/*) \
@@ -119,7 +119,7 @@ format: $(STAMP)
 	$(VENV)/bin/clang-format -i $(C_SOURCES)
 
 bench: fmus $(TEST_FMUS)
-	$(PY) -m srm_cosim.bench
+	$(PY) -m benchmarks
 
 # The FMUs travel in the wheel as package data (srm_cosim/fmus/, not tracked by git).
 wheel: fmus
@@ -130,10 +130,10 @@ wheel: fmus
 	rm -rf build/lib build/bdist.*  # setuptools' staging: a module deleted since must not ship
 	$(PY) -m pip wheel --quiet --no-deps --wheel-dir dist .
 
-# Its outputs (python_harness/srm_cosim/machines/fea_12_8*) are committed: nothing else needs NGSolve.
+# Its outputs (python_harness/srm_cosim/machine/fea/fea_12_8*) are committed: nothing else needs NGSolve.
 fea: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[fea]'
-	$(PY) build_scripts/gen_machine_fea.py python_harness/srm_cosim/machines/fea_12_8.toml
+	$(PY) build_scripts/gen_machine_fea.py python_harness/srm_cosim/machine/fea/fea_12_8.toml
 
 fuzz: fmus
 	$(PY) build_scripts/fuzz.py

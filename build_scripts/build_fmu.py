@@ -39,7 +39,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gen_model_vars  # noqa: E402
 
-# The project's strict warnings, for the FMUs and the bench drivers alike (srm_cosim.bench).
+# The project's strict warnings, for the FMUs and the bench drivers alike (benchmarks.run).
 WARNINGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wshadow", "-Wstrict-prototypes"]
 # -ffp-contract=off: no fused multiply-add where the target has it (clang contracts by default,
 # gcc on aarch64 too), so the arm64 macOS code rounds every product as x86-64 does and computes
@@ -49,7 +49,7 @@ SANITIZE_FLAGS = ["-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,un
 GENERATOR = ROOT / "build_scripts" / "gen_machine_data.py"
 # the single-FMU reference cases of each model (srm-cosim reference --update writes them), shipped
 # in documentation/references/<case>/: FMI 2.0 has no folder for them, documentation is free-form
-REFERENCES = ROOT / "python_harness" / "srm_cosim" / "references"
+REFERENCES = ROOT / "python_harness" / "srm_cosim" / "traces" / "references"
 # zip stores local time from 1980 on; a fixed stamp keeps rebuilt archives byte-identical
 ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 ZIP_LEVEL = 9

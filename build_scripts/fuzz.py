@@ -127,7 +127,7 @@ def resources_env(target: str) -> dict[str, str]:
     env["ASAN_OPTIONS"] = "detect_leaks=1:abort_on_error=0"
     env["UBSAN_OPTIONS"] = "print_stacktrace=1:halt_on_error=1"
     if target.startswith("state_"):
-        from srm_cosim.fmu import unpacked
+        from srm_cosim.fmi.fmu import unpacked
 
         model = target.split("_", 1)[1]
         env["FUZZ_RESOURCES"] = (Path(unpacked(ROOT / "dist" / f"{model}.fmu")) / "resources").as_uri()
@@ -162,7 +162,7 @@ def states(model: str) -> list[bytes]:
     steps with the inputs of the thread test (tests/test_threads.py's PLANS)."""
     import numpy as np
 
-    from srm_cosim.fmu import Fmu
+    from srm_cosim.fmi.fmu import Fmu
 
     sys.path.insert(0, str(ROOT / "tests"))
     from test_threads import PLANS

@@ -25,10 +25,10 @@ import numpy as np
 from scipy.interpolate import CubicSpline, PPoly
 
 try:
-    from srm_cosim import machine_data
+    from srm_cosim.machine import data as machine_data
 except ImportError:  # run from a checkout without installing the package
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python_harness"))
-    from srm_cosim import machine_data
+    from srm_cosim.machine import data as machine_data
 
 CSV_COLUMNS = ("theta_deg", "i_A", "psi_Wb", "T_Nm")
 DEFAULT_I_MAX = 30.0  # A, analytic source; a CSV source defaults to its own largest current

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Machine data of a 12/8 SRM from its geometry: 2D nonlinear finite elements (NGSolve).
 
-    python build_scripts/gen_machine_fea.py python_harness/srm_cosim/machines/fea_12_8.toml
+    python build_scripts/gen_machine_fea.py python_harness/srm_cosim/machine/fea/fea_12_8.toml
 
 reads the geometry and steel of GEOMETRY.toml, solves the magnetostatic field of phase 1 on the
 TOML's [sweep] grid of rotor positions 0..S (unaligned..aligned; the other half follows from the
@@ -263,7 +263,7 @@ def write_machine_file(
 
 def parse_arguments(argv: Sequence[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("geometry", type=Path, help="geometry TOML (e.g. python_harness/srm_cosim/machines/fea_12_8.toml)")
+    p.add_argument("geometry", type=Path, help="geometry TOML (e.g. srm_cosim/machine/fea/fea_12_8.toml)")
     p.add_argument("-o", "--output", type=Path, help="plant machine-data file (default: <geometry stem>.txt)")
     p.add_argument("--from-fe-csv", type=Path, help="skip the FE solves: rebuild the tables from this FE CSV")
     p.add_argument("--mesh-factor", type=float, default=1.0, help="scale every mesh size of the TOML")

@@ -22,9 +22,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "python_harness"))
-from srm_cosim.comparison import run_all  # noqa: E402
-from srm_cosim.drive import DriveRun  # noqa: E402
+from srm_cosim.drive.run import DriveRun  # noqa: E402
 from srm_cosim.locations import fmu_path  # noqa: E402
+from srm_cosim.paper.table import run_all  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "build_scripts"))
 from reference_spread import MODELS, VARIANTS, build_variant  # noqa: E402

@@ -22,15 +22,15 @@ import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "python_harness"))
-from srm_cosim import machine_data  # noqa: E402
-from srm_cosim.machine_data import lookup  # noqa: E402
+from srm_cosim.machine import data as machine_data  # noqa: E402
+from srm_cosim.machine.data import lookup  # noqa: E402
 
-FEA = ROOT / "python_harness" / "srm_cosim" / "machines" / "fea_12_8.txt"
+FEA = ROOT / "python_harness" / "srm_cosim" / "machine" / "fea" / "fea_12_8.txt"
 
 
 def analytic_file() -> Path:
-    from srm_cosim.fmu import unpacked
-    from srm_cosim.scenario import DEFAULT_PLANT
+    from srm_cosim.drive.scenario import DEFAULT_PLANT
+    from srm_cosim.fmi.fmu import unpacked
 
     return Path(unpacked(DEFAULT_PLANT)) / "resources" / "machine_data.txt"
 

@@ -53,8 +53,8 @@ class Sample:
 
 def command(driver: Path, steps: int, sample: int) -> list[str]:
     from c_drivers import library_args
+    from srm_cosim.drive.scenario import Scenario
     from srm_cosim.locations import fmu_path
-    from srm_cosim.scenario import Scenario
 
     plant_args, p = library_args(fmu_path("SRMPlant"))
     ctrl_args, c = library_args(fmu_path("DPTCController"))

@@ -10,7 +10,7 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from srm_cosim import locations
-from srm_cosim.fmu import unpacked
+from srm_cosim.fmi.fmu import unpacked
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "build_scripts"))

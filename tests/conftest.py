@@ -10,11 +10,14 @@ from typing import Any
 
 import pytest
 
-from srm_cosim.fmu import Fmu, unpacked
-from srm_cosim.geometry import Geometry
+from srm_cosim.fmi.fmu import Fmu, unpacked
 from srm_cosim.locations import fmu_path, test_fmu_path
+from srm_cosim.machine.geometry import Geometry
 
+ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the tests' own helper modules
+sys.path.insert(1, str(ROOT / "docs" / "examples"))  # plant_demo, the plant's stand-alone example
+sys.path.insert(2, str(ROOT))  # benchmarks/, the cost figures of `make bench` (not in the wheel)
 
 OpenFmu = Callable[..., Fmu]
 
@@ -57,7 +60,7 @@ def plant_dir(plant_fmu: Path) -> str:
 
 @pytest.fixture(scope="session")
 def plant_machine_data(plant_dir: str) -> Any:
-    from srm_cosim.machine_data import load
+    from srm_cosim.machine.data import load
 
     return load(Path(plant_dir) / "resources" / "machine_data.txt")
 
@@ -65,7 +68,7 @@ def plant_machine_data(plant_dir: str) -> Any:
 @pytest.fixture(scope="session")
 def controller_tables(controller_fmu: Path) -> Any:
     """The controller's own (coarse) machine tables, as shipped in its resources."""
-    from srm_cosim.machine_data import load
+    from srm_cosim.machine.data import load
 
     return load(Path(unpacked(controller_fmu)) / "resources" / "machine_data.txt")
 

@@ -1,7 +1,7 @@
 """An independent plain-Python implementation of one DPTCController control period.
 
 Written from the equations of torque-control.md (and the choices documented in docs/controller.md),
-not from the C code: it reads the same machine tables through srm_cosim.machine_data, decides
+not from the C code: it reads the same machine tables through srm_cosim.machine.data, decides
 phase roles per phase from the angle, and evaluates every method the direct way (e.g. FCS-MPTC
 builds all nine candidates as a list, DPTC lists its whole allocation set). The tests compare its
 duties, allocations and strategy with the FMU's for random controller states.
@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
-from srm_cosim.machine_data import MachineData, fold_position, lookup
-from srm_cosim.units import rad_per_s_to_rpm
+from srm_cosim.machine.data import MachineData, fold_position, lookup
+from srm_cosim.machine.speed import rad_per_s_to_rpm
 
 OMEGA_LIM_UNBOUNDED = 1e4  # rad/s, reported when no outgoing phase carries flux
 PENALTY = 1e6  # current-limit penalty scale
@@ -409,7 +409,7 @@ class FmuController:
     A context manager: the instance is freed at the end of the `with` block, also on a failure."""
 
     def __init__(self, path, instance_name: str = "controller"):
-        from srm_cosim.fmu import Fmu
+        from srm_cosim.fmi.fmu import Fmu
 
         self.fmu = Fmu(path, instance_name, logging_on=True)
         self.started = False

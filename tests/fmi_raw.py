@@ -13,7 +13,7 @@ from typing import Any
 from fmpy import read_model_description
 from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
-from srm_cosim.fmu import unpacked
+from srm_cosim.fmi.fmu import unpacked
 
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]

@@ -11,7 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from srm_cosim.fmu import unpacked
+from srm_cosim.fmi.fmu import unpacked
 
 
 def copy_unpacked(path: Path, target: Path) -> Path:

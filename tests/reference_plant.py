@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from srm_cosim.machine_data import MachineData
+from srm_cosim.machine.data import MachineData
 
 PHASES = 3
 # State vector layout: fluxes, mechanics, then running integrals.
@@ -23,7 +23,7 @@ N_STATES = PHASES + 7
 
 
 class _Table:
-    """Scalar bilinear lookups with the semantics of srm_cosim.machine_data.lookup."""
+    """Scalar bilinear lookups with the semantics of srm_cosim.machine.data.lookup."""
 
     def __init__(self, x_axis: np.ndarray, y_axis: np.ndarray, *tables: np.ndarray) -> None:
         self.x = x_axis.tolist()

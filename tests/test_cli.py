@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from srm_cosim.units import rpm_to_rad_per_s
+from srm_cosim.machine.speed import rpm_to_rad_per_s
 
 B = 0.005  # SRMPlant's default friction [N.m.s/rad]: the held speed's load torque rises by B*omega
 

@@ -11,14 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from srm_cosim.cli import main
-from srm_cosim.compare import read_trace
-from srm_cosim.connections import MapError, load_map
-from srm_cosim.drive import run_drive
-from srm_cosim.metrics import figures_of_merit
-from srm_cosim.scenario import Profile, Scenario
-from srm_cosim.summary import display_path
-from srm_cosim.units import rad_per_s_to_rpm, rpm_to_rad_per_s
+from srm_cosim.cli.main import main
+from srm_cosim.cosim.connections import MapError, load_map
+from srm_cosim.drive.metrics import figures_of_merit
+from srm_cosim.drive.run import run_drive
+from srm_cosim.drive.scenario import Profile, Scenario
+from srm_cosim.drive.summary import display_path
+from srm_cosim.machine.speed import rad_per_s_to_rpm, rpm_to_rad_per_s
+from srm_cosim.traces.compare import read_trace
 
 B = 0.005  # SRMPlant's default friction [N.m.s/rad]
 RUN = ["run", "--quiet", "--no-plot"]
@@ -66,7 +66,7 @@ def figures_line(f) -> str:
 def test_a_swapped_controller_is_named_and_its_figures_come_from_the_plant_role(
     capsys, tmp_path, plant_fmu, hysteresis_fmu, plant_geometry
 ):
-    from srm_cosim.plant_demo import run as hysteresis_law
+    from plant_demo import run as hysteresis_law
 
     cmap = renamed_map(tmp_path, plant_fmu, hysteresis_fmu, {"plant": "motor", "controller": "hyst"})
     code, out, err = run_cli(capsys, *RUN, "--connections", str(cmap), "--output", str(tmp_path / "out"))

@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from srm_cosim.compare import (
+from srm_cosim.cosim.results import write_csv
+from srm_cosim.traces.compare import (
     CompareInputError,
     Options,
     compare_paths,
@@ -22,8 +23,7 @@ from srm_cosim.compare import (
     read_trace,
     write_options,
 )
-from srm_cosim.compare_report import format_table, plot_failures, write_junit
-from srm_cosim.results import write_csv
+from srm_cosim.traces.report import format_table, plot_failures, write_junit
 
 H = 1e-4
 

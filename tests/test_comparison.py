@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from srm_cosim.units import rpm_to_rad_per_s
+from srm_cosim.machine.speed import rpm_to_rad_per_s
 
 METHODS = ("DITC", "FCS-MPTC", "PWM-DITC", "DPTC")
 SPEEDS = (200.0, 400.0, 800.0)

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from controller_oracle import DITC, DPTC, FCS_MPTC, PWM_DITC
-from srm_cosim.fmu import Fmu
-from srm_cosim.geometry import Geometry
-from srm_cosim.units import rpm_to_rad_per_s
+from srm_cosim.fmi.fmu import Fmu
+from srm_cosim.machine.geometry import Geometry
+from srm_cosim.machine.speed import rpm_to_rad_per_s
 
 NAMES = {DITC: "DITC", FCS_MPTC: "FCS-MPTC", PWM_DITC: "PWM-DITC", DPTC: "DPTC"}
 PLANT_OUT = ["i[1]", "i[2]", "i[3]", "theta", "omega", "T_e_mean", "T_e_min", "T_e_max", "T_e_sq_mean", "i_sq_mean"]

@@ -9,7 +9,7 @@ import math
 import pytest
 
 from importers import run_in_libcosim
-from srm_cosim.fmu import Fmu, FmuCallError
+from srm_cosim.fmi.fmu import Fmu, FmuCallError
 
 MODEL = "DPTCController"
 COMMUTATION_INPUTS = {

@@ -19,7 +19,7 @@ import pytest
 from scipy.optimize import brentq
 
 from controller_oracle import DPTC, PWM_DITC, FmuController, Inputs, Memory, Oracle, Params
-from srm_cosim.fmu import read_model_description
+from srm_cosim.fmi.fmu import read_model_description
 from test_controller_oracle import commutation_inputs, compare, random_duty, random_inputs, random_params
 
 TRIALS = 300  # per option pair; each trial is two control periods

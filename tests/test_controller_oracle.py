@@ -13,7 +13,7 @@ from collections import Counter
 import pytest
 
 from controller_oracle import DITC, DPTC, FCS_MPTC, PWM_DITC, FmuController, Inputs, Memory, Oracle, Params
-from srm_cosim.geometry import Geometry
+from srm_cosim.machine.geometry import Geometry
 
 TRIALS = 1000  # per method; each trial is two control periods
 TOLERANCE = 1e-9

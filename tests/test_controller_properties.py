@@ -10,8 +10,8 @@ import random
 import pytest
 
 from controller_oracle import DPTC, FCS_MPTC, PWM_DITC, FmuController, Inputs, Oracle, Params
-from srm_cosim.geometry import Geometry
-from srm_cosim.units import rad_per_s_to_rpm
+from srm_cosim.machine.geometry import Geometry
+from srm_cosim.machine.speed import rad_per_s_to_rpm
 from test_controller_oracle import commutation_inputs, random_inputs
 
 STATES = 1000

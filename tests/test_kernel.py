@@ -11,14 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from srm_cosim import kernel as kernel_module
-from srm_cosim.connections import map_from_dict
-from srm_cosim.drive import run_drive
-from srm_cosim.fmu import Fmu
-from srm_cosim.kernel import KernelUnavailable
-from srm_cosim.master import CHUNK, InputSignal, Master, Session, SimulationError
-from srm_cosim.results import Result
-from srm_cosim.scenario import Profile, Scenario
+from srm_cosim.cosim import kernel as kernel_module
+from srm_cosim.cosim.connections import map_from_dict
+from srm_cosim.cosim.kernel import KernelUnavailable
+from srm_cosim.cosim.master import CHUNK, InputSignal, Master, Session, SimulationError
+from srm_cosim.cosim.results import Result
+from srm_cosim.drive.run import run_drive
+from srm_cosim.drive.scenario import Profile, Scenario
+from srm_cosim.fmi.fmu import Fmu
 
 pytestmark = pytest.mark.physics
 
@@ -192,7 +192,7 @@ def test_a_failure_mid_run_keeps_the_same_points_and_says_the_same(probe_fmu, co
 def test_both_kernels_give_what_a_plain_c_loop_gives(plant_fmu, controller_fmu, tmp_path, coupling):
     """fmu_src/bench/drive_loop.c, the FMI calls alone with no master around them (the bench's
     floor), on the default drive: every recorded value of both kernels is the loop's, bit for bit."""
-    from srm_cosim.bench_kernel import compile_loop, default_master, plan, run_loop
+    from benchmarks.kernel import compile_loop, default_master, plan, run_loop
 
     master = default_master(Scenario(stop_time=0.03), coupling=coupling)
     out = run_loop(compile_loop(tmp_path / "drive_loop"), plan(master, 0.03), tmp_path, rows=True).stdout
@@ -229,7 +229,7 @@ def test_without_the_kernel_the_master_steps_in_python_and_says_so(probe_fmu, tm
 
 
 def test_the_cli_refuses_kernel_native_where_it_does_not_load(probe_fmu, tmp_path, monkeypatch, capsys):
-    from srm_cosim.cli import main
+    from srm_cosim.cli.main import main
 
     monkeypatch.setenv("SRM_COSIM_KERNEL", str(tmp_path / "nowhere.so"))
     code = main(["run", "--kernel", "native", "--stop-time", "0.01", "--output", str(tmp_path), "--quiet"])
@@ -340,8 +340,8 @@ def test_a_swapped_in_controller_is_bit_identical_and_equals_the_plain_loop(
     """The HysteresisController test FMU on our plant through a TOML map (tests/maps/hysteresis.toml):
     both kernels alike, and in Jacobi both equal to plant_demo's plain Python loop of the same law
     (test_master.py's check of the Python loop, now of the kernel too)."""
-    from srm_cosim.connections import load_map
-    from srm_cosim.plant_demo import run as python_loop
+    from srm_cosim.cosim.connections import load_map
+    from plant_demo import run as python_loop
     from test_master import user_map
 
     cmap = load_map(user_map(tmp_path, plant_fmu, hysteresis_fmu))

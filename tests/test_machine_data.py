@@ -19,10 +19,10 @@ import pytest
 
 import reference_plant
 from md_corruptions import corruption_cases
-from srm_cosim import machine_data
-from srm_cosim.fmu import FmuCallError
-from srm_cosim.machine_data import MachineDataError, fold_position, lookup
-from srm_cosim.units import rpm_to_rad_per_s
+from srm_cosim.fmi.fmu import FmuCallError
+from srm_cosim.machine import data as machine_data
+from srm_cosim.machine.data import MachineDataError, fold_position, lookup
+from srm_cosim.machine.speed import rpm_to_rad_per_s
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATOR = ROOT / "build_scripts" / "gen_machine_data.py"
@@ -723,7 +723,7 @@ def test_an_fmu_steps_the_same_with_and_without_its_packed_tables(plant_fmu, tmp
     """SRMPlant from a copy of its unpacked folder without resources/machine_data.bin (the text
     parsed) and from the folder as shipped (the packed form taken): the same outputs, bit for bit."""
     from importers import copy_unpacked
-    from srm_cosim.fmu import Fmu
+    from srm_cosim.fmi.fmu import Fmu
 
     copy = copy_unpacked(plant_fmu, tmp_path / "fmu")
     (copy / "resources" / "machine_data.bin").unlink()

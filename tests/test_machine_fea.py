@@ -17,16 +17,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from srm_cosim import machine_data
-from srm_cosim.machine_data import lookup
-from srm_cosim.machines import MachineError, resolve
+from srm_cosim.machine import data as machine_data
+from srm_cosim.machine.catalogue import MachineError, resolve
+from srm_cosim.machine.data import lookup
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "build_scripts"))
 import fea_model  # noqa: E402
 import gen_machine_fea  # noqa: E402
 
-MACHINES = ROOT / "python_harness" / "srm_cosim" / "machines"
+MACHINES = ROOT / "python_harness" / "srm_cosim" / "machine" / "fea"
 GEOMETRY = MACHINES / "fea_12_8.toml"
 FINE, COARSE, FE_CSV = MACHINES / "fea_12_8.txt", MACHINES / "fea_12_8_coarse.txt", MACHINES / "fea_12_8_fe.csv"
 S_DEG = 22.5
@@ -159,7 +159,7 @@ def test_closed_loop_on_the_fea_machine_all_methods_and_speeds(plant_fmu, contro
     the speed loop keeps the speed near its reference (a few per cent: DITC's hysteresis band
     leaves it 2 % off at 200 rpm, as 1 % on the analytic machine; the others stay within 1 %), and
     the mean torque carries the load plus friction."""
-    from srm_cosim.comparison import LOAD, run_all, table_rows
+    from srm_cosim.paper.table import LOAD, run_all, table_rows
 
     machine = resolve("fea")
     runs = run_all(plant=plant_fmu, controller=controller_fmu, progress=False, overrides=machine.overrides())
@@ -178,9 +178,9 @@ def test_two_machine_table_side_by_side_with_each_machines_copper_bound(plant_fm
     including each machine's static copper-loss bound, which is the study's bound on that machine's
     own plant tables and lies below the I_cu of PWM-DITC and DPTC (both make the torque at every
     angle, the bound's premise)."""
-    from srm_cosim.comparison import run_machine_tables
-    from srm_cosim.fmu import unpacked
-    from srm_cosim.study import copper_bound, operating_torque
+    from srm_cosim.fmi.fmu import unpacked
+    from srm_cosim.paper.study import copper_bound, operating_torque
+    from srm_cosim.paper.table import run_machine_tables
 
     machines = [resolve("analytic"), resolve("fea")]
     tables = run_machine_tables(

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from srm_cosim.connections import MapError, load_map, map_from_dict
-from srm_cosim.master import InputSignal, Master, SimulationError
-from srm_cosim.units import rad_per_s_to_rpm
+from srm_cosim.cosim.connections import MapError, load_map, map_from_dict
+from srm_cosim.cosim.master import InputSignal, Master, SimulationError
+from srm_cosim.machine.speed import rad_per_s_to_rpm
 
 MAPS = Path(__file__).resolve().parent / "maps"
 
@@ -85,7 +85,7 @@ def user_map(tmp_path: Path, plant_fmu: Path, hysteresis_fmu: Path) -> Path:
 def test_a_user_controller_fmu_drives_the_plant_through_a_map(plant_fmu, hysteresis_fmu, tmp_path):
     """A different controller FMU (current hysteresis, other variable names) through a TOML map:
     the motor turns and holds torque, and the run equals a plain Python loop of the same law."""
-    from srm_cosim.plant_demo import run as python_loop
+    from plant_demo import run as python_loop
 
     cmap = load_map(user_map(tmp_path, plant_fmu, hysteresis_fmu))
     result = Master(cmap, progress=False).run(0.2)
@@ -117,7 +117,7 @@ def test_a_user_controller_fmu_drives_the_plant_through_a_map(plant_fmu, hystere
 
 
 def _toml(path: Path) -> dict:
-    from srm_cosim.connections import tomllib  # tomli on Python 3.10
+    from srm_cosim.cosim.connections import tomllib  # tomli on Python 3.10
 
     return tomllib.loads(path.read_text())
 

@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 from srm_cosim import locations
-from srm_cosim.connections import map_from_dict
-from srm_cosim.isolate import run_isolated
-from srm_cosim.master import Master, SimulationError
+from srm_cosim.cosim.connections import map_from_dict
+from srm_cosim.cosim.isolate import run_isolated
+from srm_cosim.cosim.master import Master, SimulationError
 
 H = 1e-3
 FAULT_STEP = 30  # the step from t = 0.030 s to 0.031 s fails
@@ -107,7 +107,7 @@ def test_isolation_gives_the_in_process_result_of_a_clean_run(fault_fmu, probe_f
 def test_a_fatal_fmu_is_not_called_again(fault_fmu, probe_fmu):
     """After fmi2Fatal FMI 2.0 allows no call at all, fmi2FreeInstance included: the wrapper marks
     the instance and its close() calls nothing."""
-    from srm_cosim.fmu import Fmu, FmuCallError
+    from srm_cosim.fmi.fmu import Fmu, FmuCallError
 
     fmu = Fmu(fault_fmu, "faulty")
     fmu.initialize({"fault_step": 0, "fault_kind": 2})

@@ -7,13 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import srm_cosim.fmu as fmu_module
-from srm_cosim.connections import map_from_dict
-from srm_cosim.drive import run_drive
-from srm_cosim.fmu import Fmu, FmuCallError
-from srm_cosim.master import CHUNK, InputSignal, Master, SimulationError
-from srm_cosim.scenario import Scenario, default_map
-from srm_cosim.system import build_structure, recorded_outputs
+import srm_cosim.fmi.fmu as fmu_module
+from srm_cosim.cosim.connections import map_from_dict
+from srm_cosim.cosim.master import CHUNK, InputSignal, Master, SimulationError
+from srm_cosim.cosim.system import build_structure, recorded_outputs
+from srm_cosim.drive.run import run_drive
+from srm_cosim.drive.scenario import Scenario, default_map
+from srm_cosim.fmi.fmu import Fmu, FmuCallError
 
 
 def probes(probe_fmu, **plant_parameters) -> dict:

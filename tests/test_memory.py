@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from srm_cosim.fmu import unpacked
+from srm_cosim.fmi.fmu import unpacked
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
@@ -17,7 +17,7 @@ pytestmark = pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgri
 
 @pytest.fixture(scope="module")
 def driver(tmp_path_factory) -> Path:
-    from srm_cosim.bench import compile_driver
+    from benchmarks.run import compile_driver
 
     out = tmp_path_factory.mktemp("bench") / "plant_bench"
     return compile_driver(

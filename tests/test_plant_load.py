@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pytest
 
-from srm_cosim.fmu import FmuCallError
+from srm_cosim.fmi.fmu import FmuCallError
 
 pytestmark = pytest.mark.physics
 

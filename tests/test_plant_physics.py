@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from srm_cosim.fmu import Fmu
-from srm_cosim.geometry import Geometry
-from srm_cosim.units import rpm_to_rad_per_s
+from srm_cosim.fmi.fmu import Fmu
+from srm_cosim.machine.geometry import Geometry
+from srm_cosim.machine.speed import rpm_to_rad_per_s
 
 pytestmark = pytest.mark.physics
 

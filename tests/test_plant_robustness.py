@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from importers import copy_unpacked
-from srm_cosim.fmu import FMI2_ERROR, Fmu, FmuCallError
-from srm_cosim.units import rpm_to_rad_per_s
+from srm_cosim.fmi.fmu import FMI2_ERROR, Fmu, FmuCallError
+from srm_cosim.machine.speed import rpm_to_rad_per_s
 
 pytestmark = pytest.mark.robustness
 

@@ -7,11 +7,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from srm_cosim.drive import default_plot, plot_run, run_drive
-from srm_cosim.geometry import Geometry
-from srm_cosim.plots import overview_figure, steady_figure
-from srm_cosim.scenario import Profile, Scenario
-from srm_cosim.units import rad_per_s_array_to_rpm
+from srm_cosim.drive.run import default_plot, plot_run, run_drive
+from srm_cosim.drive.scenario import Profile, Scenario
+from srm_cosim.machine.geometry import Geometry
+from srm_cosim.machine.speed import rad_per_s_array_to_rpm
+from srm_cosim.report.drive import overview_figure, steady_figure
 
 
 @pytest.fixture(scope="module")
@@ -54,8 +54,8 @@ def test_the_steady_detail_covers_two_electrical_periods(plant_fmu, controller_f
     assert [p.name for p in written] == ["drive.png"] and written[0].stat().st_size > 20_000
     plant = run.result.of("plant")
     period = Geometry.of_fmu(plant_fmu).electrical_period
-    from srm_cosim.geometry import plot_window
-    from srm_cosim.metrics import steady_window
+    from srm_cosim.drive.metrics import steady_window
+    from srm_cosim.machine.geometry import plot_window
 
     window = plot_window(plant["theta"], steady_window(plant["theta"], period), period)
     fig = steady_figure(plant, run.result.of("controller"), title="t", window=window)

@@ -1,4 +1,4 @@
-"""The reference cases (srm_cosim.reference, reference_cases) and `srm-cosim verify`: every shipped
+"""The reference cases (srm_cosim.traces.store, reference_cases) and `srm-cosim verify`: every shipped
 case passes on the FMUs under test, an independent importer (fmpy.simulate_fmu) reproduces the
 single-FMU cases, physically different models and wrong couplings are caught at the right signal
 and time, the references regenerate byte for byte, and unusable input exits 2 without a traceback."""
@@ -14,9 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from srm_cosim.compare import read_options, read_trace
-from srm_cosim.drive import run_drive
-from srm_cosim.reference import (
+from srm_cosim.cosim.results import write_csv
+from srm_cosim.drive.run import run_drive
+from srm_cosim.machine.speed import rpm_to_rad_per_s
+from srm_cosim.traces.cases import CONTROLLER_CASES, drive_cases
+from srm_cosim.traces.compare import read_options, read_trace
+from srm_cosim.traces.store import (
     REFERENCES,
     Case,
     ReferenceError,
@@ -30,10 +33,7 @@ from srm_cosim.reference import (
     start_value,
     update,
 )
-from srm_cosim.reference_cases import CONTROLLER_CASES, drive_cases
-from srm_cosim.results import write_csv
-from srm_cosim.units import rpm_to_rad_per_s
-from srm_cosim.verify import outcome_line, verify
+from srm_cosim.traces.verify import outcome_line, verify
 
 CASES = find_cases(REFERENCES)
 SINGLE = [c for c in CASES if not c.is_drive]
@@ -151,7 +151,7 @@ def fmpy_run(fmu: Path, case: Case) -> dict[str, np.ndarray]:
 
 @pytest.mark.parametrize("case", SINGLE, ids=lambda c: c.name)
 def test_fmpy_simulate_fmu_reproduces_the_single_fmu_case(case, ours, open_fmu):
-    from srm_cosim.compare import compare_traces
+    from srm_cosim.traces.compare import compare_traces
 
     fmu = ours["plant" if case.model == "SRMPlant" else "controller"]
     result = fmpy_run(fmu, case)

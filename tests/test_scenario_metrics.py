@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from srm_cosim.geometry import Geometry, GeometryError, default_stop_time, plot_window
-from srm_cosim.metrics import figures_of_merit, steady_window, switching_frequency
-from srm_cosim.scenario import Profile, ProfileError
+from srm_cosim.drive.metrics import figures_of_merit, steady_window, switching_frequency
+from srm_cosim.drive.scenario import Profile, ProfileError
+from srm_cosim.machine.geometry import Geometry, GeometryError, default_stop_time, plot_window
 
 ELECTRICAL_PERIOD = Geometry(phases=3, rotor_poles=8).electrical_period
 

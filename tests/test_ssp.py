@@ -17,12 +17,12 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from srm_cosim.compare import Options, compare_traces, read_trace
-from srm_cosim.comparison import table_scenario
-from srm_cosim.drive import run_drive
-from srm_cosim.reference import REFERENCES
-from srm_cosim.scenario import default_map
-from srm_cosim.ssp import SSC, SSD, export_drive_ssp, read_ssp
+from srm_cosim.drive.run import run_drive
+from srm_cosim.drive.scenario import default_map
+from srm_cosim.interop.ssp import SSC, SSD, export_drive_ssp, read_ssp
+from srm_cosim.paper.table import table_scenario
+from srm_cosim.traces.compare import Options, compare_traces, read_trace
+from srm_cosim.traces.store import REFERENCES
 
 SCHEMAS = Path(__file__).resolve().parents[2] / "shared" / "schemas" / "ssp-1.0.1"
 STOP = 0.0282  # 1.5 electrical periods at 400 rpm: every commutation, as the drive references

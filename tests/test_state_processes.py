@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from c_drivers import ALL_FMUS, compile_driver, fmu_file, library_args
-from srm_cosim.fmu import unpacked
+from srm_cosim.fmi.fmu import unpacked
 from test_threads import PLANS
 
 pytestmark = pytest.mark.robustness

@@ -14,9 +14,9 @@ import math
 import numpy as np
 import pytest
 
-from srm_cosim.machine_data import lookup
-from srm_cosim.study import DEG, StudyConfig, copper_bound, min_copper_at, operating_torque
-from srm_cosim.study_report import Plan, run_study
+from srm_cosim.machine.data import lookup
+from srm_cosim.paper.study import DEG, StudyConfig, copper_bound, min_copper_at, operating_torque
+from srm_cosim.paper.study_run import Plan, run_study
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +39,7 @@ def test_a_search_only_takes_runs_that_hold_their_operating_point(quick_study):
     """A run whose speed loop lost the speed or whose torque is not load + friction makes less
     torque than asked and can have any copper loss: the searches score it +inf, so a found best
     always holds its operating point (on the FEA machine some angles do not)."""
-    from srm_cosim.study import LOAD, holds_operating_point, operating_torque, score
+    from srm_cosim.paper.study import LOAD, holds_operating_point, operating_torque, score
 
     res, _ = quick_study
     assert res.searches and all(holds_operating_point(s.row) for s in res.searches)
@@ -125,7 +125,7 @@ def test_at_800_rpm_the_voltage_limit_not_the_switch_makes_dptc_equal_pwm_ditc(p
     """docs/comparison.md's attribution, measured: with the speed-limit switch off DPTC at 800 rpm
     (default theta_on = 2 deg) still equals PWM-DITC and has no negative torque, and the cause is
     the voltage limit: demagnetising the outgoing phase takes more rotation than is left."""
-    from srm_cosim.study import Point, demagnetisation_angle, row_of, run_point
+    from srm_cosim.paper.study import Point, demagnetisation_angle, row_of, run_point
 
     config = StudyConfig(plant=plant_fmu, controller=controller_fmu)
     pwm = row_of(p := Point.of("PWM-DITC", 800.0), run_point(p, config))
@@ -162,8 +162,8 @@ def test_the_study_rows_on_a_local_cluster_equal_the_serial_ones(plant_fmu, cont
     so the study's searches can run on a cluster without changing a figure."""
     from distributed import Client, LocalCluster
 
-    from srm_cosim.engine import Engine
-    from srm_cosim.study import Point, evaluate
+    from srm_cosim.paper.study import Point, evaluate
+    from srm_cosim.sweep.engine import Engine
 
     config = StudyConfig(plant_fmu, controller_fmu, stop_periods=8)
     points = [Point.of("PWM-DITC", 200.0, theta_on=0.0), Point.of("DPTC-sym", 400.0, theta_on=1.0 * DEG)]
@@ -184,8 +184,8 @@ def test_study_machine_option_sets_both_fmus_and_refuses_a_second_source(tmp_pat
     import subprocess
     import sys
 
-    from srm_cosim.machines import resolve
-    from srm_cosim.study import Point, overrides_of
+    from srm_cosim.machine.catalogue import resolve
+    from srm_cosim.paper.study import Point, overrides_of
 
     m = resolve("fea")
     config = StudyConfig(

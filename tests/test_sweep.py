@@ -19,11 +19,11 @@ from typing import Any
 
 import pytest
 
-from srm_cosim.cli import main
-from srm_cosim.drive import run_drive
-from srm_cosim.engine import FIGURES, Base, Engine, Point, figures_of
-from srm_cosim.scenario import Profile, Scenario, default_map
-from srm_cosim.sweep import SpecError, SweepStopped, axis_values, load_spec, run_sweep, spec_from_dict
+from srm_cosim.cli.main import main
+from srm_cosim.drive.run import run_drive
+from srm_cosim.drive.scenario import Profile, Scenario, default_map
+from srm_cosim.sweep.engine import FIGURES, Base, Engine, Point, figures_of
+from srm_cosim.sweep.spec import SpecError, SweepStopped, axis_values, load_spec, run_sweep, spec_from_dict
 
 BIN = Path(sys.executable).parent
 
@@ -96,7 +96,7 @@ def test_points_are_the_product_of_axes_and_zips(tmp_path: Path) -> None:
 
 
 def test_default_run_length_is_srm_cosim_runs(tmp_path: Path) -> None:
-    from srm_cosim.drive import machine_geometry, run_length
+    from srm_cosim.drive.run import machine_geometry, run_length
 
     spec = spec_from_dict({"axes": {"speed": [100, 800]}}, output=tmp_path)
     geometry = machine_geometry(spec.base.cmap)
@@ -235,7 +235,7 @@ def test_the_cache_key_follows_the_fmu_contents_not_its_path(tmp_path: Path, pla
     )
     assert (again.stats.ran, again.stats.reused) == (0, 8)
     # other bytes, another key: one FMU hash changed
-    from srm_cosim.engine import base_identity, fmu_hashes, point_key
+    from srm_cosim.sweep.engine import base_identity, fmu_hashes, point_key
 
     base = again.spec.base
     hashes = fmu_hashes(base.cmap)
@@ -271,7 +271,7 @@ def test_a_localcluster_sweep_equals_the_serial_one_bit_for_bit(tmp_path: Path) 
 
 def extractions() -> dict[str, str]:
     """In a worker: the FMU files this process has extracted, and where to."""
-    from srm_cosim import fmu
+    from srm_cosim.fmi import fmu
 
     return {key[0]: folder for key, folder in fmu._UNPACKED.items()}
 
@@ -499,7 +499,7 @@ def test_figures_are_the_engine_s_list() -> None:
 
 @pytest.mark.slow
 def test_the_table_on_the_engine_is_the_serial_table(tmp_path: Path) -> None:
-    from srm_cosim.comparison import markdown, run_table
+    from srm_cosim.paper.table import markdown, run_table
 
     serial = run_table(tmp_path / "serial", speeds=[800.0], methods=[1, 4], progress=False)
     engine = run_table(tmp_path / "dask", speeds=[800.0], methods=[1, 4], progress=False, workers=2)
@@ -514,7 +514,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_a_sweep_over_a_map_s_own_controller_runs_as_run_drive(tmp_path: Path, hysteresis_fmu: Path) -> None:
-    from srm_cosim.connections import load_map
+    from srm_cosim.cosim.connections import load_map
 
     map_path = ROOT / "tests" / "maps" / "hysteresis.toml"
     text = f'[base]\nconnections = "{map_path}"\nstop_time = 0.2\n[axes]\n"hyst.current_ref" = [5.0, 7.0]\n'
@@ -542,7 +542,7 @@ def test_a_scenario_axis_the_map_sets_itself_is_refused(tmp_path: Path) -> None:
 
 
 def test_a_sweep_over_an_ssp_runs_as_run_drive_on_it(tmp_path: Path, plant_fmu: Path, controller_fmu: Path) -> None:
-    from srm_cosim.ssp import export_drive_ssp, read_ssp, scenario_of
+    from srm_cosim.interop.ssp import export_drive_ssp, read_ssp, scenario_of
 
     ssp, _ = export_drive_ssp(tmp_path / "drive.ssp", default_map(plant_fmu, controller_fmu))
     text = f'[base]\nssp = "{ssp}"\nparameter_set = "dptc_800rpm"\nstop_time = 0.06\n'

@@ -17,12 +17,12 @@ import pytest
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription
 
-from srm_cosim.connections import Connection, ConnectionMap, MapError, load_map, map_from_dict, validate
-from srm_cosim.drive import run_drive
-from srm_cosim.fmi_units import DeclaredUnit, Linear, linear
-from srm_cosim.master import InputSignal, Master
-from srm_cosim.scenario import Scenario, default_map
-from srm_cosim.system import Conversion, Feed
+from srm_cosim.cosim.connections import Connection, ConnectionMap, MapError, load_map, map_from_dict, validate
+from srm_cosim.cosim.master import InputSignal, Master
+from srm_cosim.cosim.system import Conversion, Feed
+from srm_cosim.drive.run import run_drive
+from srm_cosim.drive.scenario import Scenario, default_map
+from srm_cosim.fmi.units import DeclaredUnit, Linear, linear
 
 # One library of unit definitions for the small model descriptions below; ppm and ppb are names
 # only (no BaseUnit). (A unit not listed at all is refused by fmpy when it reads the FMU.)

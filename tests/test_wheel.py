@@ -22,8 +22,8 @@ def test_a_wheel_installed_elsewhere_finds_runs_and_verifies_its_fmus(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     assert {"srm_cosim/fmus/SRMPlant.fmu", "srm_cosim/fmus/DPTCController.fmu"} <= set(names)
     assert "srm_cosim/native/libsrm_kernel.so" in names  # the master's native stepping kernel
-    assert sum(n.startswith("srm_cosim/references/") for n in names) >= 90
-    machines = {f"srm_cosim/machines/fea_12_8{s}" for s in (".txt", "_coarse.txt", ".toml", "_fe.csv")}
+    assert sum(n.startswith("srm_cosim/traces/references/") for n in names) >= 90
+    machines = {f"srm_cosim/machine/fea/fea_12_8{s}" for s in (".txt", "_coarse.txt", ".toml", "_fe.csv")}
     assert machines <= set(names)  # `--machine fea` (docs/machine-fea.md)
     env_dir = tmp_path / "venv"
     venv.create(env_dir, with_pip=True)
@@ -42,12 +42,12 @@ def test_a_wheel_installed_elsewhere_finds_runs_and_verifies_its_fmus(tmp_path):
     assert "site-packages/srm_cosim/fmus/SRMPlant.fmu" in found.stdout
     assert (elsewhere / "mine" / "DPTCController.fmu").stat().st_size > 100_000
     fea = subprocess.run(
-        [str(python), "-c", "from srm_cosim.machines import resolve; print(resolve('fea').plant_data)"],
+        [str(python), "-c", "from srm_cosim.machine.catalogue import resolve; print(resolve('fea').plant_data)"],
         cwd=elsewhere,
         capture_output=True,
         text=True,
     )
-    assert fea.returncode == 0 and "site-packages/srm_cosim/machines/fea_12_8.txt" in fea.stdout, fea.stderr
+    assert fea.returncode == 0 and "site-packages/srm_cosim/machine/fea/fea_12_8.txt" in fea.stdout, fea.stderr
     run = subprocess.run(
         # --kernel native: refused (exit 2) unless the installed package finds and loads its kernel
         [str(command), "run", "--stop-time", "0.2", "--no-plot", "--quiet", "--output", "out", "--kernel", "native"],

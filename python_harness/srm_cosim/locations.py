@@ -45,7 +45,7 @@ def kernel_path() -> Path:
     """The master's native stepping kernel (host-native, built by `make fmus`): the file
     SRM_COSIM_KERNEL names when set (absolute, or relative to the checkout); else the one in
     build/kernel/ of the checkout; else the one installed with the package. It may not exist:
-    the master then steps in Python and says so (srm_cosim.kernel)."""
+    the master then steps in Python and says so (srm_cosim.cosim.kernel)."""
     chosen = os.environ.get("SRM_COSIM_KERNEL")
     if chosen:
         path = Path(chosen)

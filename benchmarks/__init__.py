@@ -1,0 +1,1 @@
+"""The cost benchmarks of `make bench` (not shipped in the wheel)."""

@@ -1,0 +1,7 @@
+"""python -m srm_cosim.cli: the srm-cosim command."""
+
+import sys
+
+from srm_cosim.cli.main import main
+
+sys.exit(main())

@@ -1,0 +1,404 @@
+"""One FMI 2.0 Co-Simulation instance, the only FMU wrapper of the harness, the tests and the
+benchmarks: a context manager with typed get/set by name (after FMPy's `_FMU2`), a fixed time
+grid, FMU state, and the raw ctypes entry points the master's hot loop calls without a wrapper.
+
+fmpy extracts the FMU, reads its model description and loads its library; every status that
+comes back is checked here, and a failure raises FmuCallError with what the FMU logged."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import zipfile
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.model_description import ModelDescription, ScalarVariable
+
+from srm_cosim.errors import SrmCosimError, UserError
+
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
+
+_UNPACKED: dict[tuple[str, int, int], str] = {}  # one unzip per process and file version
+_DESCRIBED: dict[tuple[str, int, int], ModelDescription] = {}
+
+
+def _file_key(path: Path) -> tuple[str, int, int]:
+    stat = path.stat()
+    return str(path.resolve()), stat.st_size, stat.st_mtime_ns
+
+
+class FmuFileError(UserError):
+    """A file that is not a readable FMU (no such file, not a zip, no valid model description)."""
+
+
+def _readable(path: Path) -> Path:
+    if not path.is_file():
+        raise FmuFileError(f"FMU '{path}' does not exist (expected a .fmu file)")
+    if not zipfile.is_zipfile(path):
+        raise FmuFileError(f"FMU '{path}' is not a zip archive (expected an FMI 2.0 .fmu file)")
+    return path
+
+
+def unpacked(path: str | Path) -> str:
+    """The folder an FMU is extracted to: once per process and file version (read-only after)."""
+    path = _readable(Path(path))
+    key = _file_key(path)
+    folder = _UNPACKED.get(key)
+    if folder is None or not Path(folder, "modelDescription.xml").exists():
+        try:
+            folder = _UNPACKED[key] = extract(str(path))
+        except (zipfile.BadZipFile, OSError, RuntimeError) as exc:
+            raise FmuFileError(f"FMU '{path}' cannot be extracted: {exc}") from None
+    return folder
+
+
+def model_description(path: str | Path) -> ModelDescription:
+    """An FMU's model description, read once per process and file version."""
+    path = _readable(Path(path))
+    key = _file_key(path)
+    md = _DESCRIBED.get(key)
+    if md is None:
+        try:
+            md = _DESCRIBED[key] = read_model_description(str(path))
+        except Exception as exc:  # fmpy raises plain Exceptions, lxml its own, zipfile KeyError
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise FmuFileError(f"FMU '{path}' has no valid modelDescription.xml: {reason}") from None
+    return md
+
+
+def coerce(var: ScalarVariable, value: Any, owner: str = "") -> float | int | bool | str:
+    """A value for a variable, as its declared type takes it; a value that is not of that type
+    (a word for a Real, 2.5 for an Integer, NaN) is a ValueError naming the variable."""
+    label = f"{owner}.{var.name}" if owner else var.name
+    kind = var.type
+    try:
+        if kind == "Real" and not isinstance(value, bool):
+            number = float(value)
+            if math.isfinite(number):
+                return number
+        elif kind in ("Integer", "Enumeration") and not isinstance(value, bool):
+            number = float(value)
+            if number.is_integer():
+                return int(number)
+        elif kind == "Boolean":
+            if isinstance(value, bool) or value in (0, 1):
+                return bool(value)
+            if str(value).lower() in ("true", "false"):
+                return str(value).lower() == "true"
+        elif kind == "String":
+            return str(value)
+    except (TypeError, ValueError):
+        pass
+    expected = {
+        "Real": "a finite number",
+        "Integer": "a whole number",
+        "Enumeration": "a whole number",
+        "Boolean": "true or false",
+    }.get(kind, "a value")
+    raise UserError(f"{label}: expected {expected} ({kind}), got {value!r}")
+
+
+class FmuCallError(SrmCosimError, RuntimeError):
+    """An FMI call returned Discard, Error or Fatal (or the instance could not be created)."""
+
+    def __init__(self, instance: str, function: str, status: int, time: float | None, messages: list[str]):
+        when = f" at t = {time:.9g} s" if time is not None else ""
+        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        text = f"{instance}: {function} returned fmi2{label}{when}"
+        if messages:
+            text += "\n  " + "\n  ".join(messages[-5:])
+        super().__init__(text)
+        self.instance, self.function, self.status, self.time = instance, function, status, time
+        self.messages = list(messages)
+        self.label = label
+
+    @property
+    def brief(self) -> str:
+        """One line: what the FMU said last (its reason), then which call failed."""
+        when = f" at t = {self.time:.9g} s" if self.time is not None else ""
+        reason = next(
+            (m.split(": ", 1)[-1] for m in reversed(self.messages) if m.startswith(("[Error]", "[Fatal]"))), None
+        )
+        call = f"{self.function} returned fmi2{self.label}{when}"
+        return f"{self.instance}: {reason} ({call})" if reason else f"{self.instance}: {call}"
+
+
+@dataclass
+class RealBuffer:
+    """Value references and values of a fixed list of Real variables, allocated once."""
+
+    names: list[str]
+    vr: Any = field(repr=False)
+    raw: Any = field(repr=False)
+    values: np.ndarray = field(repr=False)
+
+    @classmethod
+    def of(cls, names: list[str], refs: list[int]) -> RealBuffer:
+        vr = (ctypes.c_uint * max(1, len(refs)))(*refs)
+        raw = (ctypes.c_double * max(1, len(refs)))()
+        values = np.ctypeslib.as_array(raw)[: len(refs)]
+        return cls(list(names), vr, raw, values)
+
+
+def value_references(refs: Iterable[int]) -> ctypes.Array:
+    """A C array of value references (at least one slot, so an empty list is a valid pointer)."""
+    refs = list(refs)
+    return (ctypes.c_uint * max(1, len(refs)))(*refs)
+
+
+def _bind(function: Any, argtypes: list[Any]) -> Callable[..., int]:
+    function.argtypes = argtypes
+    function.restype = ctypes.c_int
+    return function
+
+
+_ARRAY_CALL = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p]
+# per fmpy class: (name, argnames, argtypes, restype) of each fmi2 function, as fmpy binds them
+_FUNCTION_TABLES: dict[type, list[tuple[str, Any, Any, Any]]] = {}
+
+
+class FMU2SlaveTabled(FMU2Slave):
+    """fmpy's FMU2Slave with its function table worked out once per process: fmpy inspects the
+    signatures of its 34 fmi2 methods at every instantiation (about 1.5 ms, a third of the
+    plant's set-up); the first instance does it as fmpy does, the others take the same names,
+    argument and result types from that table. (Named FMU2...: fmpy picks the FMI version of
+    the functions it binds by the class name.)"""
+
+    def _loadFunctions(self) -> None:
+        table = _FUNCTION_TABLES.get(type(self))
+        functions = getattr(self, "_functions", None)
+        if table is None or functions is None:  # the first instance, or an fmpy without the table
+            super()._loadFunctions()
+            if functions is not None:
+                _FUNCTION_TABLES[type(self)] = [
+                    (name, getattr(f, "argnames", None), f.argtypes, f.restype) for name, f in functions.items()
+                ]
+            return
+        for name, argnames, argtypes, restype in table:
+            function = getattr(self.dll, name)
+            function.argnames, function.argtypes, function.restype = argnames, argtypes, restype
+            functions[name] = function
+
+
+class Fmu:
+    """An instantiated FMI 2.0 CS FMU, freed by close() or at the end of a `with` block.
+
+    Parameters:
+        path            the .fmu file
+        instance_name   the instance name passed to fmi2Instantiate (and shown in errors)
+        logging_on      fmi2Instantiate's loggingOn: debug messages are kept in `messages`
+        unzipdir        an unpacked copy to load instead of the shared extraction (tests corrupt one)
+        guid            the GUID to pass instead of the model description's (tests pass a wrong one)
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        instance_name: str = "instance",
+        *,
+        logging_on: bool = False,
+        unzipdir: str | Path | None = None,
+        guid: str | None = None,
+    ):
+        self.path = Path(path)
+        self.name = instance_name
+        self.model_description = model_description(self.path)
+        md = self.model_description
+        if md.fmiVersion != "2.0" or md.coSimulation is None:
+            raise UserError(f"FMU '{self.path}' is not an FMI 2.0 Co-Simulation FMU")
+        self.variables: dict[str, ScalarVariable] = {v.name: v for v in md.modelVariables}
+        self.unzipdir = str(unzipdir) if unzipdir is not None else unpacked(self.path)
+        self.messages: list[str] = []
+        self.grid = (0.0, 0.0, 0)  # (t0, h, k): the current communication point is t0 + k*h
+        self.freed = False
+        self.fatal = False  # a call returned fmi2Fatal: no further call to this FMU is allowed
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = self._logger
+        self.fmpy = FMU2SlaveTabled(
+            guid=guid or md.guid,
+            unzipDirectory=self.unzipdir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=instance_name,
+        )
+        try:
+            self.fmpy.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        except Exception:
+            self.fmpy.freeLibrary()
+            self.freed = True
+            raise FmuCallError(instance_name, "fmi2Instantiate", FMI2_ERROR, None, self.messages) from None
+        self.component = self.fmpy.component
+        dll = self.fmpy.dll
+        # the hot-path entry points: direct ctypes calls on preallocated buffers, no checks
+        self.c_get_real = _bind(dll.fmi2GetReal, _ARRAY_CALL)
+        self.c_set_real = _bind(dll.fmi2SetReal, _ARRAY_CALL)
+        self.c_get_integer = _bind(dll.fmi2GetInteger, _ARRAY_CALL)
+        self.c_do_step = _bind(dll.fmi2DoStep, [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int])
+
+    def __enter__(self) -> Fmu:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None, tb: TracebackType | None) -> None:
+        self.close()
+
+    def _log(self, env: Any, name: bytes, status: int, category: bytes, message: bytes) -> None:
+        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        self.messages.append(f"[{label}] {category.decode(errors='replace')}: {message.decode(errors='replace')}")
+
+    @property
+    def time(self) -> float:
+        """The current communication point [s]."""
+        t0, h, k = self.grid
+        return t0 + k * h
+
+    def check(self, function: str, status: int, time: float | None = None) -> int:
+        """Raises FmuCallError for a status above Warning; returns the status otherwise."""
+        if status > FMI2_WARNING:
+            self.fatal = self.fatal or status == FMI2_FATAL
+            raise FmuCallError(self.name, function, status, self.time if time is None else time, self.messages)
+        return status
+
+    def _call(self, function: str, call: Callable[..., Any], *args: Any) -> Any:
+        """A call through fmpy's wrapper, whose failures become FmuCallError with the status."""
+        try:
+            return call(*args)
+        except Exception as exc:
+            status = getattr(exc, "status", FMI2_ERROR)
+            self.fatal = self.fatal or status == FMI2_FATAL
+            raise FmuCallError(self.name, function, status, self.time, self.messages) from None
+
+    # ------------------------------------------------------------------ set-up
+    def variable(self, name: str) -> ScalarVariable:
+        try:
+            return self.variables[name]
+        except KeyError:
+            raise KeyError(f"{self.name}: no variable named '{name}'") from None
+
+    def refs(self, names: Iterable[str]) -> list[int]:
+        return [self.variable(n).valueReference for n in names]
+
+    def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        self._call("fmi2SetupExperiment", self.fmpy.setupExperiment, None, start_time, stop_time)
+        self.grid = (start_time, 0.0, 0)
+
+    def enter_initialization_mode(self) -> None:
+        self._call("fmi2EnterInitializationMode", self.fmpy.enterInitializationMode)
+
+    def exit_initialization_mode(self) -> None:
+        self._call("fmi2ExitInitializationMode", self.fmpy.exitInitializationMode)
+
+    def initialize(
+        self, parameters: Mapping[str, Any] | None = None, start_time: float = 0.0, stop_time: float | None = None
+    ) -> Fmu:
+        """setupExperiment, start values and parameters, initialization mode: ready to step."""
+        self.setup_experiment(start_time, stop_time)
+        self.enter_initialization_mode()
+        self.set(parameters or {})
+        self.exit_initialization_mode()
+        return self
+
+    def reset(self) -> None:
+        self._call("fmi2Reset", self.fmpy.reset)
+        self.grid = (0.0, 0.0, 0)
+
+    # ------------------------------------------------------------------ values by name
+    def set(self, values: Mapping[str, Any]) -> None:
+        """Sets variables of any type by name; a Real must be a finite number."""
+        for name, given in values.items():
+            var = self.variable(name)
+            vr = [var.valueReference]
+            value = coerce(var, given, self.name)
+            if var.type == "Real":
+                self._call(f"fmi2SetReal({name})", self.fmpy.setReal, vr, [value])
+            elif var.type in ("Integer", "Enumeration"):
+                self._call(f"fmi2SetInteger({name})", self.fmpy.setInteger, vr, [value])
+            elif var.type == "Boolean":
+                self._call(f"fmi2SetBoolean({name})", self.fmpy.setBoolean, vr, [value])
+            else:
+                self._call(f"fmi2SetString({name})", self.fmpy.setString, vr, [value])
+
+    def get(self, name: str) -> Any:
+        """One variable's value, typed as declared (a String comes back as bytes, as from fmpy)."""
+        var = self.variable(name)
+        getter = {
+            "Real": self.fmpy.getReal,
+            "Integer": self.fmpy.getInteger,
+            "Enumeration": self.fmpy.getInteger,
+            "Boolean": self.fmpy.getBoolean,
+            "String": self.fmpy.getString,
+        }[var.type]
+        return self._call(f"get({name})", getter, [var.valueReference])[0]
+
+    def get_reals(self, names: Iterable[str]) -> list[float]:
+        return list(self._call("fmi2GetReal", self.fmpy.getReal, self.refs(names)))
+
+    def set_reals(self, names: Iterable[str], values: Iterable[float]) -> None:
+        self._call("fmi2SetReal", self.fmpy.setReal, self.refs(names), [float(v) for v in values])
+
+    def get_integers(self, names: Iterable[str]) -> list[int]:
+        return list(self._call("fmi2GetInteger", self.fmpy.getInteger, self.refs(names)))
+
+    # ------------------------------------------------------------------ preallocated buffers
+    def real_buffer(self, names: Iterable[str]) -> RealBuffer:
+        names = list(names)
+        return RealBuffer.of(names, self.refs(names))
+
+    def read(self, buf: RealBuffer) -> None:
+        """fmi2GetReal into the buffer's values."""
+        self.check("fmi2GetReal", self.c_get_real(self.component, buf.vr, len(buf.names), buf.raw))
+
+    def write(self, buf: RealBuffer) -> None:
+        """fmi2SetReal from the buffer's values."""
+        self.check("fmi2SetReal", self.c_set_real(self.component, buf.vr, len(buf.names), buf.raw))
+
+    # ------------------------------------------------------------------ stepping
+    def do_step(self, h: float, t: float | None = None) -> None:
+        """One step of h from t (default: the current point). Time stays on the grid t0 + k*h; a
+        step of another size, or from another time, starts a new grid there."""
+        t0, grid_h, k = self.grid
+        if t is None:
+            t = self.time
+        if h != grid_h or t != t0 + k * grid_h:
+            t0, k = t, 0
+        self.check("fmi2DoStep", self.c_do_step(self.component, t, h, 1), time=t)
+        self.grid = (t0, h, k + 1)
+
+    # ------------------------------------------------------------------ FMU state
+    def get_state(self) -> Any:
+        return self._call("fmi2GetFMUstate", self.fmpy.getFMUstate)
+
+    def set_state(self, state: Any) -> None:
+        self._call("fmi2SetFMUstate", self.fmpy.setFMUstate, state)
+
+    def free_state(self, state: Any) -> None:
+        self._call("fmi2FreeFMUstate", self.fmpy.freeFMUstate, state)
+
+    def serialize_state(self, state: Any) -> bytes:
+        return bytes(self._call("fmi2SerializeFMUstate", self.fmpy.serializeFMUstate, state))
+
+    def deserialize_state(self, blob: bytes) -> Any:
+        return self._call("fmi2DeSerializeFMUstate", self.fmpy.deSerializeFMUstate, blob)
+
+    # ------------------------------------------------------------------ end
+    def close(self) -> None:
+        """fmi2Terminate (refused after an error: ignored) and fmi2FreeInstance; idempotent. After
+        fmi2Fatal nothing: FMI 2.0 allows no further call to the FMU, not even fmi2FreeInstance (the
+        instance's memory is left to the process's end)."""
+        if self.freed:
+            return
+        self.freed = True
+        if self.fatal:
+            return
+        try:
+            self.fmpy.terminate()
+        except Exception:
+            pass
+        self.fmpy.freeInstance()

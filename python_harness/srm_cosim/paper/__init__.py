@@ -1,0 +1,1 @@
+"""The paper's comparison: the table, the copper-loss bound, the angle searches and the study."""

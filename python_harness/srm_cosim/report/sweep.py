@@ -1,0 +1,75 @@
+"""The summary plots of a sweep: a figure of merit over a pair of axes as a heat map, or as
+lines (one per value of the second axis, or one line). Failed points are gaps (grey cells)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from srm_cosim.sweep.engine import FIGURE_UNITS  # noqa: E402
+
+if TYPE_CHECKING:
+    from srm_cosim.sweep.spec import PlotSpec, SweepSpec
+
+
+def _label(value: Any) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def _numeric(values: Sequence[Any]) -> bool:
+    return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+
+
+def _value(row: dict[str, Any], figure: str) -> float:
+    v = row.get(figure)
+    return float(v) if row.get("status") == "ok" and isinstance(v, (int, float)) else math.nan
+
+
+def plot_sweep(spec: SweepSpec, table: Sequence[dict[str, Any]], plot: PlotSpec, path: Path) -> Path:
+    rows = [r for r in table if all(r.get(k) == v for k, v in plot.where.items())]
+    xs = list(dict.fromkeys(spec.axis_values(plot.x)))
+    ys = list(dict.fromkeys(spec.axis_values(plot.y))) if plot.y else [None]
+    grid = np.full((len(ys), len(xs)), math.nan)
+    for r in rows:
+        if r[plot.x] in xs and (plot.y is None or r[plot.y] in ys):
+            grid[ys.index(r[plot.y]) if plot.y else 0, xs.index(r[plot.x])] = _value(r, plot.figure)
+    unit = FIGURE_UNITS.get(plot.figure, "")
+    label = f"{plot.figure} [{unit}]" if unit else plot.figure
+    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
+    if plot.kind == "heatmap":
+        cmap = plt.get_cmap("viridis").with_extremes(bad="0.8")
+        image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=cmap)
+        fig.colorbar(image, ax=ax, label=label)
+        ax.set_xticks(range(len(xs)), [_label(v) for v in xs], rotation=45 if len(xs) > 8 else 0)
+        ax.set_yticks(range(len(ys)), [_label(v) for v in ys])
+        ax.set_ylabel(plot.y or "")
+        for (j, i), v in np.ndenumerate(grid):
+            if len(xs) * len(ys) <= 64:
+                ax.text(i, j, "failed" if math.isnan(v) else f"{v:.3g}", ha="center", va="center", fontsize=7)
+    else:
+        positions = xs if _numeric(xs) else list(range(len(xs)))
+        for j, y in enumerate(ys):
+            ax.plot(positions, grid[j], marker="o", label=None if plot.y is None else f"{plot.y} = {_label(y)}")
+        if not _numeric(xs):
+            ax.set_xticks(positions, [_label(v) for v in xs])
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+        if plot.y is not None:
+            ax.legend(fontsize=8)
+    ax.set_xlabel(plot.x)
+    fixed = ", ".join(f"{k} = {_label(v)}" for k, v in plot.where.items())
+    ax.set_title(
+        f"{plot.figure} over {plot.x}" + (f" and {plot.y}" if plot.y else "") + (f" ({fixed})" if fixed else "")
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -1,0 +1,1 @@
+"""Reference traces: comparison, its report, the reference cases and their store, verify."""
