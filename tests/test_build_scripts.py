@@ -75,7 +75,7 @@ def test_a_faulty_description_is_refused_with_the_reason(tmp_path, change, messa
 def test_machine_data_depends_on_every_module_that_writes_it():
     writers = build_fmu.data_writers()
     assert build_fmu.GENERATOR in writers
-    assert ROOT / "python_harness" / "srm_cosim" / "machine_data.py" in writers
+    assert ROOT / "python_harness" / "srm_cosim" / "machine" / "data.py" in writers
     assert all(ROOT in path.parents for path in writers)  # project code only, not numpy
 
 

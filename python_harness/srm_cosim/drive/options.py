@@ -12,7 +12,7 @@ from typing import Any
 
 from fmpy.model_description import ModelDescription
 
-from srm_cosim.cosim.connections import MapError
+from srm_cosim.cosim.connections import ConnectionMap, MapError
 from srm_cosim.drive.scenario import METHODS
 from srm_cosim.errors import UserError
 from srm_cosim.fmi.fmu import coerce
@@ -141,3 +141,29 @@ def add_engine_options(p: argparse.ArgumentParser, serial_default: bool) -> None
     )
     if not serial_default:
         p.add_argument("--serial", action="store_true", help="run the points one after the other here, no Dask")
+
+
+# What each scenario option sets on the FMUs of the roles: a map that sets the same itself would
+# silently win over the option (or half of it: --speed also sets the plant's start speed).
+OPTION_TARGETS = {
+    "method": (("controller", "method"),),
+    "speed": (("controller", "omega_ref"), ("plant", "omega_set"), ("plant", "omega_0")),
+    "load": (("plant", "T_load"), ("controller", "T_ref_in"), ("controller", "T_ref_0")),
+    "pwm": (("plant", "pwm_mode"),),
+    "speed_mode": (("plant", "speed_mode"),),
+    "control_mode": (("controller", "control_mode"),),
+}
+
+
+def check_map_conflicts(cmap: ConnectionMap, given: set[str]) -> None:
+    """An option given on the command line that the map sets too is refused, naming the entry."""
+    for option in sorted(given & set(OPTION_TARGETS)):
+        for role, variable in OPTION_TARGETS[option]:
+            fmu = cmap.fmu_of(role)
+            spec = cmap.fmus.get(fmu) if fmu else None
+            for section, values in (("parameters", spec.parameters), ("inputs", spec.inputs)) if spec else ():
+                if variable in values:
+                    raise MapError(
+                        f"--{option.replace('_', '-')}: the map sets {fmu}.{variable} = {values[variable]} "
+                        f"([fmus.{fmu}.{section}]); give it in one place, the option or the map"
+                    )

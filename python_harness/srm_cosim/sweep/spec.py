@@ -462,7 +462,7 @@ def _check_map(
     origin: str,
 ) -> None:
     """What run_drive would refuse at every point, refused once before anything runs."""
-    from srm_cosim.cli.main import check_map_conflicts
+    from srm_cosim.drive.options import check_map_conflicts
 
     cmap = base.cmap
     if base.apply_scenario and cmap.origin != "default map":

@@ -1,0 +1,125 @@
+"""TODO docstring."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from srm_cosim.drive.scenario import (
+    DEFAULT_CONTROLLER,
+    DEFAULT_PLANT,
+)
+
+
+def add_compare_parser(sub: Any) -> None:
+    c = sub.add_parser(
+        "compare",
+        help="compare result traces with reference traces (CSV files or folders, FMPy layout)",
+        description="Exit code 0: every signal within tolerance; 1: some signal is not; 2: unusable input. "
+        "Tolerances come from the reference's X_ref.opt (docs/reference-traces.md).",
+    )
+    c.add_argument("result", type=Path, help="a result CSV, or a folder of them (X.csv or X_out.csv)")
+    c.add_argument("reference", type=Path, help="a reference CSV (X_ref.csv), or a folder of them")
+    c.add_argument(
+        "--mode",
+        choices=["strict", "tube"],
+        default="strict",
+        help="strict: same time grid, atol/rtol (same build); tube: bands in time and value "
+        "(another compiler, platform or importer). Default strict",
+    )
+    c.add_argument(
+        "--signals",
+        nargs="+",
+        metavar="PATTERN",
+        help="only these signals; * and ? are wildcards, brackets are literal, e.g. 'i[*]'",
+    )
+    c.add_argument("--junit", type=Path, metavar="FILE", help="write a JUnit XML report, a test case per signal")
+    c.add_argument(
+        "--plots",
+        type=Path,
+        metavar="DIR",
+        help="where to write a PNG per failing signal (default: compare-failures/ beside the result)",
+    )
+    c.add_argument("--no-plots", action="store_true", help="write no PNGs")
+    c.add_argument("--failed-only", action="store_true", help="list only the failing signals")
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from srm_cosim.traces.compare import compare_paths
+    from srm_cosim.traces.report import failure_lines, format_table, plot_failures, write_junit
+
+    reports = compare_paths(args.result, args.reference, args.mode, args.signals)
+    print(format_table(reports, failed_only=args.failed_only))
+    for note in (n for r in reports for n in r.notes):
+        print(f"note: {note}")
+    if args.junit:
+        print(f"wrote {write_junit(reports, args.junit)}")
+    failed = [r for r in reports if not r.passed]
+    for line in failure_lines(reports):
+        print(f"srm-cosim: {line}", file=sys.stderr)
+    if failed and not args.no_plots:
+        folder = args.plots or (args.result if args.result.is_dir() else args.result.parent) / "compare-failures"
+        figures = plot_failures(failed, folder)
+        if figures:
+            print(f"wrote {len(figures)} figure(s) of the failing signals to {folder}")
+    return 1 if failed else 0
+
+
+def add_reference_parsers(sub: Any) -> None:
+    r = sub.add_parser(
+        "reference",
+        help="list the shipped reference cases, or regenerate them all from the current FMUs (--update)",
+    )
+    r.add_argument("--update", action="store_true", help="regenerate every case (deterministic: same FMUs, same bytes)")
+    r.add_argument("--output", type=Path, default=None, help="where to write (default: the package's references/)")
+    r.add_argument("--plant", type=Path, default=DEFAULT_PLANT)
+    r.add_argument("--controller", type=Path, default=DEFAULT_CONTROLLER)
+    v = sub.add_parser(
+        "verify",
+        help="run the shipped reference cases on FMUs (default: ours) and compare with the references",
+        description="Exit code 0: every case passes; 1: some case fails; 2: unusable input. A given FMU takes "
+        "the plant or controller role of a case when it declares that role's inputs and recorded outputs; "
+        "closed-loop cases run ours in the other role.",
+    )
+    v.add_argument(
+        "fmus", nargs="*", type=Path, metavar="FMU", help="FMUs to verify (default: dist/ or SRM_COSIM_FMU_DIR)"
+    )
+    v.add_argument(
+        "--mode",
+        choices=["strict", "tube"],
+        default="strict",
+        help="strict (default): the same build and platform; tube: another compiler or platform",
+    )
+    v.add_argument("--references", type=Path, default=None, help="a folder of cases (default: the shipped ones)")
+    v.add_argument("--case", metavar="PATTERN", help="only the cases whose name matches, e.g. 'drive/*' or 'dptc_*'")
+    v.add_argument("--junit", type=Path, metavar="FILE", help="write a JUnit XML report, a test case per signal")
+
+
+def cmd_reference(args: argparse.Namespace) -> int:
+    from srm_cosim.traces.store import REFERENCES, find_cases, update
+
+    out = args.output or REFERENCES
+    if args.update:
+        written, unchanged, removed = update(out, args.plant, args.controller)
+        print(f"reference: {written} file(s) written, {unchanged} unchanged, {removed} removed in {out}")
+        return 0
+    for case in find_cases(out):
+        files = ", ".join(p.name for p in sorted(case.folder.iterdir()))
+        print(f"{case.name}: {files}")
+    return 0
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    from srm_cosim.traces.report import write_junit
+    from srm_cosim.traces.store import REFERENCES
+    from srm_cosim.traces.verify import junit_reports, outcome_line, summary, verify
+
+    outcomes = verify(args.fmus, args.references or REFERENCES, args.mode, args.case)
+    for outcome in outcomes:
+        print(outcome_line(outcome))
+    print(summary(outcomes, args.mode))
+    if args.junit:
+        print(f"wrote {write_junit(junit_reports(outcomes, args.mode), args.junit)}")
+    return 0 if all(o.passed for o in outcomes) else 1
