@@ -16,10 +16,10 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
+from srm_cosim.drive.operating_point import table_scenario
 from srm_cosim.drive.run import run_drive
 from srm_cosim.interop.drive_fmu import build_drive_fmu
 from srm_cosim.machine.speed import rpm_to_rad_per_s
-from srm_cosim.paper.table import table_scenario
 
 STOP = 0.0282  # 1.5 electrical periods at 400 rpm
 # what the container says when it is instantiated, at error level, whatever the importer

@@ -340,8 +340,9 @@ def test_a_swapped_in_controller_is_bit_identical_and_equals_the_plain_loop(
     """The HysteresisController test FMU on our plant through a TOML map (tests/maps/hysteresis.toml):
     both kernels alike, and in Jacobi both equal to plant_demo's plain Python loop of the same law
     (test_master.py's check of the Python loop, now of the kernel too)."""
-    from srm_cosim.cosim.connections import load_map
     from plant_demo import run as python_loop
+
+    from srm_cosim.cosim.connections import load_map
     from test_master import user_map
 
     cmap = load_map(user_map(tmp_path, plant_fmu, hysteresis_fmu))

@@ -159,7 +159,8 @@ def test_closed_loop_on_the_fea_machine_all_methods_and_speeds(plant_fmu, contro
     the speed loop keeps the speed near its reference (a few per cent: DITC's hysteresis band
     leaves it 2 % off at 200 rpm, as 1 % on the analytic machine; the others stay within 1 %), and
     the mean torque carries the load plus friction."""
-    from srm_cosim.paper.table import LOAD, run_all, table_rows
+    from srm_cosim.drive.operating_point import LOAD
+    from srm_cosim.paper.table import run_all, table_rows
 
     machine = resolve("fea")
     runs = run_all(plant=plant_fmu, controller=controller_fmu, progress=False, overrides=machine.overrides())

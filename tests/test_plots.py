@@ -7,11 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from srm_cosim.drive.run import default_plot, plot_run, run_drive
+from srm_cosim.drive.run import run_drive
 from srm_cosim.drive.scenario import Profile, Scenario
 from srm_cosim.machine.geometry import Geometry
 from srm_cosim.machine.speed import rad_per_s_array_to_rpm
 from srm_cosim.report.drive import overview_figure, steady_figure
+from srm_cosim.report.run import default_plot, plot_run
 
 
 @pytest.fixture(scope="module")

@@ -191,9 +191,10 @@ def given_options(argv: list[str]) -> set[str]:
 
 
 def cmd_run_ssp(args: argparse.Namespace) -> int:
-    from srm_cosim.drive.run import plot_run, run_drive
+    from srm_cosim.drive.run import run_drive
     from srm_cosim.drive.summary import format_figures
     from srm_cosim.interop.ssp import read_ssp, scenario_of
+    from srm_cosim.report.run import plot_run
 
     clash = sorted(f"--{d.replace('_', '-')}" for d in given_options(args.argv) if d in SSP_SUPPLIES)
     if clash:
@@ -240,8 +241,9 @@ def _has_parameter(md: ModelDescription, name: str) -> bool:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from srm_cosim.drive.run import WindowError, machine_geometry, plot_run, run_drive, run_length
+    from srm_cosim.drive.run import WindowError, machine_geometry, run_drive, run_length
     from srm_cosim.drive.summary import format_figures
+    from srm_cosim.report.run import plot_run
 
     if args.ssp is not None:
         return cmd_run_ssp(args)

@@ -89,7 +89,7 @@ def table_sets(
     cmap: ConnectionMap, methods: Sequence[int] = (1, 2, 3, 4), speeds: Sequence[float] = (200.0, 400.0, 800.0)
 ) -> list[ParameterSet]:
     """One set per method and operating point of the paper's table (5 N.m)."""
-    from srm_cosim.paper.table import LOAD, table_scenario
+    from srm_cosim.drive.operating_point import LOAD, table_scenario
 
     sets = []
     for method in methods:

@@ -22,6 +22,7 @@ from scipy.optimize import minimize, minimize_scalar
 
 from srm_cosim.cosim.master import Session
 from srm_cosim.drive.metrics import steady_window
+from srm_cosim.drive.operating_point import LOAD, plant_geometry, table_scenario
 from srm_cosim.drive.run import DriveRun, run_drive
 from srm_cosim.drive.scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, Profile, Scenario, default_map
 from srm_cosim.errors import UserError
@@ -29,7 +30,6 @@ from srm_cosim.fmi.fmu import unpacked
 from srm_cosim.machine.data import MachineData, load, lookup
 from srm_cosim.machine.geometry import Geometry, default_stop_time
 from srm_cosim.machine.speed import rpm_to_rad_per_s
-from srm_cosim.paper.table import LOAD, plant_geometry, table_scenario
 from srm_cosim.sweep.engine import Base, Engine
 from srm_cosim.sweep.engine import Point as EnginePoint
 

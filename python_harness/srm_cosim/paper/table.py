@@ -18,12 +18,13 @@ from tqdm import tqdm  # noqa: E402
 
 from srm_cosim.cosim.master import Session  # noqa: E402
 from srm_cosim.drive.metrics import steady_window  # noqa: E402
+from srm_cosim.drive.operating_point import LOAD, plant_geometry, table_scenario  # noqa: E402
 from srm_cosim.drive.run import DriveRun, run_drive  # noqa: E402
-from srm_cosim.drive.scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHOD_NAMES, Profile, Scenario  # noqa: E402
+from srm_cosim.drive.scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHOD_NAMES  # noqa: E402
 from srm_cosim.errors import UserError
 from srm_cosim.fmi.fmu import unpacked  # noqa: E402
 from srm_cosim.machine.catalogue import Machine  # noqa: E402
-from srm_cosim.machine.geometry import Geometry, GeometryError, default_stop_time, plot_window  # noqa: E402
+from srm_cosim.machine.geometry import GeometryError, default_stop_time, plot_window  # noqa: E402
 
 # torque-control.md, "What the paper reports" (simulation): K_pk [%] and I_cu [A]
 PAPER_K_PK = {
@@ -32,23 +33,6 @@ PAPER_K_PK = {
     4: {200: 17.9, 400: 29.4, 800: 38.6},
 }
 PAPER_I_CU = {3: {200: 4.6230, 400: 4.8113, 800: 5.2329}, 4: {200: 4.2109, 400: 4.4360, 800: 4.9058}}
-LOAD = 5.0
-
-
-def plant_geometry(plant: Path) -> Geometry:
-    if not plant.is_file():
-        raise FileNotFoundError(f"FMU '{plant}' does not exist")
-    geometry = Geometry.of_fmu(plant)
-    if geometry is None:
-        raise GeometryError(
-            f"--plant {plant}: the table needs a plant FMU that ships its machine data (resources/machine_data.txt)"
-        )
-    return geometry
-
-
-def table_scenario(method: int, speed_rpm: float, stop_time: float) -> Scenario:
-    """One scenario of the table: a method at a speed and the paper's load, from the operating point."""
-    return Scenario(method=method, speed=Profile.constant(speed_rpm), load=Profile.constant(LOAD), stop_time=stop_time)
 
 
 def run_all(

@@ -1,0 +1,66 @@
+"""A drive run's figures written to a folder: the overview of the whole run, the steady detail, or both."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+from srm_cosim.drive.metrics import (
+    steady_window,
+)
+from srm_cosim.drive.run import DriveRun
+from srm_cosim.drive.scenario import Scenario
+from srm_cosim.drive.summary import load_torque_applied, run_title, speed_profile_applied
+from srm_cosim.errors import UserError
+from srm_cosim.machine.geometry import plot_window
+from srm_cosim.report.drive import plot_overview, plot_steady
+
+PLOT_KINDS = ("overview", "steady", "both")
+
+
+PLOT_FILES = {"overview": "drive_overview.png", "steady": "drive.png"}
+
+
+def default_plot(scenario: Scenario) -> str:
+    """The steady detail for a constant operating point, the overview when something changes."""
+    return "steady" if scenario.speed.is_constant and scenario.load.is_constant else "overview"
+
+
+def plot_run(run: DriveRun, folder: Path, kind: str | None = None) -> list[Path]:
+    """The run's figures in `folder` (PLOT_FILES): the overview of the whole run, the steady
+    detail over two electrical periods of its figures-of-merit window, or both (kind None: the
+    default for the scenario). Nothing when the run recorded no plant signals."""
+
+    plant = run.signals_of("plant")
+    if plant is None:
+        return []
+    kind = kind or default_plot(run.scenario)
+    if kind not in PLOT_KINDS:
+        raise UserError(f"--plot: expected one of {', '.join(PLOT_KINDS)}, got '{kind}'")
+    controller = run.signals_of("controller")
+    title = textwrap.fill(run_title(run), 100)  # the figures are 8 in wide: a long header in lines
+    written = []
+    if kind in ("overview", "both"):
+        s = run.scenario
+        load = s.load.sample(plant["time"]) if load_torque_applied(run) else None
+        written.append(
+            plot_overview(
+                folder / PLOT_FILES["overview"],
+                plant,
+                controller,
+                title=title,
+                speed_ref_rpm=s.speed.sample(plant["time"]) if speed_profile_applied(run) else None,
+                load=load,
+            )
+        )
+    if kind in ("steady", "both"):
+        window = slice(None)
+        if run.geometry is not None:
+            period = run.geometry.electrical_period
+            try:
+                figures_window = run.window if run.window is not None else steady_window(plant["theta"], period)
+                window = plot_window(plant["theta"], figures_window, period)
+            except ValueError:
+                window = slice(None)  # too short for a steady window: the whole run
+        written.append(plot_steady(folder / PLOT_FILES["steady"], plant, controller, title=title, window=window))
+    return written
