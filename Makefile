@@ -4,7 +4,8 @@
 #               and the master's native stepping kernel (linux64, $CC)
 #   make test   the whole test suite, then the physics and bad-input tests on the ASan+UBSan build
 #   make test-fast  the quick tier for the inner loop (under a minute): every test not marked slow
-#   make lint   text hygiene, ruff (lint and format), mypy on the harness, clang-format on the C
+#   make lint   text hygiene, ruff (lint and format), mypy on the harness, the import layers (import-linter),
+#               the harness's shape (lint_structure.py: function and module sizes), clang-format on the C
 #   make format ruff format and clang-format in place
 #   make wheel  a wheel of the package that carries the FMUs: dist/srm_cosim-*.whl
 #   make tolerances  the measurements behind the reference traces' tolerances (about 30 s)
@@ -111,6 +112,8 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check $(PY_SOURCES)
 	$(VENV)/bin/ruff format --check $(PY_SOURCES)
 	$(VENV)/bin/mypy
+	$(VENV)/bin/lint-imports
+	$(PY) build_scripts/lint_structure.py
 	$(VENV)/bin/clang-format --dry-run --Werror $(C_SOURCES)
 
 format: $(STAMP)

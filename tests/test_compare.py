@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from srm_cosim.cosim.results import write_csv
+from srm_cosim.report.traces import plot_failures
 from srm_cosim.traces.compare import (
     CompareInputError,
     Options,
@@ -23,7 +24,7 @@ from srm_cosim.traces.compare import (
     read_trace,
     write_options,
 )
-from srm_cosim.traces.report import format_table, plot_failures, write_junit
+from srm_cosim.traces.report import format_table, write_junit
 
 H = 1e-4
 

@@ -1,5 +1,5 @@
-"""The command line: one module per command group; the exit-code contract lives in main."""
+"""The command line: one module per command group; the exit-code contract lives in app."""
 
-from srm_cosim.cli.main import main
+from srm_cosim.cli.app import main
 
 __all__ = ["main"]

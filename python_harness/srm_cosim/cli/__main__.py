@@ -2,6 +2,6 @@
 
 import sys
 
-from srm_cosim.cli.main import main
+from srm_cosim.cli.app import main
 
 sys.exit(main())

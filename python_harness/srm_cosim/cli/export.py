@@ -15,6 +15,8 @@ from srm_cosim.drive.scenario import (
     DEFAULT_PLANT,
     default_map,
 )
+from srm_cosim.interop.drive_fmu import build_drive_fmu
+from srm_cosim.interop.ssp import export_drive_ssp
 
 
 def add_export_parsers(sub: Any) -> None:
@@ -47,7 +49,6 @@ def add_export_parsers(sub: Any) -> None:
 
 
 def cmd_export_ssp(args: argparse.Namespace) -> int:
-    from srm_cosim.interop.ssp import export_drive_ssp
 
     cmap = load_map(args.connections) if args.connections else default_map(args.plant, args.controller)
     path, sets = export_drive_ssp(args.output, cmap, args.methods)
@@ -59,7 +60,6 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
 
 
 def cmd_export_fmu(args: argparse.Namespace) -> int:
-    from srm_cosim.interop.drive_fmu import build_drive_fmu
 
     path = build_drive_fmu(args.output, args.plant, args.controller)
     print(f"wrote {path}")

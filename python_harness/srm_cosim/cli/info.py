@@ -8,6 +8,7 @@ from typing import Any
 
 from srm_cosim.cli.common import output_folder
 from srm_cosim.fmi.fmu import FmuFileError, model_description
+from srm_cosim.locations import MODELS, fmu_path
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -41,8 +42,6 @@ def add_fmus_parser(sub: Any) -> None:
 
 def cmd_fmus(args: argparse.Namespace) -> int:
     import shutil
-
-    from srm_cosim.locations import MODELS, fmu_path
 
     paths = [fmu_path(model) for model in MODELS]
     for path in paths:

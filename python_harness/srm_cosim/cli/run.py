@@ -21,6 +21,7 @@ from srm_cosim.drive.options import (
     positive,
     window_span,
 )
+from srm_cosim.drive.run import WindowError, machine_geometry, run_drive, run_length
 from srm_cosim.drive.scenario import (
     DEFAULT_CONTROLLER,
     DEFAULT_PLANT,
@@ -31,8 +32,11 @@ from srm_cosim.drive.scenario import (
     check_operating_point,
     default_map,
 )
+from srm_cosim.drive.summary import format_figures
 from srm_cosim.errors import UserError
 from srm_cosim.fmi.fmu import model_description
+from srm_cosim.interop.ssp import read_ssp, scenario_of
+from srm_cosim.report.run import plot_run
 
 
 def add_run_parser(sub: Any) -> argparse.ArgumentParser:
@@ -191,10 +195,6 @@ def given_options(argv: list[str]) -> set[str]:
 
 
 def cmd_run_ssp(args: argparse.Namespace) -> int:
-    from srm_cosim.drive.run import run_drive
-    from srm_cosim.drive.summary import format_figures
-    from srm_cosim.interop.ssp import read_ssp, scenario_of
-    from srm_cosim.report.run import plot_run
 
     clash = sorted(f"--{d.replace('_', '-')}" for d in given_options(args.argv) if d in SSP_SUPPLIES)
     if clash:
@@ -241,9 +241,6 @@ def _has_parameter(md: ModelDescription, name: str) -> bool:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from srm_cosim.drive.run import WindowError, machine_geometry, run_drive, run_length
-    from srm_cosim.drive.summary import format_figures
-    from srm_cosim.report.run import plot_run
 
     if args.ssp is not None:
         return cmd_run_ssp(args)

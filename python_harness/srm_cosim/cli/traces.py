@@ -11,6 +11,11 @@ from srm_cosim.drive.scenario import (
     DEFAULT_CONTROLLER,
     DEFAULT_PLANT,
 )
+from srm_cosim.report.traces import plot_failures
+from srm_cosim.traces.compare import compare_paths
+from srm_cosim.traces.report import failure_lines, format_table, write_junit
+from srm_cosim.traces.store import REFERENCES, find_cases, update
+from srm_cosim.traces.verify import junit_reports, outcome_line, summary, verify
 
 
 def add_compare_parser(sub: Any) -> None:
@@ -47,8 +52,6 @@ def add_compare_parser(sub: Any) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from srm_cosim.traces.compare import compare_paths
-    from srm_cosim.traces.report import failure_lines, format_table, plot_failures, write_junit
 
     reports = compare_paths(args.result, args.reference, args.mode, args.signals)
     print(format_table(reports, failed_only=args.failed_only))
@@ -98,7 +101,6 @@ def add_reference_parsers(sub: Any) -> None:
 
 
 def cmd_reference(args: argparse.Namespace) -> int:
-    from srm_cosim.traces.store import REFERENCES, find_cases, update
 
     out = args.output or REFERENCES
     if args.update:
@@ -112,9 +114,6 @@ def cmd_reference(args: argparse.Namespace) -> int:
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
-    from srm_cosim.traces.report import write_junit
-    from srm_cosim.traces.store import REFERENCES
-    from srm_cosim.traces.verify import junit_reports, outcome_line, summary, verify
 
     outcomes = verify(args.fmus, args.references or REFERENCES, args.mode, args.case)
     for outcome in outcomes:

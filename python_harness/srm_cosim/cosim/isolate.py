@@ -26,6 +26,7 @@ from srm_cosim.cosim.master import Master, SimulationError, step_count
 from srm_cosim.cosim.observer import Observer
 from srm_cosim.cosim.results import Result
 from srm_cosim.errors import SrmCosimError
+from srm_cosim.fmi import fmu as fmu_module
 
 
 class IsolationUnavailable(SrmCosimError, RuntimeError):
@@ -37,7 +38,6 @@ CALLS = ("fmi2Instantiate or the initialization", "fmi2SetReal", "fmi2DoStep", "
 
 def _note_calls(names: list[str], note: np.ndarray) -> None:
     """In the child: every Fmu created from now on notes (FMU index, CALLS index) before each call."""
-    from srm_cosim.fmi import fmu as fmu_module
 
     original = fmu_module.Fmu.__init__
 

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from srm_cosim.cosim.connections import ConnectionMap, MapError
+from srm_cosim.cosim.isolate import run_isolated
 from srm_cosim.cosim.master import InputSignal, Master, Session
 from srm_cosim.cosim.results import Result
 from srm_cosim.drive.metrics import (
@@ -156,8 +157,6 @@ def run_drive(
     )
     setup = describe_setup(cmap, master.descriptions, inputs, params)
     if isolate:  # the FMU calls in a child process: a crash keeps what was recorded (isolate.py)
-        from srm_cosim.cosim.isolate import run_isolated
-
         if session is not None:
             raise UserError("isolate: the FMUs run in a child process, so instances cannot be kept in a session")
         result = run_isolated(master, scenario.stop_time)

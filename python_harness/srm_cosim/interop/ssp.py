@@ -18,8 +18,11 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 from lxml import etree
 
 from srm_cosim.cosim.connections import Connection, ConnectionMap, FmuSpec, MapError, validate
-from srm_cosim.drive.scenario import METHODS, Scenario
+from srm_cosim.drive.operating_point import LOAD, table_scenario
+from srm_cosim.drive.run import machine_geometry, run_length, scenario_settings
+from srm_cosim.drive.scenario import METHODS, Profile, Scenario
 from srm_cosim.fmi.fmu import coerce, model_description
+from srm_cosim.machine.speed import RAD_PER_S_PER_RPM
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -71,7 +74,6 @@ def start_values(cmap: ConnectionMap, scenario: Scenario) -> dict[str, dict[str,
     """Per FMU, every value `run_drive` would set for the scenario: the map's parameters and
     constant inputs, the scenario's parameters and its inputs (which must be constant: SSP 1.0
     has start values, not signals of time)."""
-    from srm_cosim.drive.run import scenario_settings
 
     inputs, params = scenario_settings(cmap, scenario)
     values = {name: {**spec.parameters, **params.get(name, {}), **spec.inputs} for name, spec in cmap.fmus.items()}
@@ -89,7 +91,6 @@ def table_sets(
     cmap: ConnectionMap, methods: Sequence[int] = (1, 2, 3, 4), speeds: Sequence[float] = (200.0, 400.0, 800.0)
 ) -> list[ParameterSet]:
     """One set per method and operating point of the paper's table (5 N.m)."""
-    from srm_cosim.drive.operating_point import LOAD, table_scenario
 
     sets = []
     for method in methods:
@@ -452,7 +453,6 @@ def export_drive_ssp(
     """The drive as an .ssp: a set per method (in the order given) and table speed; the SSD binds
     the first method at 400 rpm, and its default experiment is that set's run length (12
     electrical periods, at least 0.2 s). Returns the file and the sets, the bound one first."""
-    from srm_cosim.drive.run import machine_geometry, run_length
 
     methods = list(dict.fromkeys(methods))
     sets = table_sets(cmap, methods)
@@ -469,8 +469,6 @@ def export_drive_ssp(
 def scenario_of(system: SspSystem, stop_time: float | None = None) -> Scenario:
     """The scenario an SSP's start values describe, for the run length, the step and the figures
     of merit (the values themselves reach the FMUs through the map)."""
-    from srm_cosim.drive.scenario import Profile
-    from srm_cosim.machine.speed import RAD_PER_S_PER_RPM
 
     stop = stop_time or system.stop_time
     if stop is None:

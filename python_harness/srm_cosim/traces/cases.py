@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from srm_cosim.drive.operating_point import table_scenario
 from srm_cosim.drive.scenario import METHODS, Profile, Scenario
 from srm_cosim.errors import UserError
 from srm_cosim.machine.geometry import Geometry
@@ -239,7 +240,6 @@ DRIVE_PERIODS = 1.5  # from the operating point: every phase commutates, half of
 
 def table_case(method: int, speed_rpm: float, geometry: Geometry) -> DriveCase:
     """One of the paper's table scenarios (comparison.table_scenario), cut to DRIVE_PERIODS."""
-    from srm_cosim.drive.operating_point import table_scenario
 
     scenario = table_scenario(method, speed_rpm, grid_stop(DRIVE_PERIODS * geometry.period_time(speed_rpm)))
     return DriveCase(
@@ -301,7 +301,6 @@ class ControllerCase:
 
     def drive(self) -> DriveCase:
         """The closed loop whose plant outputs drive the case, every controller output recorded."""
-        from srm_cosim.drive.operating_point import table_scenario
 
         return DriveCase(
             self.name,

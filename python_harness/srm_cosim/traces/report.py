@@ -1,16 +1,13 @@
 """How a comparison is shown: a table for the terminal, JUnit XML for CI systems (one test case
-per signal), and one PNG per failing signal (result, reference, tube, violations marked)."""
+per signal), the failures as lines. The figures of the failures: srm_cosim.report.traces."""
 
 from __future__ import annotations
 
-import re
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
-from srm_cosim.traces.compare import FileReport, SignalReport, band
+from srm_cosim.traces.compare import FileReport, SignalReport
 
 
 def _when(value: float | None) -> str:
@@ -93,49 +90,3 @@ def _message(s: SignalReport) -> str:
 def failure_lines(reports: Sequence[FileReport]) -> list[str]:
     """One line per failing signal, naming the file, the signal and the time."""
     return [f"{r.label}: {_message(s)}" for r in reports for s in r.failed]
-
-
-def _file_name(label: str, signal: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", f"{Path(label).stem}_{signal}").strip("_") + ".png"
-
-
-def plot_failures(reports: Sequence[FileReport], out_dir: str | Path) -> list[Path]:
-    """A PNG per failing signal: result, reference, the tube (tube mode) or the tolerance
-    (strict), and the points out of tolerance marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for report in reports:
-        for s in report.failed:
-            if s.name not in report.reference or s.name not in report.result:
-                continue  # a coverage failure ("time") or a missing signal has no curve to draw
-            t, y = report.result["time"], report.result[s.name]
-            t_ref, y_ref = report.reference["time"], report.reference[s.name]
-            if report.mode == "tube":
-                lower, upper = band(t_ref, y_ref, *report.options.tube_for(s.name))
-                low, high = np.interp(t, t_ref, lower), np.interp(t, t_ref, upper)
-            else:
-                atol, rtol = report.options.strict_for(s.name)
-                lower, upper = y_ref - (atol + rtol * np.abs(y_ref)), y_ref + (atol + rtol * np.abs(y_ref))
-                low, high = lower, upper
-            bad = (y < low) | (y > high) | np.isnan(y)
-            fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
-            ax.fill_between(t_ref, lower, upper, color="0.85", step="mid", label="tolerance")
-            ax.plot(t_ref, y_ref, color="k", lw=0.9, label="reference")
-            ax.plot(t, y, color="tab:blue", lw=0.8, label="result")
-            ax.plot(t[bad], y[bad], "x", color="tab:red", ms=4, label=f"out of tolerance ({int(bad.sum())})")
-            ax.set_xlabel("time [s]")
-            ax.set_ylabel(s.name)
-            ax.ticklabel_format(useOffset=False)
-            ax.set_title(f"{Path(report.label).name}: {s.name}, {s.mode} ({s.tolerance})", fontsize=9)
-            ax.legend(loc="best", fontsize=8)
-            path = out_dir / _file_name(report.label, s.name)
-            fig.savefig(path, dpi=100)
-            plt.close(fig)
-            written.append(path)
-    return written

@@ -22,12 +22,13 @@ import numpy as np
 from fmpy.model_description import ModelDescription
 
 from srm_cosim.cosim.connections import ConnectionMap, FmuSpec
-from srm_cosim.cosim.master import InputSignal, Master, step_count
+from srm_cosim.cosim.master import InputSignal, Master, SimulationError, step_count
 from srm_cosim.cosim.results import write_csv
 from srm_cosim.drive.run import run_drive
 from srm_cosim.drive.scenario import METHODS, Profile, Scenario, default_map
 from srm_cosim.errors import UserError
-from srm_cosim.fmi.fmu import model_description
+from srm_cosim.fmi.fmu import FmuCallError, model_description
+from srm_cosim.locations import fmu_path
 from srm_cosim.machine.geometry import Geometry
 from srm_cosim.traces.cases import (
     CONTROLLER_CASES,
@@ -300,7 +301,6 @@ def usable_fmu(path: Path) -> ModelDescription:
 
 
 def our_fmus() -> dict[str, Path]:
-    from srm_cosim.locations import fmu_path
 
     return {"plant": fmu_path(PLANT_MODEL), "controller": fmu_path(CONTROLLER_MODEL)}
 
@@ -383,8 +383,6 @@ def check_case(
     coupling: str | None = None,
 ) -> CaseOutcome:
     """Runs a case and compares each FMU's trace with its reference, the case's options applying."""
-    from srm_cosim.cosim.master import SimulationError
-    from srm_cosim.fmi.fmu import FmuCallError
 
     started = time.perf_counter()
     outcome = CaseOutcome(case, dict(fmus))
