@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from srm_cosim.cli.main import main
+from srm_cosim.cli import main
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from srm_cosim.cli.main import main
+from srm_cosim.cli import main
 from srm_cosim.cosim.connections import MapError, load_map
 from srm_cosim.drive.metrics import figures_of_merit
 from srm_cosim.drive.run import run_drive

@@ -229,7 +229,7 @@ def test_without_the_kernel_the_master_steps_in_python_and_says_so(probe_fmu, tm
 
 
 def test_the_cli_refuses_kernel_native_where_it_does_not_load(probe_fmu, tmp_path, monkeypatch, capsys):
-    from srm_cosim.cli.main import main
+    from srm_cosim.cli import main
 
     monkeypatch.setenv("SRM_COSIM_KERNEL", str(tmp_path / "nowhere.so"))
     code = main(["run", "--kernel", "native", "--stop-time", "0.01", "--output", str(tmp_path), "--quiet"])

@@ -19,7 +19,7 @@ from typing import Any
 
 import pytest
 
-from srm_cosim.cli.main import main
+from srm_cosim.cli import main
 from srm_cosim.drive.run import run_drive
 from srm_cosim.drive.scenario import Profile, Scenario, default_map
 from srm_cosim.sweep.engine import FIGURES, Base, Engine, Point, figures_of

@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from srm_cosim.drive.options import add_engine_options
+from srm_cosim.cli.common import add_engine_options
 from srm_cosim.errors import UserError
 
 

@@ -7,10 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from srm_cosim.cli.common import output_folder
-from srm_cosim.drive.options import (
-    add_engine_options,
-)
+from srm_cosim.cli.common import add_engine_options, output_folder
 from srm_cosim.errors import UserError
 
 

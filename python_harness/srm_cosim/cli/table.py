@@ -7,13 +7,8 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from srm_cosim.drive.options import (
-    add_engine_options,
-    check_sets,
-    method_number,
-    parse_sets,
-    positive,
-)
+from srm_cosim.cli.common import add_engine_options, positive
+from srm_cosim.drive.options import check_sets, method_number, parse_sets
 from srm_cosim.drive.scenario import (
     DEFAULT_CONTROLLER,
     DEFAULT_PLANT,

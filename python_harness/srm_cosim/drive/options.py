@@ -1,54 +1,24 @@
-"""The command's option values, checked before anything runs: numbers that must be positive,
-methods by name, and `--set FMU.VAR=VALUE` against the FMUs' model descriptions. Every fault
-is one message that names the option, the value given and what is expected."""
+"""The drive's option rules, checked before anything runs: methods by name, `--set FMU.VAR=VALUE`
+against the FMUs' model descriptions, a figures window within the run, an option that the map
+sets too, a method asked of a controller that has none, the run length when none is given. Every
+fault is one message that names the option, the value given and what is expected."""
 
 from __future__ import annotations
 
 import argparse
 import difflib
-import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from fmpy.model_description import ModelDescription
 
 from srm_cosim.cosim.connections import ConnectionMap, MapError
-from srm_cosim.drive.scenario import METHODS
+from srm_cosim.drive.run import machine_geometry, run_length
+from srm_cosim.drive.scenario import METHOD_NAMES, METHODS
 from srm_cosim.errors import UserError
 from srm_cosim.fmi.fmu import coerce
 
 SETTABLE = ("parameter", "input")
-
-
-def positive(unit: str, integer: bool = False) -> Callable[[str], float]:
-    """An argparse type: a finite number > 0 (a whole one if integer); unit for the message."""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number of {unit} > 0, got '{text}'") from None
-        if not (math.isfinite(value) and value > 0) or (integer and not value.is_integer()):
-            kind = "a whole number" if integer else "a number"
-            raise argparse.ArgumentTypeError(f"expected {kind} of {unit} > 0, got '{text}'")
-        return int(value) if integer else value
-
-    parse.__name__ = f"positive {unit}"  # argparse names the type in its messages
-    return parse
-
-
-def window_span(text: str) -> tuple[float, float]:
-    """An argparse type: `T0:T1` in seconds, finite, 0 <= T0 < T1 (check_window takes the rest)."""
-    first, colon, last = text.partition(":")
-    try:
-        t0, t1 = float(first), float(last)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected T0:T1 in seconds, e.g. 0.1:0.3, got '{text}'") from None
-    if not colon or not (math.isfinite(t0) and math.isfinite(t1)):
-        raise argparse.ArgumentTypeError(f"expected T0:T1 in seconds, e.g. 0.1:0.3, got '{text}'")
-    if not 0 <= t0 < t1:
-        raise argparse.ArgumentTypeError(f"expected 0 <= T0 < T1, got '{text}'")
-    return t0, t1
 
 
 def check_window(window: tuple[float, float], stop_time: float, decimation: int) -> None:
@@ -123,26 +93,6 @@ def check_sets(
                 raise MapError(f"{option} {exc}") from None
 
 
-def add_engine_options(p: argparse.ArgumentParser, serial_default: bool) -> None:
-    """Where the runs go: this process, a local Dask cluster, or a running one."""
-    p.add_argument(
-        "--workers",
-        type=positive("worker processes", integer=True),
-        default=None,
-        help="a local Dask cluster of this many single-threaded worker processes"
-        + (" (default: one per core)" if not serial_default else " (default: the runs one after the other here)"),
-    )
-    p.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        default=None,
-        help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786"
-        + (" (default: DASK_SCHEDULER_ADDRESS, else a local cluster)" if not serial_default else ""),
-    )
-    if not serial_default:
-        p.add_argument("--serial", action="store_true", help="run the points one after the other here, no Dask")
-
-
 # What each scenario option sets on the FMUs of the roles: a map that sets the same itself would
 # silently win over the option (or half of it: --speed also sets the plant's start speed).
 OPTION_TARGETS = {
@@ -167,3 +117,35 @@ def check_map_conflicts(cmap: ConnectionMap, given: set[str]) -> None:
                         f"--{option.replace('_', '-')}: the map sets {fmu}.{variable} = {values[variable]} "
                         f"([fmus.{fmu}.{section}]); give it in one place, the option or the map"
                     )
+
+
+def _has_parameter(md: ModelDescription, name: str) -> bool:
+    return any(v.name == name and v.causality == "parameter" for v in md.modelVariables)
+
+
+def check_method(method: int | None, cmap: ConnectionMap, descriptions: Mapping[str, ModelDescription]) -> None:
+    """A method (--method) is selected on the controller role's 'method' parameter: refused, naming
+    what is missing, when the map has no controller role or its controller no such parameter."""
+    if method is None:
+        return
+    given = f"--method {METHOD_NAMES[method].lower()}"
+    name = cmap.fmu_of("controller")
+    controller = descriptions.get(name) if name is not None else None
+    if controller is None:
+        raise MapError(f'{given}: no controller role in the map to select it on ([roles] controller = "<FMU>")')
+    if not _has_parameter(controller, "method"):
+        raise MapError(f"{given}: the controller ({controller.modelName}) has no 'method' parameter to select")
+
+
+def stop_time_for(cmap: ConnectionMap, speed_rpm: float, step: float) -> float:
+    """The run length when --stop-time is not given: 12 electrical periods at the initial speed, from
+    the machine data the map's FMUs ship (refused when none does)."""
+    geometry = machine_geometry(cmap)
+    if geometry is None:
+        raise MapError(
+
+                "--stop-time: none of the FMUs ships machine data to derive the run length from; give "
+                "--stop-time in seconds"
+
+        )
+    return run_length(speed_rpm, geometry, step)
