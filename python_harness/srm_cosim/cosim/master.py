@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
-from tqdm import tqdm
 
 from srm_cosim.cosim.algorithm import ALGORITHMS
 from srm_cosim.cosim.connections import COUPLINGS, ConnectionMap, MapError, validate
@@ -25,7 +24,7 @@ from srm_cosim.cosim.observer import Observer
 from srm_cosim.cosim.results import Result
 from srm_cosim.cosim.system import SystemStructure, build_structure, recorded_outputs
 from srm_cosim.errors import SrmCosimError, UserError
-from srm_cosim.fmi.fmu import Fmu, FmuCallError, RealBuffer, _file_key, model_description
+from srm_cosim.fmi.fmu import Fmu, FmuCallError, RealBuffer, file_key, model_description
 
 CHUNK = 2000  # steps between progress updates (and the longest run of steps without a Python check)
 
@@ -67,7 +66,7 @@ class Session:
     def instance(self, name: str, path: Path) -> Fmu:
         """The instance of FMU `name` from `path`: a fresh one the first time, else the kept one
         after fmi2Reset (its logged messages cleared, so a failure reports this run's)."""
-        key = (name, _file_key(path))
+        key = (name, file_key(path))
         fmu = self._instances.get(key)
         if fmu is None or fmu.freed:
             fmu = self._instances[key] = Fmu(path, name)
@@ -104,6 +103,26 @@ class _Driven:
     changes: frozenset[int]
 
 
+class Progress(Protocol):
+    """What a run reports its progress to (a tqdm bar is one)."""
+
+    def update(self, steps: int) -> object: ...
+
+    def close(self) -> object: ...
+
+
+#: called with the run's number of steps, it gives the run's progress display
+ProgressFactory = Callable[[int], Progress]
+
+
+class _NoProgress:
+    def update(self, steps: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
 def step_count(start_time: float, stop_time: float, h: float) -> int:
     """The number of steps of h from start to stop; refuses a stop time off the grid."""
     n = int(round((stop_time - start_time) / h))
@@ -121,7 +140,9 @@ class Master:
     decimation  record every n-th communication point
     inputs      scenario-driven inputs
     overrides   extra parameters per FMU, applied over the map's
-    progress    show a progress bar (default: for runs of 50,000 steps or more)
+    progress    a progress display: called with the run's step count, it returns an object whose
+                update(steps) the run calls as it goes and close() at the end (see Progress);
+                None or False: none (srm_cosim.drive.progress has a tqdm bar)
     allow_unit_mismatch  run connections whose units differ in dimension or cannot be checked,
                 unconverted and with a note, instead of refusing the map
     kernel      what steps the run: "native" (the C kernel, kernel.py), "python" (the loops of
@@ -139,7 +160,7 @@ class Master:
         decimation: int = 1,
         inputs: Sequence[InputSignal] = (),
         overrides: Mapping[str, Mapping[str, Any]] | None = None,
-        progress: bool | None = None,
+        progress: ProgressFactory | bool | None = None,
         allow_unit_mismatch: bool = False,
         kernel: str | None = None,
     ):
@@ -155,7 +176,7 @@ class Master:
             raise UserError(f"decimation must be >= 1, got {decimation}")
         self.decimation = decimation
         self.inputs = list(inputs)
-        self.progress = progress
+        self.progress = progress or None
         self.overrides = overrides or {}
         for name, spec in cmap.fmus.items():
             if not spec.path.is_file():
@@ -267,8 +288,7 @@ class Master:
         except BaseException:
             release()
             raise
-        show = self.progress if self.progress is not None else n >= 50_000
-        bar = tqdm(total=n, unit="step", disable=not show, mininterval=0.5, leave=False)
+        bar = self.progress(n) if callable(self.progress) else _NoProgress()
         failure = None
         try:
             driven = self._driven(n, fmus)

@@ -143,9 +143,7 @@ def stop_time_for(cmap: ConnectionMap, speed_rpm: float, step: float) -> float:
     geometry = machine_geometry(cmap)
     if geometry is None:
         raise MapError(
-
-                "--stop-time: none of the FMUs ships machine data to derive the run length from; give "
-                "--stop-time in seconds"
-
+            "--stop-time: none of the FMUs ships machine data to derive the run length from; give "
+            "--stop-time in seconds"
         )
     return run_length(speed_rpm, geometry, step)

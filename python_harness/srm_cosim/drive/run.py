@@ -22,6 +22,7 @@ from srm_cosim.drive.metrics import (
     switching_frequency,
     time_window,
 )
+from srm_cosim.drive.progress import step_bar
 from srm_cosim.drive.scenario import METHOD_NAMES, Scenario, default_map
 from srm_cosim.drive.setup import DriveSetup, assumed_setup, describe_setup, reference_speed
 from srm_cosim.errors import SrmCosimError, UserError
@@ -133,16 +134,7 @@ def run_drive(
     if cmap is None:
         kwargs = {k: v for k, v in (("plant", plant), ("controller", controller)) if v is not None}
         cmap = default_map(**kwargs)
-    if apply_scenario:
-        inputs, params = scenario_settings(cmap, scenario, coupling)
-    else:  # only the ideal coupling's switch, where the map leaves it to us
-        controller_fmu = cmap.fmu_of("controller")
-        ideal = {controller_fmu: {"delay_compensation": False}} if coupling == "gauss-seidel" and controller_fmu else {}
-        inputs, params = _applicable(cmap, [], ideal)
-    check_overrides(cmap, inputs, overrides or {})
-    for name, extra in (overrides or {}).items():
-        params.setdefault(name, {}).update(extra)
-    params = {name: values for name, values in params.items() if name in cmap.fmus}
+    inputs, params = _run_settings(cmap, scenario, coupling, apply_scenario, overrides or {})
     master = Master(
         cmap,
         coupling=coupling,
@@ -150,7 +142,7 @@ def run_drive(
         inputs=inputs,
         overrides=params,
         decimation=decimation,
-        progress=progress,
+        progress=step_bar(progress),
         record=record,
         allow_unit_mismatch=allow_unit_mismatch,
         kernel=kernel,
@@ -163,6 +155,27 @@ def run_drive(
     else:
         result = master.run(scenario.stop_time, session=session)
     return summarize(scenario, result, machine_geometry(cmap), decimation, setup=setup, window=window)
+
+
+def _run_settings(
+    cmap: ConnectionMap,
+    scenario: Scenario,
+    coupling: str | None,
+    apply_scenario: bool,
+    overrides: Mapping[str, Mapping[str, Any]],
+) -> tuple[list[InputSignal], dict[str, dict[str, Any]]]:
+    """The inputs and parameters of a run: the scenario's (or, when the map carries them itself,
+    only the ideal coupling's switch), then the overrides over them."""
+    if apply_scenario:
+        inputs, params = scenario_settings(cmap, scenario, coupling)
+    else:  # only the ideal coupling's switch, where the map leaves it to us
+        controller_fmu = cmap.fmu_of("controller")
+        ideal = {controller_fmu: {"delay_compensation": False}} if coupling == "gauss-seidel" and controller_fmu else {}
+        inputs, params = _applicable(cmap, [], ideal)
+    check_overrides(cmap, inputs, overrides)
+    for name, extra in overrides.items():
+        params.setdefault(name, {}).update(extra)
+    return inputs, {name: values for name, values in params.items() if name in cmap.fmus}
 
 
 def check_overrides(

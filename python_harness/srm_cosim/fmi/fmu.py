@@ -30,7 +30,8 @@ _UNPACKED: dict[tuple[str, int, int], str] = {}  # one unzip per process and fil
 _DESCRIBED: dict[tuple[str, int, int], ModelDescription] = {}
 
 
-def _file_key(path: Path) -> tuple[str, int, int]:
+def file_key(path: Path) -> tuple[str, int, int]:
+    """A file version: its resolved path, size and modification time (what the caches key on)."""
     stat = path.stat()
     return str(path.resolve()), stat.st_size, stat.st_mtime_ns
 
@@ -50,7 +51,7 @@ def _readable(path: Path) -> Path:
 def unpacked(path: str | Path) -> str:
     """The folder an FMU is extracted to: once per process and file version (read-only after)."""
     path = _readable(Path(path))
-    key = _file_key(path)
+    key = file_key(path)
     folder = _UNPACKED.get(key)
     if folder is None or not Path(folder, "modelDescription.xml").exists():
         try:
@@ -63,7 +64,7 @@ def unpacked(path: str | Path) -> str:
 def model_description(path: str | Path) -> ModelDescription:
     """An FMU's model description, read once per process and file version."""
     path = _readable(Path(path))
-    key = _file_key(path)
+    key = file_key(path)
     md = _DESCRIBED.get(key)
     if md is None:
         try:
