@@ -20,7 +20,8 @@ from lxml import etree
 from srm_cosim.drive.operating_point import table_scenario
 from srm_cosim.drive.run import run_drive
 from srm_cosim.drive.scenario import default_map
-from srm_cosim.interop.ssp import SSC, SSD, export_drive_ssp, read_ssp
+from srm_cosim.interop.ssp import export_drive_ssp, read_ssp
+from srm_cosim.interop.ssp_format import SSC, SSD
 from srm_cosim.traces.compare import Options, compare_traces, read_trace
 from srm_cosim.traces.store import REFERENCES
 
