@@ -68,7 +68,9 @@ def deviations(outcomes: list) -> dict[tuple[str, str], float]:
 
 def main(argv: list[str] | None = None) -> int:
     sys.path.insert(0, str(ROOT / "python_harness"))
-    from srm_cosim.traces.store import REFERENCES, assign_roles, check_case, find_cases, start_value
+    from srm_cosim.traces.run import assign_roles, check_case
+    from srm_cosim.traces.store import REFERENCES, find_cases
+    from srm_cosim.traces.update import start_value
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--markdown", action="store_true")

@@ -168,9 +168,9 @@ def test_an_old_module_path_forwards_with_a_deprecation_warning(old):
     from srm_cosim._compat import MOVED
 
     sys.modules.pop(old, None)
-    with pytest.warns(DeprecationWarning, match=f"{old} is now {MOVED[old]}"):
+    with pytest.warns(DeprecationWarning, match=f"{old} is now {' and '.join(MOVED[old])}"):
         module = importlib.import_module(old)
-    new = importlib.import_module(MOVED[old])
+    new = importlib.import_module(MOVED[old][0])
     public = [n for n in dir(new) if not n.startswith("_")]
     assert public and all(getattr(module, n) is getattr(new, n) for n in public)
 
@@ -183,6 +183,20 @@ def test_every_old_module_path_still_imports():
         for old in MOVED:
             sys.modules.pop(old, None)
             assert importlib.import_module(old) is not None, old
+
+
+def test_an_old_module_split_in_several_forwards_each_name_and_a_renamed_one():
+    from srm_cosim.traces.run import check_case
+    from srm_cosim.traces.store import ReferenceCaseError, find_cases
+    from srm_cosim.traces.update import update
+
+    sys.modules.pop("srm_cosim.reference", None)
+    with pytest.warns(DeprecationWarning):
+        old = importlib.import_module("srm_cosim.reference")
+    assert (old.find_cases, old.check_case, old.update) == (find_cases, check_case, update)
+    assert old.ReferenceError is ReferenceCaseError  # renamed: it shadowed the builtin
+    with pytest.raises(AttributeError, match="has no attribute 'nothing'"):
+        old.nothing  # noqa: B018
 
 
 def test_an_old_name_of_a_module_that_became_a_package_forwards():

@@ -19,20 +19,17 @@ from srm_cosim.drive.run import run_drive
 from srm_cosim.machine.speed import rpm_to_rad_per_s
 from srm_cosim.traces.cases import CONTROLLER_CASES, drive_cases
 from srm_cosim.traces.compare import read_options, read_trace
+from srm_cosim.traces.run import assign_roles, check_case, run_single
 from srm_cosim.traces.store import (
     REFERENCES,
     Case,
-    ReferenceError,
-    assign_roles,
-    check_case,
+    ReferenceCaseError,
     copy_case,
     find_cases,
     read_scenario,
-    run_single,
     scenario_text,
-    start_value,
-    update,
 )
+from srm_cosim.traces.update import start_value, update
 from srm_cosim.traces.verify import outcome_line, verify
 
 CASES = find_cases(REFERENCES)
@@ -419,7 +416,7 @@ def test_verify_exits_2_when_our_fmus_are_not_built_or_a_reference_is_malformed(
 
 
 def test_reference_error_is_a_value_error():
-    assert issubclass(ReferenceError, ValueError)  # the command's handler maps it to exit 2
+    assert issubclass(ReferenceCaseError, ValueError)  # the command's handler maps it to exit 2
 
 
 # ---------------------------------------------------------------------------------- other builds

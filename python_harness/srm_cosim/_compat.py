@@ -12,14 +12,15 @@ from __future__ import annotations
 import importlib
 import importlib.abc
 import importlib.machinery
+import importlib.util
 import sys
 import types
 import warnings
 from typing import Any
 
-#: old module path -> new module path
-MOVED: dict[str, str] = {
-    f"srm_cosim.{old}": f"srm_cosim.{new}"
+#: old module path -> the new modules its names are in now (searched in this order)
+MOVED: dict[str, tuple[str, ...]] = {
+    f"srm_cosim.{old}": tuple(f"srm_cosim.{module}" for module in new.split())
     for old, new in {
         "fmu": "fmi.fmu",
         "fmi_units": "fmi.units",
@@ -39,24 +40,29 @@ MOVED: dict[str, str] = {
         "drive_setup": "drive.setup",
         "metrics": "drive.metrics",
         "summary": "drive.summary",
-        "options": "drive.options",
-        "ssp": "interop.ssp",
+        "options": "drive.options cli.common",
+        "ssp": "interop.ssp interop.ssp_format interop.ssp_write interop.ssp_read",
         "drive_fmu": "interop.drive_fmu",
         "compare": "traces.compare",
-        "compare_report": "traces.report",
+        "compare_report": "traces.report report.traces",
         "reference_cases": "traces.cases",
-        "reference": "traces.store",
+        "reference": "traces.store traces.run traces.update",
         "verify": "traces.verify",
         "engine": "sweep.engine",
         "engine_upload": "sweep.upload",
         "engine_worker": "sweep.worker",
-        "comparison": "paper.table",
+        "comparison": "paper.table drive.operating_point",
         "study": "paper.study",
         "study_report": "paper.study_run",
         "plots": "report.drive",
         "sweep_plots": "report.sweep",
         "study_cli": "cli.study",
     }.items()
+}
+
+#: names that changed as well as their module: old module path -> {old name: new name}
+RENAMED: dict[str, dict[str, str]] = {
+    "srm_cosim.reference": {"ReferenceError": "ReferenceCaseError"},  # it shadowed the builtin
 }
 
 
@@ -69,17 +75,21 @@ def warn_moved(old: str, new: str, stacklevel: int = 3) -> None:
 
 
 class _Forward(types.ModuleType):
-    """An old module path: every attribute is the new module's."""
+    """An old module path: every attribute is that of the first of its new modules that has it."""
 
-    def __init__(self, name: str, target: types.ModuleType) -> None:
-        super().__init__(name, target.__doc__)
-        self.__dict__["_target"] = target
+    def __init__(self, name: str, targets: list[types.ModuleType]) -> None:
+        super().__init__(name, targets[0].__doc__)
+        self.__dict__["_targets"] = targets
 
     def __getattr__(self, name: str) -> Any:
-        return getattr(self.__dict__["_target"], name)
+        name = RENAMED.get(self.__name__, {}).get(name, name)
+        for target in self.__dict__["_targets"]:
+            if hasattr(target, name):
+                return getattr(target, name)
+        raise AttributeError(f"module {self.__name__!r} has no attribute {name!r}")
 
     def __dir__(self) -> list[str]:
-        return dir(self.__dict__["_target"])
+        return sorted({n for target in self.__dict__["_targets"] for n in dir(target)})
 
 
 class MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
@@ -90,8 +100,8 @@ class MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 
     def create_module(self, spec: importlib.machinery.ModuleSpec) -> types.ModuleType:
         new = MOVED[spec.name]
-        warn_moved(spec.name, new, stacklevel=4)
-        return _Forward(spec.name, importlib.import_module(new))
+        warn_moved(spec.name, " and ".join(new), stacklevel=4)
+        return _Forward(spec.name, [importlib.import_module(module) for module in new])
 
     def exec_module(self, module: types.ModuleType) -> None:
         pass
@@ -102,13 +112,15 @@ def install() -> None:
         sys.meta_path.append(MovedModules())
 
 
-def forward(package: str, old_module: str, name: str) -> Any:
+def forward(package: str, old_modules: tuple[str, ...], name: str) -> Any:
     """An attribute of an old module whose path is now a subpackage (srm_cosim.drive,
-    srm_cosim.sweep): taken from the module it moved to, with the deprecation warning."""
-    target = importlib.import_module(old_module)
-    try:
-        value = getattr(target, name)
-    except AttributeError:
-        raise AttributeError(f"module {package!r} has no attribute {name!r}") from None
-    warn_moved(f"{package}.{name}", f"{old_module}.{name}", stacklevel=4)
-    return value
+    srm_cosim.sweep): taken from the first module it moved to that has it, with the deprecation
+    warning. A submodule's name is left to the import system (nothing is imported for it here)."""
+    if name.startswith("__") or importlib.util.find_spec(f"{package}.{name}") is not None:
+        raise AttributeError(f"module {package!r} has no attribute {name!r}")
+    for old_module in old_modules:
+        target = importlib.import_module(old_module)
+        if hasattr(target, name):
+            warn_moved(f"{package}.{name}", f"{old_module}.{name}", stacklevel=4)
+            return getattr(target, name)
+    raise AttributeError(f"module {package!r} has no attribute {name!r}")

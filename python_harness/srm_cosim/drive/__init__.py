@@ -10,4 +10,4 @@ from srm_cosim import _compat
 
 def __getattr__(name: str) -> Any:
     # srm_cosim.drive was a module until 0.1: its names are srm_cosim.drive.run's now (kept for one release)
-    return _compat.forward(__name__, "srm_cosim.drive.run", name)
+    return _compat.forward(__name__, ("srm_cosim.drive.run", "srm_cosim.report.run"), name)

@@ -87,6 +87,17 @@ def _resource_names(cmap: ConnectionMap) -> dict[str, str]:
     return names
 
 
+def _connectors(component: Any, fmu: str, md: ModelDescription, connected: set[tuple[str, str]]) -> None:
+    """A component's connectors: every output, and the inputs that are connected."""
+    connectors = etree.SubElement(component, qualified(SSD, "Connectors"))
+    for var in md.modelVariables:
+        if var.type not in TYPES and var.type != "Enumeration":
+            continue
+        if var.causality == "output" or (var.causality == "input" and (fmu, var.name) in connected):
+            connector = etree.SubElement(connectors, qualified(SSD, "Connector"), name=var.name, kind=var.causality)
+            etree.SubElement(connector, qualified(SSC, "Integer" if var.type == "Enumeration" else var.type))
+
+
 def system_description(
     cmap: ConnectionMap,
     descriptions: Mapping[str, ModelDescription],
@@ -116,13 +127,7 @@ def system_description(
         component = etree.SubElement(
             elements, qualified(SSD, "Component"), name=fmu, type=FMU_TYPE, source=resources[fmu]
         )
-        connectors = etree.SubElement(component, qualified(SSD, "Connectors"))
-        for var in descriptions[fmu].modelVariables:
-            if var.type not in TYPES and var.type != "Enumeration":
-                continue
-            if var.causality == "output" or (var.causality == "input" and (fmu, var.name) in connected):
-                connector = etree.SubElement(connectors, qualified(SSD, "Connector"), name=var.name, kind=var.causality)
-                etree.SubElement(connector, qualified(SSC, "Integer" if var.type == "Enumeration" else var.type))
+        _connectors(component, fmu, descriptions[fmu], connected)
         own = [(var.name, var, value) for owner, var, value in bound_values if owner == fmu]
         if own:
             bindings = etree.SubElement(component, qualified(SSD, "ParameterBindings"))

@@ -13,17 +13,8 @@ from pathlib import Path
 
 from srm_cosim.fmi.fmu import model_description
 from srm_cosim.traces.compare import FileReport, Options, SignalReport
-from srm_cosim.traces.store import (
-    REFERENCES,
-    Case,
-    CaseOutcome,
-    ReferenceError,
-    assign_roles,
-    check_case,
-    find_cases,
-    interfaces,
-    usable_fmu,
-)
+from srm_cosim.traces.run import CaseOutcome, assign_roles, check_case, interfaces, usable_fmu
+from srm_cosim.traces.store import REFERENCES, Case, ReferenceCaseError, find_cases
 
 
 def verify(
@@ -32,7 +23,7 @@ def verify(
     mode: str = "strict",
     pattern: str | None = None,
 ) -> list[CaseOutcome]:
-    """Runs the applicable cases; raises ReferenceError for input verify cannot use."""
+    """Runs the applicable cases; raises ReferenceCaseError for input verify cannot use."""
     if given is not None and not given:
         given = None
     for path in given or []:
@@ -46,16 +37,16 @@ def verify(
         used = {path for _, roles in plan if roles for path in roles.values()}
         for path in given:
             if path not in used:
-                raise ReferenceError(
+                raise ReferenceCaseError(
                     f"{path}: declares the interface of no shipped case ({_closest_miss(path, cases)})"
                 )
     if not plan:
-        raise ReferenceError(f"no case of '{references}' applies to the given FMUs")
+        raise ReferenceCaseError(f"no case of '{references}' applies to the given FMUs")
     for path in sorted({p for _, roles in plan if roles for p in roles.values()}):
         try:
             usable_fmu(path)
-        except ReferenceError as exc:
-            raise ReferenceError(f"{exc} (our FMUs are built by `make fmus`)") from None
+        except ReferenceCaseError as exc:
+            raise ReferenceCaseError(f"{exc} (our FMUs are built by `make fmus`)") from None
     return [check_case(case, roles, mode) for case, roles in plan if roles]
 
 
