@@ -15,9 +15,10 @@ import numpy as np
 
 from srm_cosim.cosim.results import Recorder, write_csv
 from srm_cosim.drive.metrics import figures_of_merit, steady_window
+from srm_cosim.drive.operating_point import plant_geometry
 from srm_cosim.fmi.fmu import Fmu, FmuCallError
 from srm_cosim.locations import fmu_path
-from srm_cosim.machine.geometry import Geometry, GeometryError, plot_window
+from srm_cosim.machine.geometry import plot_window
 from srm_cosim.machine.speed import rpm_to_rad_per_s
 from srm_cosim.report.drive import plot_drive
 
@@ -73,13 +74,6 @@ def hysteresis_duty(
         else:
             duty[p] = -1.0
     return duty
-
-
-def plant_geometry(plant_path: Path) -> Geometry:
-    geometry = Geometry.of_fmu(plant_path)
-    if geometry is None:
-        raise GeometryError(f"{plant_path}: ships no resources/machine_data.txt to take the geometry from")
-    return geometry
 
 
 def run(plant_path: Path, speed_rpm: float, i_ref: float, stop_time: float, h: float = 1e-4) -> dict[str, np.ndarray]:

@@ -21,7 +21,7 @@ from srm_cosim.machine.speed import rpm_to_rad_per_s
 
 
 @dataclass(frozen=True)
-class Feed:
+class InputSource:
     """Where an input's value came from: "scenario", "map" (a constant of [fmus.X.inputs]),
     "connection" (another FMU's output, `source`) or "start" (nothing: its start value)."""
 
@@ -36,13 +36,13 @@ class FmuInfo:
     model: str  # the model description's modelName
     path: Path
     parameters: Mapping[str, Any]  # at the start of the run: start value, then the map's, the scenario's, --set
-    inputs: Mapping[str, Feed]
+    inputs: Mapping[str, InputSource]
     outputs: frozenset[str]
 
     def parameter(self, name: str) -> Any | None:
         return self.parameters.get(name)
 
-    def feed(self, name: str) -> Feed | None:
+    def feed(self, name: str) -> InputSource | None:
         """Where the input `name` came from; None when the FMU has no such input."""
         return self.inputs.get(name)
 
@@ -102,15 +102,15 @@ def describe_setup(
             if v.causality != "input":
                 continue
             if (name, v.name) in fed:
-                feeds[v.name] = Feed("connection", source=fed[(name, v.name)])
+                feeds[v.name] = InputSource("connection", source=fed[(name, v.name)])
             elif v.name in overrides.get(name, {}):  # --set wins over the map (Master's order)
-                feeds[v.name] = Feed("map", value=float(overrides[name][v.name]))
+                feeds[v.name] = InputSource("map", value=float(overrides[name][v.name]))
             elif v.name in spec.inputs:
-                feeds[v.name] = Feed("map", value=float(spec.inputs[v.name]))
+                feeds[v.name] = InputSource("map", value=float(spec.inputs[v.name]))
             elif (name, v.name) in driven:
-                feeds[v.name] = Feed("scenario")
+                feeds[v.name] = InputSource("scenario")
             else:
-                feeds[v.name] = Feed("start")
+                feeds[v.name] = InputSource("start")
         fmus[name] = FmuInfo(
             name=name,
             model=md.modelName,
@@ -131,7 +131,7 @@ def assumed_setup(
     roles = {role: role for role in ROLES if role in result.signals}
     fmus = {}
     for name in result.signals:
-        feeds = {s.variable: Feed("scenario") for s in driven if s.fmu == name}
+        feeds = {s.variable: InputSource("scenario") for s in driven if s.fmu == name}
         fmus[name] = FmuInfo(
             name, "?", Path("?"), dict(parameters.get(name, {})), feeds, frozenset(result.signals[name])
         )

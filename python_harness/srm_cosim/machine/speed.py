@@ -19,9 +19,5 @@ def rad_per_s_to_rpm(omega: float) -> float:
     return omega * 30.0 / math.pi
 
 
-def rpm_array_to_rad_per_s(speed_rpm: ArrayLike) -> np.ndarray:
-    return np.asarray(speed_rpm, dtype=float) * RAD_PER_S_PER_RPM
-
-
 def rad_per_s_array_to_rpm(omega: ArrayLike) -> np.ndarray:
     return np.asarray(omega, dtype=float) * 30.0 / math.pi
