@@ -18,7 +18,7 @@ from srm_cosim.drive.metrics import figures_of_merit, steady_window
 from srm_cosim.drive.operating_point import plant_geometry
 from srm_cosim.fmi.fmu import Fmu, FmuCallError
 from srm_cosim.locations import fmu_path
-from srm_cosim.machine.geometry import plot_window
+from srm_cosim.machine.geometry import Geometry, plot_window
 from srm_cosim.machine.speed import rpm_to_rad_per_s
 from srm_cosim.report.drive import plot_drive
 
