@@ -81,9 +81,11 @@ def test_an_error_or_fatal_status_keeps_every_recorded_point(fault_fmu, probe_fm
     assert_kept_until_the_fault(err.value.result, clean)
 
 
-def test_a_crash_in_isolation_keeps_every_recorded_point_and_names_the_fmu(fault_fmu, probe_fmu, clean):
+def test_a_crash_in_isolation_keeps_every_recorded_point_and_names_the_fmu(fault_fmu, probe_fmu, clean, capfd):
     with pytest.raises(SimulationError) as err:
         run(fault_fmu, probe_fmu, "segfault", True)
+    # the message is the parent's; the child leaves no traceback dump in the test log
+    assert "Fatal Python error" not in capfd.readouterr().err
     text = str(err.value)
     assert (
         "faulty: the process running the FMUs died of signal 11 (SIGSEGV) in fmi2DoStep in the step from t = 0.03 s"

@@ -14,6 +14,7 @@ normally hands its Result (or its SimulationError) back through a pipe. Needs fo
 
 from __future__ import annotations
 
+import faulthandler
 import mmap
 import os
 import pickle
@@ -95,6 +96,9 @@ def run_isolated(master: Master, stop_time: float, start_time: float = 0.0) -> R
     pid = os.fork()
     if pid == 0:  # the child: run, report, and leave without the parent's exit handlers
         os.close(read_end)
+        # the parent reports a crash, naming the FMU and the call; a Python traceback dump of the
+        # child (faulthandler, which pytest and `python -X faulthandler` enable) would only be noise
+        faulthandler.disable()
         try:
             master.allocate = lambda shape, dtype: matrices[np.dtype(dtype)]
             if master.kernel != "python":
