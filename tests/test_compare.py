@@ -24,7 +24,7 @@ from srm_cosim.traces.compare import (
     read_trace,
     write_options,
 )
-from srm_cosim.traces.report import format_table, write_junit
+from srm_cosim.traces.formats import format_table, write_junit
 
 H = 1e-4
 

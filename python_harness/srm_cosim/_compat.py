@@ -44,7 +44,7 @@ MOVED: dict[str, tuple[str, ...]] = {
         "ssp": "interop.ssp interop.ssp_format interop.ssp_write interop.ssp_read",
         "drive_fmu": "interop.drive_fmu",
         "compare": "traces.compare",
-        "compare_report": "traces.report report.traces",
+        "compare_report": "traces.formats report.traces",
         "reference_cases": "traces.cases",
         "reference": "traces.store traces.run traces.update",
         "verify": "traces.verify",

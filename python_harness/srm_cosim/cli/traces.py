@@ -13,7 +13,7 @@ from srm_cosim.drive.scenario import (
 )
 from srm_cosim.report.traces import plot_failures
 from srm_cosim.traces.compare import compare_paths
-from srm_cosim.traces.report import failure_lines, format_table, write_junit
+from srm_cosim.traces.formats import failure_lines, format_table, write_junit
 from srm_cosim.traces.store import REFERENCES, find_cases
 from srm_cosim.traces.update import update
 from srm_cosim.traces.verify import junit_reports, outcome_line, summary, verify
