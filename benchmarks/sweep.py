@@ -16,7 +16,7 @@ import time
 
 from srm_cosim.drive.run import run_drive
 from srm_cosim.drive.scenario import Profile, Scenario, default_map
-from srm_cosim.sweep.engine import Base, Engine, Point
+from srm_cosim.sweep import Base, Engine, Point
 
 Row = tuple[str, float, str]
 STOP_TIME = 0.2

@@ -22,8 +22,12 @@ import pytest
 from srm_cosim.cli.main import main
 from srm_cosim.drive.run import run_drive
 from srm_cosim.drive.scenario import Profile, Scenario, default_map
-from srm_cosim.sweep.engine import FIGURES, Base, Engine, Point, figures_of
-from srm_cosim.sweep.spec import SpecError, SweepStopped, axis_values, load_spec, run_sweep, spec_from_dict
+from srm_cosim.report.sweep import plot_sweep_result
+from srm_cosim.sweep.engine import Engine
+from srm_cosim.sweep.points import FIGURES, Base, Point, figures_of
+from srm_cosim.sweep.run import SweepStopped, run_sweep
+from srm_cosim.sweep.spec import load_spec, spec_from_dict
+from srm_cosim.sweep.values import SpecError, axis_values
 
 BIN = Path(sys.executable).parent
 
@@ -235,7 +239,7 @@ def test_the_cache_key_follows_the_fmu_contents_not_its_path(tmp_path: Path, pla
     )
     assert (again.stats.ran, again.stats.reused) == (0, 8)
     # other bytes, another key: one FMU hash changed
-    from srm_cosim.sweep.engine import base_identity, fmu_hashes, point_key
+    from srm_cosim.sweep.cache import base_identity, fmu_hashes, point_key
 
     base = again.spec.base
     hashes = fmu_hashes(base.cmap)
@@ -592,6 +596,8 @@ def test_traces_of_the_points_asked_for_and_the_plots(tmp_path: Path) -> None:
         + '[[plot]]\nx = "speed"\ny = "method"\nfigure = "I_cu"\nkind = "lines"\nwhere = { "plant.R" = 0.5 }\n'
     )
     result = run_sweep(write_spec(tmp_path, text), output=tmp_path / "out", serial=True, progress=False)
+    assert not list((tmp_path / "out").glob("*.png"))  # run_sweep returns the table; report draws the plots
+    drawn = plot_sweep_result(result)
     kept = {row.index: row.traces_dir for row in result.rows if row.traces_dir is not None}
     assert sorted(kept) == [0, 6]  # point 0; dptc at 1000 rpm with R = 0.5
     scenario = Scenario(method=4, speed=Profile.constant(1000), stop_time=0.06)
@@ -606,6 +612,7 @@ def test_traces_of_the_points_asked_for_and_the_plots(tmp_path: Path) -> None:
         assert [r[header.index(name)] for r in rows[1:]] == list(direct[name])  # every bit
     plots = sorted(p.name for p in (tmp_path / "out").glob("*.png"))
     assert plots == ["heatmap_K_pk_speed_method_plant.R=0.5.png", "lines_I_cu_speed_method_plant.R=0.5.png"]
+    assert sorted(p.name for p in drawn) == plots
     table = result.table()
     assert table[6]["traces"] == str(folder) and "traces" not in table[1]
 
@@ -621,3 +628,75 @@ def test_fresh_clears_only_the_cache_s_own_entries(tmp_path: Path) -> None:
     again = run_sweep(spec, output=tmp_path / "out", serial=True, progress=False, fresh=True)
     assert again.stats.ran == 8
     assert (keep / "notes.json").is_file() and (tmp_path / "other.json").is_file()
+
+
+@pytest.mark.robustness
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"base": 3}, "base: expected a [base] table, got 3"),
+        ({"axes": 3}, "axes: expected an [axes] table"),
+        ({"base": {"set": 3}}, "base.set: expected a table of <fmu>.<parameter> = value"),
+        ({"zip": 3}, "zip: expected [[zip]] tables"),
+        ({"zip": [3]}, "zip #1: expected a table of names and equally long lists"),
+        ({"traces": {"points": 3}}, "traces.points: expected a list of point numbers"),
+        ({"traces": {"where": 3}}, "traces.where: expected a table of axis = value, or a list of them"),
+        ({"traces": {"signals": "plant.omega"}}, "traces.signals: expected a list of <fmu>.<output> names"),
+        ({"plot": 3}, "plot: expected [[plot]] tables"),
+        ({"output": 3}, "output: expected a folder path, got 3"),
+        ({"cache": ["x"]}, "cache: expected a folder path"),
+        ({"base": {"plant": "/no/such/plant.fmu"}}, "FMU '/no/such/plant.fmu' does not exist"),
+    ],
+)
+def test_a_spec_entry_of_the_wrong_kind_is_a_spec_error(tmp_path: Path, data: dict[str, Any], message: str) -> None:
+    with pytest.raises(SpecError) as info:
+        spec_from_dict(data, origin="s.toml", output=tmp_path)
+    assert message in str(info.value)
+    assert str(info.value).startswith("s.toml: ") and not str(info.value).startswith("s.toml: s.toml")
+
+
+@pytest.mark.robustness
+def test_a_section_of_the_wrong_kind_is_exit_2_not_an_internal_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = write_spec(tmp_path, "base = 3\n")
+    assert main(["sweep", str(spec), "--dry-run"]) == 2
+    assert capsys.readouterr().err.strip() == f"srm-cosim: {spec}: base: expected a [base] table, got 3"
+
+
+def test_run_sweep_takes_plots_no_more_and_says_so(tmp_path: Path) -> None:
+    text = SPEC.replace('"plant.R" = [0.5, -1.0]     # -1 Ohm: the plant refuses it at initialization', "")
+    text += '[[plot]]\nx = "speed"\ny = "method"\nfigure = "K_pk"\n'
+    with pytest.warns(DeprecationWarning, match="plot_sweep_result"):
+        result = run_sweep(write_spec(tmp_path, text), output=tmp_path / "out", serial=True, progress=False, plots=True)
+    assert [p.name for p in result.written] == ["sweep.csv", "sweep.parquet"]
+    assert not list((tmp_path / "out").glob("*.png"))
+
+
+def test_the_0_1_names_of_sweep_and_engine_are_forwarded_with_a_warning() -> None:
+    import importlib
+    import warnings
+
+    import srm_cosim.sweep
+    from srm_cosim.sweep.cache import PointCache
+    from srm_cosim.sweep.run import describe
+    from srm_cosim.sweep.values import SCENARIO_FIELDS
+
+    with pytest.warns(DeprecationWarning, match=r"srm_cosim.sweep.Cache is now srm_cosim.sweep.cache.PointCache"):
+        assert srm_cosim.sweep.Cache is PointCache
+    with pytest.warns(DeprecationWarning, match=r"srm_cosim.sweep.describe is now srm_cosim.sweep.run.describe"):
+        assert srm_cosim.sweep.describe is describe
+    with pytest.warns(DeprecationWarning):
+        assert srm_cosim.sweep.SCENARIO_FIELDS is SCENARIO_FIELDS
+    assert srm_cosim.sweep.run_sweep is run_sweep  # the subpackage's own API: no warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # the module path's own warning (_compat)
+        old = importlib.import_module("srm_cosim.engine")
+    with pytest.warns(DeprecationWarning, match=r"srm_cosim.engine.Cache is now srm_cosim.sweep.cache.PointCache"):
+        assert old.Cache is PointCache
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        names = ("Engine", "Base", "Point", "Row", "FIGURES", "execute", "point_key", "local_fmu", "SchedulerError")
+        assert all(getattr(old, name) is not None for name in names)
+    with pytest.raises(AttributeError):
+        srm_cosim.sweep.method_label  # noqa: B018 (referenced nowhere: removed)

@@ -1,4 +1,6 @@
-"""TODO docstring."""
+"""`srm-cosim sweep SPEC.toml`: the spec checked (--dry-run lists its points), run on the engine
+(sweep.run_sweep, which writes the table), then its plots drawn (report.sweep). Exit codes: 0
+every point ran, 1 some point failed, 2 the spec cannot be used, 130 interrupted."""
 
 from __future__ import annotations
 
@@ -8,10 +10,11 @@ from pathlib import Path
 from typing import Any
 
 from srm_cosim.cli.common import output_folder
-from srm_cosim.drive.options import (
-    add_engine_options,
-)
+from srm_cosim.drive.options import add_engine_options
 from srm_cosim.errors import UserError
+from srm_cosim.report.sweep import plot_sweep_result
+from srm_cosim.sweep.run import SweepStopped, describe, run_sweep
+from srm_cosim.sweep.spec import SweepSpec, load_spec
 
 
 def add_sweep_parser(sub: Any) -> None:
@@ -33,20 +36,13 @@ def add_sweep_parser(sub: Any) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from srm_cosim.sweep.spec import SweepStopped, describe, load_spec, run_sweep
-
     if args.serial and (args.workers or args.scheduler):
         raise UserError("--serial: runs here, without --workers or --scheduler")
     if args.workers and args.scheduler:
         raise UserError("--workers: a local cluster; with --scheduler the cluster's workers run the points")
     spec = load_spec(args.spec, args.output)
     if args.dry_run:
-        points = spec.points()
-        print(f"{args.spec}: {len(points)} points over {', '.join(spec.names) or 'no axis'}")
-        for k, point in enumerate(points):
-            values = ", ".join(f"{n} = {v}" for n, v in point.values.items())
-            print(f"  {k}: {values}  ({point.scenario.stop_time:g} s)")
-        return 0
+        return _list_points(args.spec, spec)
     output_folder(spec.output)
     try:
         result = run_sweep(
@@ -56,16 +52,25 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             serial=args.serial,
             fresh=args.fresh,
             progress=not args.quiet,
-            plots=not args.no_plot,
         )
     except SweepStopped as stop:
         print(f"srm-cosim: interrupted: {describe(stop.result)}; run again to continue", file=sys.stderr)
         print("wrote " + ", ".join(map(str, stop.result.written)), file=sys.stderr)
         return 130
+    written = result.written + ([] if args.no_plot else plot_sweep_result(result))
     print(describe(result))
     for row in result.rows:
         if row.status != "ok":
             values = ", ".join(f"{n} = {v}" for n, v in row.values.items())
             print(f"failed: point {row.index} ({values}): {row.outcome.message}")
-    print("wrote " + ", ".join(map(str, result.written)))
+    print("wrote " + ", ".join(map(str, written)))
     return 1 if any(row.status != "ok" for row in result.rows) else 0
+
+
+def _list_points(path: Path, spec: SweepSpec) -> int:
+    points = spec.points()
+    print(f"{path}: {len(points)} points over {', '.join(spec.names) or 'no axis'}")
+    for k, point in enumerate(points):
+        values = ", ".join(f"{n} = {v}" for n, v in point.values.items())
+        print(f"  {k}: {values}  ({point.scenario.stop_time:g} s)")
+    return 0

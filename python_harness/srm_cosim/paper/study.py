@@ -30,8 +30,8 @@ from srm_cosim.fmi.fmu import unpacked
 from srm_cosim.machine.data import MachineData, load, lookup
 from srm_cosim.machine.geometry import Geometry, default_stop_time
 from srm_cosim.machine.speed import rpm_to_rad_per_s
-from srm_cosim.sweep.engine import Base, Engine
-from srm_cosim.sweep.engine import Point as EnginePoint
+from srm_cosim.sweep import Base, Engine
+from srm_cosim.sweep import Point as EnginePoint
 
 DITC, FCS_MPTC, PWM_DITC, DPTC = 1, 2, 3, 4
 DEG = math.pi / 180.0

@@ -72,7 +72,7 @@ def run_all(
                 )
         return runs
     from srm_cosim.drive.scenario import default_map
-    from srm_cosim.sweep.engine import Base, Engine, Point
+    from srm_cosim.sweep import Base, Engine, Point
 
     points = [
         Point(

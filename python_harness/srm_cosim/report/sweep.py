@@ -1,12 +1,14 @@
 """The summary plots of a sweep: a figure of merit over a pair of axes as a heat map, or as
-lines (one per value of the second axis, or one line). Failed points are gaps (grey cells)."""
+lines (one per value of the second axis, or one line). Failed points are gaps (grey cells).
+plot_sweep_result draws every [[plot]] of a sweep's spec from its result (what `srm-cosim sweep`
+does after run_sweep, which returns the table and draws nothing)."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import matplotlib
 
@@ -14,10 +16,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from srm_cosim.sweep.engine import FIGURE_UNITS  # noqa: E402
-
-if TYPE_CHECKING:
-    from srm_cosim.sweep.spec import PlotSpec, SweepSpec
+from srm_cosim.sweep.points import FIGURE_UNITS  # noqa: E402
+from srm_cosim.sweep.run import SweepResult  # noqa: E402
+from srm_cosim.sweep.spec import PlotSpec, SweepSpec  # noqa: E402
 
 
 def _label(value: Any) -> str:
@@ -33,7 +34,16 @@ def _value(row: dict[str, Any], figure: str) -> float:
     return float(v) if row.get("status") == "ok" and isinstance(v, (int, float)) else math.nan
 
 
+def plot_sweep_result(result: SweepResult, folder: Path | None = None) -> list[Path]:
+    """Every plot the spec names ([[plot]]), drawn from the result's table into `folder` (default:
+    the spec's output folder, beside sweep.csv); returns the files written."""
+    folder = result.spec.output if folder is None else folder
+    table = result.table()
+    return [plot_sweep(result.spec, table, plot, folder / plot.file_name) for plot in result.spec.plots]
+
+
 def plot_sweep(spec: SweepSpec, table: Sequence[dict[str, Any]], plot: PlotSpec, path: Path) -> Path:
+    """One plot of a sweep's table (SweepResult.table()) as the spec's [[plot]] says."""
     rows = [r for r in table if all(r.get(k) == v for k, v in plot.where.items())]
     xs = list(dict.fromkeys(spec.axis_values(plot.x)))
     ys = list(dict.fromkeys(spec.axis_values(plot.y))) if plot.y else [None]
