@@ -78,23 +78,16 @@ def test_the_cycle_search_finds_a_cycle():
     assert any("srm_cosim.fmi.fmu" in c and "srm_cosim.cli.app" in c for c in found)
 
 
+LINT_IMPORTS = str(Path(sys.executable).parent / "lint-imports")  # import-linter's command, in the venv
+
+
 def test_the_layers_contract_holds():
     """pyproject.toml's [tool.importlinter] contracts, as `make lint` runs them."""
     lint = subprocess.run(
-        [sys.executable, "-m", "importlinter.cli", "--config", str(ROOT / "pyproject.toml")],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
+        [LINT_IMPORTS, "--config", str(ROOT / "pyproject.toml"), "--no-cache"], capture_output=True, text=True, cwd=ROOT
     )
-    if lint.returncode != 0 and "No module named" in lint.stderr:
-        lint = subprocess.run(
-            [str(Path(sys.executable).parent / "lint-imports"), "--config", str(ROOT / "pyproject.toml")],
-            capture_output=True,
-            text=True,
-            cwd=ROOT,
-        )
     assert lint.returncode == 0, lint.stdout + lint.stderr
-    assert "2 kept, 0 broken" in lint.stdout
+    assert "Contracts: 2 kept, 0 broken." in lint.stdout
 
 
 def test_the_layers_contract_catches_an_upward_import(tmp_path):
@@ -106,7 +99,7 @@ def test_the_layers_contract_catches_an_upward_import(tmp_path):
     config = tmp_path / "contracts.toml"
     config.write_text((ROOT / "pyproject.toml").read_text())
     lint = subprocess.run(
-        [str(Path(sys.executable).parent / "lint-imports"), "--config", str(config), "--no-cache"],
+        [LINT_IMPORTS, "--config", str(config), "--no-cache"],
         capture_output=True,
         text=True,
         cwd=tmp_path,

@@ -32,7 +32,7 @@ _PUBLIC = {
     "Session": "srm_cosim.cosim.master",
     "load_map": "srm_cosim.cosim.connections",
     "compare_traces": "srm_cosim.traces.compare",
-    "run_sweep": "srm_cosim.sweep.spec",
+    "run_sweep": "srm_cosim.sweep",
     "SrmCosimError": "srm_cosim.errors",
     "UserError": "srm_cosim.errors",
 }
