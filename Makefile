@@ -28,8 +28,8 @@ export CC
 MODELS := SRMPlant DPTCController
 FMUS   := $(MODELS:%=dist/%.fmu)
 SANITIZED := $(MODELS:%=build/sanitize/%.fmu)
-# the master's native stepping kernel: host-native, built with the FMUs (every target that runs the
-# master depends on `fmus`)
+# the master's native stepping kernel (fmu_src/host/srm_kernel.c): host-native, built with the FMUs
+# (every target that runs the master depends on `fmus`)
 KERNEL := build/kernel/linux64/libsrm_kernel.so
 TEST_FMUS := build/test_fmus/Probe.fmu build/test_fmus/HysteresisController.fmu build/test_fmus/AngleProbe.fmu \
              build/test_fmus/Fault.fmu
@@ -46,7 +46,7 @@ ASAN_RUNTIME = $(shell $(CC) -print-file-name=libasan.so) $(shell $(CC) -print-f
 # single-FMU reference cases it ships in documentation/references/.
 BUILD_SCRIPTS := $(wildcard build_scripts/*.py)
 COMMON_C      := $(wildcard fmu_src/common/*)
-MACHINE_C     := $(wildcard fmu_src/machine/*)
+MACHINE_C     := $(wildcard fmu_src/machine/*) build_scripts/md_pack.c  # and the tool that packs the data
 DATA_WRITERS  := $(shell $(PYTHON) build_scripts/build_fmu.py --list-data-writers)
 MACHINE_DOCS  := docs/machine-data-format.md
 REFERENCES    := python_harness/srm_cosim/traces/references
@@ -60,8 +60,9 @@ HysteresisController_INPUTS := $(COMMON_C) $(wildcard tests/fmus/hysteresis/*) t
 AngleProbe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/angle_probe/*) tests/fmus/AngleProbe.xml
 Fault_INPUTS := $(COMMON_C) $(wildcard tests/fmus/fault/*) tests/fmus/Fault.xml
 
-PY_SOURCES := python_harness tests build_scripts
-C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h tests/c/*.c tests/c/*.h tests/fuzz/*.c)
+PY_SOURCES := python_harness tests build_scripts benchmarks
+C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h tests/c/*.c tests/c/*.h tests/fuzz/*.c \
+                         benchmarks/c/*.c build_scripts/*.c)
 
 .PHONY: all venv fmus sanitize tsan fuzz soak run test test-fast test-sanitize lint format bench table study fea tolerances wheel clean
 all: fmus
@@ -84,7 +85,7 @@ build/test_fmus/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 build/tsan/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 	$(PY) build_scripts/build_fmu.py $* --extra-cflags '-fsanitize=thread -g -O1' --build-dir build/tsan --out-dir build/tsan
 
-$(KERNEL): $(STAMP) $(BUILD_SCRIPTS) $(wildcard fmu_src/kernel/*)
+$(KERNEL): $(STAMP) $(BUILD_SCRIPTS) fmu_src/host/srm_kernel.c fmu_src/host/srm_kernel.h
 	$(PY) build_scripts/build_fmu.py --kernel
 
 fmus: $(FMUS) $(KERNEL)

@@ -6,27 +6,15 @@ the best of a few runs."""
 from __future__ import annotations
 
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
 
+from benchmarks.timing import BenchRow, best_of, timed
 from srm_cosim.drive.run import run_drive
 from srm_cosim.drive.scenario import Scenario
 from srm_cosim.traces.compare import Options, compare_paths, write_options
 
-Row = tuple[str, float, str]
 
-
-def best_of(repeats: int, fn: Callable[[], object]) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
-def run() -> list[Row]:
+def run() -> list[BenchRow]:
     with tempfile.TemporaryDirectory(prefix="srm_bench_compare_") as folder:
         work = Path(folder)
         run = run_drive(Scenario(stop_time=1.0), progress=False)
@@ -36,13 +24,13 @@ def run() -> list[Row]:
         reference.write_bytes((work / "result" / "plant.csv").read_bytes())
         write_options(reference.with_suffix(".opt"), Options(strict=[("*", 1e-12, 1e-12)], tube=[("*", 2e-4, 0.01)]))
         rows_signals = len(run.result.time), len(run.result.signals["plant"])
-        strict = best_of(3, lambda: compare_paths(work / "result" / "plant.csv", reference, "strict"))
-        tube = best_of(3, lambda: compare_paths(work / "result" / "plant.csv", reference, "tube"))
+        strict = best_of(timed(lambda: compare_paths(work / "result" / "plant.csv", reference, "strict")), 3)
+        tube = best_of(timed(lambda: compare_paths(work / "result" / "plant.csv", reference, "tube")), 3)
     size = f"{rows_signals[0]} rows x {rows_signals[1]} signals"
     from srm_cosim.traces.verify import verify
 
     outcomes = verify()
-    verified = best_of(3, verify)
+    verified = best_of(timed(verify), 3)
     return [
         (f"verify, all {len(outcomes)} shipped cases on our FMUs, strict", verified, "s"),
         (f"compare, 1 s trace ({size}), strict, files read included", strict, "s"),

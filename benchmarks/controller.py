@@ -8,7 +8,7 @@ commutation). Every method then replays the same sampled inputs, so all do the s
   reference and value buffers (no fmpy wrapper, no allocation per call); only fmi2DoStep is
   timed, one period at a time, and the median is reported. The cost of timing an empty FMI call
   the same way (fmi2GetStatus) is reported too: it is the floor the ctypes path adds.
-- Instructions (if valgrind is on the PATH): a small C driver (fmu_src/bench/controller_bench.c,
+- Instructions (if valgrind is on the PATH): a small C driver (benchmarks/c/controller_bench.c,
   compiled at bench time with the FMUs' strict warnings)
   replays the trajectory through dlopen'ed fmi2 functions under callgrind with
   --toggle-collect=fmi2DoStep, so only instructions inside doStep count: total / periods, for all
@@ -29,12 +29,13 @@ from typing import Any
 
 from fmpy import extract, read_model_description
 
+from benchmarks.build import compile_driver
+from benchmarks.timing import BenchRow, instructions_in_do_step
 from srm_cosim.fmi.fmu import Fmu
-from srm_cosim.locations import ROOT, fmu_path
+from srm_cosim.locations import fmu_path
 from srm_cosim.machine.geometry import Geometry
 from srm_cosim.machine.speed import rpm_to_rad_per_s
 
-Row = tuple[str, float, str]
 TS = 1e-4
 SPEED_RPM = 400.0
 INPUTS = ("i[1]", "i[2]", "i[3]", "theta", "omega", "T_ref_in")
@@ -105,9 +106,7 @@ def time_method(
 
 def count_instructions(controller_fmu: Path, work: Path, trajectory: list[tuple], params: dict) -> float:
     """Instructions per fmi2DoStep under callgrind (toggle-collect on fmi2DoStep), replayed by the
-    C driver fmu_src/bench/controller_bench.c."""
-    from benchmarks.run import compile_driver, instructions_in_do_step
-
+    C driver benchmarks/c/controller_bench.c."""
     unzipdir = work / "cg_fmu"
     if not unzipdir.exists():
         extract(str(controller_fmu), unzipdir=str(unzipdir))
@@ -115,7 +114,7 @@ def count_instructions(controller_fmu: Path, work: Path, trajectory: list[tuple]
     vr = {v.name: v.valueReference for v in md.modelVariables}
     driver = work / "driver"
     if not driver.exists():
-        compile_driver(ROOT / "fmu_src" / "bench" / "controller_bench.c", None, driver)
+        compile_driver("controller_bench", driver)
     inputs = work / "inputs.txt"
     header = " ".join(str(vr[n]) for n in INPUTS) + f" {vr['method']} {vr['n_alloc']} {vr['control_mode']}\n"
     inputs.write_text(header + "".join(" ".join(f"{x:.17g}" for x in row[:6]) + "\n" for row in trajectory))
@@ -133,10 +132,10 @@ def count_instructions(controller_fmu: Path, work: Path, trajectory: list[tuple]
     return total / int(printed.split()[-1])  # the driver prints the number of periods it ran
 
 
-def run() -> list[Row]:
+def run() -> list[BenchRow]:
     plant_fmu, controller_fmu = fmu_path("SRMPlant"), fmu_path("DPTCController")
     work = Path(tempfile.mkdtemp(prefix="srm_bench_controller_"))
-    rows: list[Row] = []
+    rows: list[BenchRow] = []
     try:
         trajectory = record_trajectory(plant_fmu, controller_fmu)
         commutation = [r for r in trajectory if r[6]]

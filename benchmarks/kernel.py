@@ -1,7 +1,7 @@
 """The stepping kernel's benchmarks for `make bench`, measured in one run and side by side on the
 default scenario (DPTC, 400 rpm, 5 N.m, free mechanics, carrier PWM, Jacobi, 1 s simulated):
 
-- a plain C loop making the master's FMI calls on the same two FMUs (fmu_src/bench/drive_loop.c,
+- a plain C loop making the master's FMI calls on the same two FMUs (benchmarks/c/drive_loop.c,
   with the plan this module writes from a Master: the same start values, the same row layout),
 - the master stepped by the native kernel, and by its Python loop,
 - a master written on fmpy's own API (FMU2Slave.setReal / doStep / getReal / getInteger, lists
@@ -22,21 +22,20 @@ import statistics
 import subprocess
 import tempfile
 import time
-from collections.abc import Callable
 from functools import partial
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from benchmarks.build import compile_driver
+from benchmarks.timing import BenchRow, median_of, timed
 from srm_cosim.cosim.master import Master, Session
 from srm_cosim.drive.run import run_drive, scenario_settings
 from srm_cosim.drive.scenario import Scenario, default_map
 from srm_cosim.fmi.fmu import Fmu, coerce, unpacked
-from srm_cosim.locations import ROOT, fmu_path
+from srm_cosim.locations import fmu_path
 from srm_cosim.paper.table import run_all
 
-Row = tuple[str, float, str]
 REPEATS = 5
 STOP = 1.0  # s simulated: the default scenario's second
 
@@ -57,7 +56,7 @@ def default_master(scenario: Scenario, kernel: str | None = None, coupling: str 
 
 
 def plan(master: Master, stop_time: float, start_time: float = 0.0) -> str:
-    """The plan of fmu_src/bench/drive_loop.c for a master's run: its FMUs' libraries and start
+    """The plan of benchmarks/c/drive_loop.c for a master's run: its FMUs' libraries and start
     values, its row layout. Only for what the plain loop does: no unit conversion, no scenario
     input that changes during the run (the master sets the constant ones as start values)."""
     s = master.structure
@@ -80,13 +79,13 @@ def plan(master: Master, stop_time: float, start_time: float = 0.0) -> str:
             var = variables[name]
             value = coerce(var, given, m.name)
             if var.type == "Real":
-                lines.append(f"r {var.valueReference} {float(value).hex()}")
+                lines.append(f"set r{var.valueReference}={float(value).hex()}")
             elif var.type in ("Integer", "Enumeration"):
-                lines.append(f"i {var.valueReference} {int(value)}")
+                lines.append(f"set i{var.valueReference}={int(value)}")
             elif var.type == "Boolean":
-                lines.append(f"b {var.valueReference} {int(bool(value))}")
+                lines.append(f"set b{var.valueReference}={int(bool(value))}")
             else:
-                lines.append(f"s {var.valueReference} {value}")
+                lines.append(f"set s{var.valueReference}={value}")
         lines.append(f"out {m.column} {len(m.output_vrs)} {' '.join(map(str, m.output_vrs))}")
         lines.append(f"int {m.int_column} {len(m.int_vrs)} {' '.join(map(str, m.int_vrs))}")
         for f in m.feeds:
@@ -95,9 +94,7 @@ def plan(master: Master, stop_time: float, start_time: float = 0.0) -> str:
 
 
 def compile_loop(out: Path) -> Path:
-    from benchmarks.run import compile_driver
-
-    return compile_driver(ROOT / "fmu_src" / "bench" / "drive_loop.c", None, out)
+    return compile_driver("drive_loop", out)
 
 
 def run_loop(driver: Path, plan_text: str, work: Path, rows: bool = False) -> subprocess.CompletedProcess:
@@ -192,43 +189,35 @@ def setup_costs(repeats: int = 15) -> dict[str, tuple[float, float]]:
     return costs
 
 
-def median_of(fn: Callable[[], Any], repeats: int = REPEATS) -> float:
-    times = []
-    for _ in range(repeats):
-        clock = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - clock)
-    return statistics.median(times)
-
-
-def run() -> list[Row]:
+def run() -> list[BenchRow]:
     load_before = os.getloadavg()[0]
     scenario = Scenario(stop_time=STOP)
     steps = round(STOP / scenario.step_size)
-    work = Path(tempfile.mkdtemp(prefix="srm_kernel_bench_"))
-    driver = compile_loop(work / "drive_loop")
     plan_text = plan(default_master(scenario), STOP)
     c_runs, native_runs, python_runs = [], [], []
-    for _ in range(REPEATS):  # interleaved: the three see the same load
-        c_runs.append(c_loop(driver, plan_text, work)[0])
-        native_runs.append(stepping("native", scenario))
-        python_runs.append(stepping("python", scenario))
+    with tempfile.TemporaryDirectory(prefix="srm_kernel_bench_") as folder:
+        work = Path(folder)
+        driver = compile_loop(work / "drive_loop")
+        for _ in range(REPEATS):  # interleaved: the three see the same load
+            c_runs.append(c_loop(driver, plan_text, work)[0])
+            native_runs.append(stepping("native", scenario))
+            python_runs.append(stepping("python", scenario))
+        c_setup = c_loop(driver, plan_text, work)[1]
     c_step, native_step, python_step = (statistics.median(r) / steps for r in (c_runs, native_runs, python_runs))
     fmpy_step = statistics.median(fmpy_api_loop(scenario, 2000) for _ in range(3)) / 2000
     calls = fmpy_call_costs()
     setup = setup_costs()
-    c_setup = c_loop(driver, plan_text, work)[1]
     end_to_end = {}
     for kernel in ("native", "python"):
-        end_to_end[kernel] = median_of(partial(run_drive, scenario, progress=False, kernel=kernel))
+        end_to_end[kernel] = median_of(timed(partial(run_drive, scenario, progress=False, kernel=kernel)), REPEATS)
     with Session() as session:
         run_drive(scenario, progress=False, session=session)
-        reused = median_of(lambda: run_drive(scenario, progress=False, session=session))
-    table = median_of(lambda: run_all(progress=False), 3)
-    table_python = median_of(lambda: run_all(progress=False, kernel="python"), 3)
+        reused = median_of(timed(lambda: run_drive(scenario, progress=False, session=session)), REPEATS)
+    table = median_of(timed(lambda: run_all(progress=False)), 3)
+    table_python = median_of(timed(lambda: run_all(progress=False, kernel="python")), 3)
     load_after = os.getloadavg()[0]
     h = scenario.step_size
-    rows: list[Row] = [
+    rows: list[BenchRow] = [
         ("kernel bench: load average (1 min, 2 cores) before / after", load_before, f"/ {load_after:.2f}"),
         ("drive step, plain C loop (drive_loop.c, median of 5 x 10,000 steps)", c_step * 1e6, "us"),
         ("drive step, master + native kernel (same run)", native_step * 1e6, "us"),

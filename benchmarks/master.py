@@ -7,34 +7,23 @@ default scenario's wall time per simulated second; and the full comparison table
 from __future__ import annotations
 
 import ctypes
-import subprocess
-import sys
 import time
-from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 
+from benchmarks.build import ensure_test_fmu
+from benchmarks.timing import BenchRow, best_of
 from srm_cosim.cosim.connections import ConnectionMap, map_from_dict
 from srm_cosim.cosim.master import Master
 from srm_cosim.fmi.fmu import Fmu
-from srm_cosim.locations import ROOT, test_fmu_path
+from srm_cosim.locations import test_fmu_path
 
 PROBE = test_fmu_path("Probe")
 ANGLE_PROBE = test_fmu_path("AngleProbe")
-Row = tuple[str, float, str]
-
-
-def ensure(path: Path) -> Path:
-    """A test FMU, built first when it is missing."""
-    if not path.exists():
-        subprocess.run(
-            [sys.executable, str(ROOT / "build_scripts" / "build_fmu.py"), path.stem], check=True, capture_output=True
-        )
-    return path
 
 
 def ensure_probe() -> Path:
-    return ensure(PROBE)
+    return ensure_test_fmu(PROBE)
 
 
 def probe_map() -> ConnectionMap:
@@ -53,7 +42,7 @@ def angle_probe_map(converted: bool) -> ConnectionMap:
     return map_from_dict(
         {
             "fmus": {
-                "a": {"path": str(ensure(ANGLE_PROBE)), "inputs": {"temperature": 20.0}},
+                "a": {"path": str(ensure_test_fmu(ANGLE_PROBE)), "inputs": {"temperature": 20.0}},
                 "b": {"path": str(ANGLE_PROBE)},
             },
             "connections": {
@@ -103,18 +92,14 @@ def floor_cost(steps: int) -> float:
         return (time.perf_counter() - t0) / steps
 
 
-def best_of(fn: Callable[[int], float], steps: int, repeats: int = 5) -> float:
-    return min(fn(steps) for _ in range(repeats))
-
-
-def master_rows() -> list[Row]:
+def master_rows() -> list[BenchRow]:
     steps = 100_000
-    floor = best_of(floor_cost, steps)
-    master = best_of(master_cost, steps)
-    native = best_of(partial(master_cost, kernel="native"), steps)
-    plain = best_of(lambda n: master_cost(n, angle_probe_map(converted=False)), steps)
-    converted = best_of(lambda n: master_cost(n, angle_probe_map(converted=True)), steps)
-    native_converted = best_of(lambda n: master_cost(n, angle_probe_map(converted=True), "native"), steps)
+    floor = best_of(partial(floor_cost, steps))
+    master = best_of(partial(master_cost, steps))
+    native = best_of(partial(master_cost, steps, kernel="native"))
+    plain = best_of(lambda: master_cost(steps, angle_probe_map(converted=False)))
+    converted = best_of(lambda: master_cost(steps, angle_probe_map(converted=True)))
+    native_converted = best_of(lambda: master_cost(steps, angle_probe_map(converted=True), "native"))
     return [
         ("master step, 2 trivial FMUs, Jacobi, Python loop (best of 5)", master * 1e6, "us"),
         ("raw ctypes floor, same 6 FMI calls (best of 5)", floor * 1e6, "us"),
@@ -126,7 +111,7 @@ def master_rows() -> list[Row]:
     ]
 
 
-def run() -> list[Row]:
+def run() -> list[BenchRow]:
     rows = master_rows()
     try:
         from benchmarks.scenarios import run as scenario_rows

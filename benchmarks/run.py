@@ -14,52 +14,19 @@ from pathlib import Path
 
 from fmpy import extract
 
+from benchmarks.build import compile_driver
+from benchmarks.timing import BenchRow, instructions_in_do_step
+
 ROOT = Path(__file__).resolve().parents[1]
-Row = tuple[str, float, str]
 
 
-def compile_driver(source: Path, gen_dir: Path | None, out: Path) -> Path:
-    """Compiles a bench driver of fmu_src/bench/ into the executable `out`.
-
-    The compiler and the strict warnings are build_fmu.py's (one definition for the FMUs and
-    the drivers that time them), with the FMI headers and the driver's own folder on the path.
-
-    Parameters:
-        source: the driver's C file
-        gen_dir: a model's generated folder, for a driver that takes value references from its
-            model_vars.h (which needs fmu_src/common too); None for a driver that does not
-        out: the executable to write
-    Returns:
-        out
-    """
-    build_scripts = str(ROOT / "build_scripts")
-    if build_scripts not in sys.path:
-        sys.path.insert(0, build_scripts)
-    import build_fmu
-
-    include = [source.parent, *([gen_dir, ROOT / "fmu_src" / "common"] if gen_dir else []), build_fmu.fmi_headers()]
-    cmd = [
-        *build_fmu.c_compiler(),
-        *build_fmu.WARNINGS,
-        "-O2",
-        *(f"-I{d}" for d in include),
-        str(source),
-        "-o",
-        str(out),
-        "-ldl",
-        "-lm",
-    ]
-    subprocess.run(cmd, check=True)
-    return out
-
-
-def plant_step_cost(steps: int = 50000) -> list[Row]:
+def plant_step_cost(steps: int = 50000) -> list[BenchRow]:
     fmu = ROOT / "dist" / "SRMPlant.fmu"
     gen_dir = ROOT / "build" / "release" / "SRMPlant" / "gen"
     work = Path(tempfile.mkdtemp(prefix="srm_bench_"))
     try:
         unzipdir = Path(extract(str(fmu), unzipdir=str(work / "fmu")))
-        driver = compile_driver(ROOT / "fmu_src" / "bench" / "plant_bench.c", gen_dir, work / "plant_bench")
+        driver = compile_driver("plant_bench", work / "plant_bench", gen_dir)
         library = unzipdir / "binaries" / "linux64" / "SRMPlant.so"
         resources = (unzipdir / "resources").as_uri()
         result = subprocess.run(
@@ -79,17 +46,6 @@ def plant_step_cost(steps: int = 50000) -> list[Row]:
     return rows
 
 
-def instructions_in_do_step(command: list[str], work: Path) -> tuple[int, str]:
-    """Runs a bench driver under valgrind's callgrind, counting only the instructions inside
-    fmi2DoStep (repeatable where wall time on a shared machine is not): the count and what the
-    driver printed."""
-    out = work / "callgrind.out"
-    cmd = ["valgrind", "--tool=callgrind", "--toggle-collect=fmi2DoStep", f"--callgrind-out-file={out}", *command]
-    result = subprocess.run(cmd, capture_output=True, text=True, check=True)
-    totals = [line for line in out.read_text().splitlines() if line.startswith(("summary:", "totals:"))]
-    return int(totals[-1].split()[1]), result.stdout
-
-
 def callgrind_per_step(driver: Path, library: Path, resources: str, work: Path, steps: int = 3000) -> float | None:
     """Instructions inside fmi2DoStep per plant step; None when valgrind is not installed."""
     if shutil.which("valgrind") is None:
@@ -98,7 +54,7 @@ def callgrind_per_step(driver: Path, library: Path, resources: str, work: Path, 
     return total / (steps + 2000)  # the driver also runs 2000 warm-up steps
 
 
-def optional_rows(module: str) -> list[Row]:
+def optional_rows(module: str) -> list[BenchRow]:
     """Benchmarks of other parts, each a module with run() -> rows, when it is present."""
     try:
         mod = importlib.import_module(module)

@@ -3,30 +3,21 @@
 
 from __future__ import annotations
 
-import time
-
+from benchmarks.timing import BenchRow, best_of, timed
 from srm_cosim.drive.run import run_drive
 from srm_cosim.drive.scenario import Scenario
 from srm_cosim.paper.table import run_all
 
-Row = tuple[str, float, str]
-
 
 def wall_time(stop_time: float, repeats: int = 5) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        run_drive(Scenario(stop_time=stop_time), progress=False)
-        best = min(best, time.perf_counter() - t0)
-    return best
+    """The best wall time [s] of the default scenario run for stop_time, set-up included."""
+    return best_of(timed(lambda: run_drive(Scenario(stop_time=stop_time), progress=False)), repeats)
 
 
-def run() -> list[Row]:
+def run() -> list[BenchRow]:
     setup, one, five = wall_time(0.01), wall_time(1.0), wall_time(5.0)
     per_second = (five - setup) / 4.99
-    t0 = time.perf_counter()
-    run_all(progress=False)
-    table = time.perf_counter() - t0
+    table = timed(lambda: run_all(progress=False))()
     return [
         ("default scenario (DPTC 400 rpm 5 N.m), 1 s simulated, wall time incl. set-up", one, "s"),
         ("  = faster than real time by", 1.0 / one, "x"),

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import os
 import time
+from functools import partial
 
+from benchmarks.timing import BenchRow, best_of, timed
 from srm_cosim.drive.run import run_drive
 from srm_cosim.drive.scenario import Profile, Scenario, default_map
 from srm_cosim.sweep.engine import Base, Engine, Point
 
-Row = tuple[str, float, str]
 STOP_TIME = 0.2
 REPEATS = 3  # best of: the other processes of a shared machine only ever slow a run down
 
@@ -64,17 +65,13 @@ def on_cluster(base: Base, points: list[Point], workers: int, repeats: int = REP
     return started, best, idle
 
 
-def run() -> list[Row]:
+def run() -> list[BenchRow]:
     points = sweep_points()
     base = Base(default_map())
     plain_loop(points[:4])  # warm: the FMUs extracted, the modules imported
-    plain = min(plain_loop(points) for _ in range(REPEATS))
-    serial = float("inf")
+    plain = best_of(partial(plain_loop, points), REPEATS)
     with Engine(serial=True, progress=False) as engine:
-        for _ in range(REPEATS):
-            t0 = time.perf_counter()
-            engine.run(base, points)
-            serial = min(serial, time.perf_counter() - t0)
+        serial = best_of(timed(lambda: engine.run(base, points)), REPEATS)
     start1, one, idle1 = on_cluster(base, points, 1)
     start2, two, idle2 = on_cluster(base, points, 2)
     n = len(points)

@@ -39,14 +39,20 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gen_model_vars  # noqa: E402
 
-# The project's strict warnings, for the FMUs and the bench drivers alike (benchmarks.run).
+# The project's strict warnings, for the FMUs and the host programs alike (compile_program).
 WARNINGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wshadow", "-Wstrict-prototypes"]
 # -ffp-contract=off: no fused multiply-add where the target has it (clang contracts by default,
 # gcc on aarch64 too), so the arm64 macOS code rounds every product as x86-64 does and computes
 # the same bits; on x86-64 (no FMA in the baseline ISA) it changes nothing
 CFLAGS = ["-O2", "-fPIC", "-fvisibility=hidden", "-ffp-contract=off", *WARNINGS]
+# a host program (compile_program) is compiled with the FMUs' flags less those of a shared library
+PROGRAM_CFLAGS = [f for f in CFLAGS if f not in ("-fPIC", "-fvisibility=hidden")]
 SANITIZE_FLAGS = ["-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
 GENERATOR = ROOT / "build_scripts" / "gen_machine_data.py"
+MD_PACK = ROOT / "build_scripts" / "md_pack.c"  # the build tool that writes the packed machine data
+# the host layer (the fmi2 function table, loader, logger and item parser of every C program that
+# loads an FMU; compile_program) and the master's stepping kernel
+HOST_DIR = ROOT / "fmu_src" / "host"
 # the single-FMU reference cases of each model (srm-cosim reference --update writes them), shipped
 # in documentation/references/<case>/: FMI 2.0 has no folder for them, documentation is free-form
 REFERENCES = ROOT / "python_harness" / "srm_cosim" / "traces" / "references"
@@ -194,6 +200,41 @@ def run(cmd: list[str], cwd: Path | None = None) -> None:
         raise SystemExit(f"build_fmu: command failed: {' '.join(cmd)}")
 
 
+def compile_program(
+    sources: Sequence[Path],
+    out: Path,
+    *,
+    include: Sequence[Path] = (),
+    flags: Sequence[str] = (),
+    libs: Sequence[str] = ("-ldl", "-lm"),
+    compiler: Sequence[str] | None = None,
+    host: bool = True,
+) -> Path:
+    """Compiles a C program of the project that is not an FMU into the executable `out`: a bench
+    driver (benchmarks/c/), a test driver (tests/c/), a fuzz target (tests/fuzz/), the build tool
+    md_pack.c. The one place such programs are compiled, with the FMUs' strict warnings and
+    flags (PROGRAM_CFLAGS) and POSIX.1-2008.
+
+    Parameters:
+        sources: its C files
+        out: the executable to write (its folder is made)
+        include: folders for its headers, searched before the host layer's and the FMI headers
+        flags: C flags after the project's (later flags win: -O1, -fsanitize=...)
+        libs: what it links with, after the sources (a Windows target needs no -ldl)
+        compiler: the compiler command; $CC (c_compiler) if None
+        host: compile and link the host layer fmu_src/host/fmi2_host.c (the fmi2 function table,
+            loader, logger, item parser) with it
+    Returns:
+        out
+    """
+    out.parent.mkdir(parents=True, exist_ok=True)
+    folders = [*include, HOST_DIR, fmi_headers()]
+    files = [*sources, *([HOST_DIR / "fmi2_host.c"] if host else [])]
+    cmd = [*(compiler or c_compiler()), *PROGRAM_CFLAGS, "-D_POSIX_C_SOURCE=200809L", *flags]
+    run([*cmd, *(f"-I{d}" for d in folders), *map(str, files), "-o", str(out), *libs])
+    return out
+
+
 def source_files(xml_path: Path) -> list[str]:
     root = ET.parse(xml_path).getroot()
     files = root.findall("CoSimulation/SourceFiles/File")
@@ -259,30 +300,20 @@ def machine_data(grid: str, build_dir: Path) -> Path:
 def packed_machine_data(text: Path, build_dir: Path) -> Path:
     """text's packed form (machine_data_<grid>.bin next to it): the tables as the FMUs' own
     loader reads them, which it takes instead of parsing the text when the packed file names
-    the text's size and checksum (machine_data.c, docs/machine-data-format.md). Written by
-    fmu_src/machine/md_pack.c, compiled here with the FMUs' flags; the same bytes every build."""
+    the text's size and checksum (machine_data.c, docs/machine-data-format.md). Written by the
+    build tool build_scripts/md_pack.c with that loader, compiled here with the FMUs' flags
+    (compile_program); the same bytes every build."""
     compiler = target_compiler(TARGETS[NATIVE])
     if compiler is None:
         raise SystemExit(f"build_fmu: the packed machine data: {missing_compiler(TARGETS[NATIVE])}")
     machine = ROOT / "fmu_src" / "machine"
     tools = build_dir / "tools"
-    tools.mkdir(parents=True, exist_ok=True)
     tool = tools / f"md_pack.{os.getpid()}"  # private names: a parallel build never meets a half-written file
     out = text.with_suffix(".bin")
     partial = out.with_name(f"{out.name}.{os.getpid()}.partial")
-    flags = [f for f in CFLAGS if f not in ("-fPIC", "-fvisibility=hidden")]
     try:
-        run(
-            [
-                *compiler,
-                *flags,
-                f"-I{machine}",
-                str(machine / "md_pack.c"),
-                str(machine / "machine_data.c"),
-                "-o",
-                str(tool),
-                "-lm",
-            ]
+        compile_program(
+            [MD_PACK, machine / "machine_data.c"], tool, include=[machine], libs=["-lm"], compiler=compiler, host=False
         )
         run([str(tool), str(text), str(partial)])
         os.replace(partial, out)
@@ -461,20 +492,20 @@ def build(
     return fmu
 
 
-KERNEL_DIR = ROOT / "fmu_src" / "kernel"
+KERNEL_SOURCES = [HOST_DIR / "srm_kernel.c", HOST_DIR / "srm_kernel.h"]
 KERNEL_NAME = "libsrm_kernel.so"
 
 
 def build_kernel(build_dir: Path) -> Path:
-    """The master's native stepping kernel (fmu_src/kernel/, docs/master.md), host-native only:
-    build_dir/kernel/linux64/libsrm_kernel.so, compiled like the FMUs' linux64 binaries (the
-    same flags, -ffp-contract=off among them, and the same fixed source prefixes)."""
+    """The master's native stepping kernel (fmu_src/host/srm_kernel.c, docs/master.md),
+    host-native only: build_dir/kernel/linux64/libsrm_kernel.so, compiled like the FMUs' linux64
+    binaries (the same flags, -ffp-contract=off among them, and the same fixed source prefixes)."""
     compiler = target_compiler(TARGETS[NATIVE])
     if compiler is None:
         raise SystemExit(f"build_fmu: the kernel: {missing_compiler(TARGETS[NATIVE])}")
     work = build_dir / "kernel"
     staged = work / "src"
-    stage(sorted(KERNEL_DIR.glob("*.[ch]")), staged)
+    stage(KERNEL_SOURCES, staged)
     sources = sorted(p.name for p in staged.glob("*.c"))
     out = work / NATIVE / KERNEL_NAME
     partial = out.with_name(out.name + ".partial")

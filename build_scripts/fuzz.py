@@ -72,7 +72,7 @@ def sources(target: str) -> tuple[list[Path], list[Path]]:
     staged = ROOT / "build" / "release" / model / "src"  # what build_fmu.py compiled into dist/<model>.fmu
     if not staged.is_dir():
         raise SystemExit(f"fuzz: {staged} is missing: build the FMUs first (make fmus)")
-    return [FUZZ_DIR / "fuzz_state.c", *sorted(staged.glob("*.c"))], [staged, build_fmu.fmi_headers()]
+    return [FUZZ_DIR / "fuzz_state.c", *sorted(staged.glob("*.c"))], [staged]
 
 
 def clang() -> str | None:
@@ -102,14 +102,11 @@ def install_clang() -> str:
 
 
 def build(target: str, compiler: list[str], flags: list[str], out: Path, extra: list[Path] = ()) -> Path:
+    """The target, with `extra` C files, by build_fmu's compile_program (the FMUs' strict warnings)."""
     files, include = sources(target)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [*compiler, "-std=c99", "-D_POSIX_C_SOURCE=200809L", "-Wall", "-Wextra", "-Werror", *flags]
-    cmd += [*(f"-I{d}" for d in include), *map(str, [*files, *extra]), "-o", str(out), "-lm"]
-    result = subprocess.run(cmd, capture_output=True, text=True)
-    if result.returncode != 0:
-        raise SystemExit(f"fuzz: building {target} failed:\n{' '.join(cmd)}\n{result.stderr}")
-    return out
+    return build_fmu.compile_program(
+        [*files, *extra], out, include=include, flags=flags, libs=["-lm"], compiler=compiler, host=False
+    )
 
 
 def build_libfuzzer(target: str, clang_path: str) -> Path:

@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     work = Path(tempfile.mkdtemp(prefix="srm_soak_"))
     failures: list[str] = []
     try:
-        driver = compile_driver("soak", work / "soak", ["-O2"])
+        driver = compile_driver("soak", work / "soak")
         steps = int(round(args.seconds / H))
         sample = min(10000, steps)
         result = subprocess.run(command(driver, steps, sample), capture_output=True, text=True)

@@ -1,10 +1,11 @@
 """Building the C test drivers of tests/c/ and the FMU variants they load (ThreadSanitizer,
-other machine data), with build_fmu.py's compiler and strict warnings."""
+other machine data), with build_fmu.py's compile_program: the host layer (fmu_src/host/), the
+compiler and the strict warnings of the FMUs."""
 
 from __future__ import annotations
 
-import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from fmpy import read_model_description
@@ -26,15 +27,10 @@ def fmu_file(model: str) -> Path:
     return locations.fmu_path(model) if model in locations.MODELS else locations.test_fmu_path(model)
 
 
-def compile_driver(name: str, out: Path, flags: list[str] = (), libs: list[str] = ()) -> Path:
-    """tests/c/<name>.c (with fmu_src/bench/bench_dl.h and the FMI headers) into `out`."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    source = C_DIR / f"{name}.c"
-    include = [C_DIR, ROOT / "fmu_src" / "bench", build_fmu.fmi_headers()]
-    cmd = [*build_fmu.c_compiler(), *build_fmu.WARNINGS, "-D_POSIX_C_SOURCE=200809L", "-O1", *flags]
-    cmd += [*(f"-I{d}" for d in include), str(source), "-o", str(out), "-ldl", "-lm", *libs]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
-    return out
+def compile_driver(name: str, out: Path, flags: Sequence[str] = (), libs: Sequence[str] = ()) -> Path:
+    """tests/c/<name>.c, a driver on the host layer, into `out`; flags after the project's, libs
+    after -ldl -lm."""
+    return build_fmu.compile_program([C_DIR / f"{name}.c"], out, flags=flags, libs=["-ldl", "-lm", *libs])
 
 
 def tsan_fmu(model: str) -> Path:

@@ -181,11 +181,11 @@ def drivers(tmp_path_factory) -> dict[str, list[str]]:
     if runner is None:
         pytest.skip("wine is not installed (apt-get install wine64): the win64 DLLs are checked above, not run")
     out = tmp_path_factory.mktemp("fmu_steps")
-    source = ROOT / "fmu_src" / "bench" / "fmu_steps.c"
-    common = [*build_fmu.WARNINGS, "-O2", f"-I{build_fmu.fmi_headers()}", str(source)]
-    subprocess.run([*build_fmu.c_compiler(), *common, "-o", str(out / "fmu_steps"), "-ldl"], check=True)
-    subprocess.run([*zig, "-target", "x86_64-windows-gnu", *common, "-s", "-o", str(out / "fmu_steps.exe")], check=True)
-    return {"linux64": [str(out / "fmu_steps")], "win64": [runner, str(out / "fmu_steps.exe")]}
+    source = [ROOT / "tests" / "c" / "fmu_steps.c"]
+    native = build_fmu.compile_program(source, out / "fmu_steps", libs=["-ldl"])
+    windows = [*zig, "-target", "x86_64-windows-gnu"]
+    exe = build_fmu.compile_program(source, out / "fmu_steps.exe", flags=["-s"], libs=[], compiler=windows)
+    return {"linux64": [str(native)], "win64": [runner, str(exe)]}
 
 
 def windows_path(path: Path) -> str:

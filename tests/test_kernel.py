@@ -190,7 +190,7 @@ def test_a_failure_mid_run_keeps_the_same_points_and_says_the_same(probe_fmu, co
 
 @pytest.mark.parametrize("coupling", ["jacobi", "gauss-seidel"])
 def test_both_kernels_give_what_a_plain_c_loop_gives(plant_fmu, controller_fmu, tmp_path, coupling):
-    """fmu_src/bench/drive_loop.c, the FMI calls alone with no master around them (the bench's
+    """benchmarks/c/drive_loop.c, the FMI calls alone with no master around them (the bench's
     floor), on the default drive: every recorded value of both kernels is the loop's, bit for bit."""
     from benchmarks.kernel import compile_loop, default_master, plan, run_loop
 

@@ -570,15 +570,14 @@ TABLES = ("psi_xi", "T_xi", "Wc_xi", "i_xpsi", "T_xpsi", "Wf_xpsi", "psi_xT", "i
 
 @pytest.fixture(scope="module")
 def md_dump(tmp_path_factory) -> Path:
-    """fmu_src/bench/md_dump.c with the loader, compiled as the FMUs are (build_fmu's flags)."""
+    """tests/c/md_dump.c with the loader, compiled as the FMUs are (build_fmu's compile_program)."""
     sys.path.insert(0, str(ROOT / "build_scripts"))
     import build_fmu
 
     out = tmp_path_factory.mktemp("md_dump") / "md_dump"
     machine = ROOT / "fmu_src" / "machine"
-    cmd = [*build_fmu.c_compiler(), *build_fmu.CFLAGS, f"-I{machine}", str(ROOT / "fmu_src" / "bench" / "md_dump.c")]
-    subprocess.run([*cmd, str(machine / "machine_data.c"), "-o", str(out), "-lm"], check=True)
-    return out
+    sources = [ROOT / "tests" / "c" / "md_dump.c", machine / "machine_data.c"]
+    return build_fmu.compile_program(sources, out, include=[machine], libs=["-lm"], host=False)
 
 
 def c_tables(md_dump: Path, path: Path, source: str = "text") -> dict[str, np.ndarray]:

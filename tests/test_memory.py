@@ -1,5 +1,5 @@
-"""SRMPlant's memory under valgrind memcheck, through the C bench driver (no Python in the
-process): no leak and no invalid access over a run, and none when instantiation fails."""
+"""SRMPlant's memory under valgrind memcheck, through the C bench driver benchmarks/c/plant_bench.c
+(no Python in the process): no leak and no invalid access over a run, and none when instantiation fails."""
 
 from __future__ import annotations
 
@@ -17,12 +17,10 @@ pytestmark = pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgri
 
 @pytest.fixture(scope="module")
 def driver(tmp_path_factory) -> Path:
-    from benchmarks.run import compile_driver
+    from benchmarks.build import compile_driver
 
     out = tmp_path_factory.mktemp("bench") / "plant_bench"
-    return compile_driver(
-        ROOT / "fmu_src" / "bench" / "plant_bench.c", ROOT / "build" / "release" / "SRMPlant" / "gen", out
-    )
+    return compile_driver("plant_bench", out, ROOT / "build" / "release" / "SRMPlant" / "gen")
 
 
 def memcheck(driver: Path, unzipdir: Path, steps: int) -> subprocess.CompletedProcess:

@@ -16,48 +16,23 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "bench_dl.h"
-
-#define MAX_ITEMS 32
+#include "fmi2_host.h"
 
 typedef struct {
-    fmi2InstantiateTYPE *Instantiate;
-    fmi2SetupExperimentTYPE *SetupExperiment;
-    fmi2EnterInitializationModeTYPE *EnterInitializationMode;
-    fmi2ExitInitializationModeTYPE *ExitInitializationMode;
-    fmi2SetRealTYPE *SetReal;
-    fmi2SetIntegerTYPE *SetInteger;
-    fmi2GetRealTYPE *GetReal;
-    fmi2DoStepTYPE *DoStep;
-    fmi2TerminateTYPE *Terminate;
-    fmi2FreeInstanceTYPE *FreeInstance;
-} Api;
-
-typedef struct {
-    const Api *api;
+    const HostFmi2 *fmi;
     const char *uri, *guid;
     long steps;
     double h;
-    fmi2ValueReference real_vr[MAX_ITEMS], int_vr[MAX_ITEMS], in_vr[MAX_ITEMS], out_vr[MAX_ITEMS];
-    double real[MAX_ITEMS], in_lo[MAX_ITEMS], in_hi[MAX_ITEMS];
-    int integer[MAX_ITEMS];
-    size_t n_real, n_int, n_in, n_out;
+    HostItems items;
 } Plan;
 
 typedef struct {
     const Plan *plan;
     uint64_t seed;
-    double *out; /* steps x n_out */
+    double *out; /* steps x n_output */
     int status;  /* 0: ran every step */
     pthread_barrier_t *start;
 } Run;
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...)
-{
-    (void)env;
-    fprintf(stderr, "[%s %d %s] %s\n", name, (int)status, category, message);
-}
 
 static double next_uniform(uint64_t *x) /* xorshift64*: the run's own input sequence */
 {
@@ -71,92 +46,34 @@ static void *run(void *arg)
 {
     Run *r = arg;
     const Plan *p = r->plan;
-    const Api *a = p->api;
-    const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    const HostItems *items = &p->items;
+    const HostFmi2 *fmi = p->fmi;
     if (r->start) pthread_barrier_wait(r->start);
     r->status = 3;
-    fmi2Component c =
-        a->Instantiate("thread", fmi2CoSimulation, p->guid, p->uri, &callbacks, fmi2False, fmi2False);
+    fmi2Component c = host_instantiate(fmi, "thread", p->guid, p->uri);
     if (!c) return NULL;
     r->status = 4;
-    if (a->SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) || a->EnterInitializationMode(c) ||
-        a->SetReal(c, p->real_vr, p->n_real, p->real) || a->SetInteger(c, p->int_vr, p->n_int, p->integer) ||
-        a->ExitInitializationMode(c)) {
-        a->FreeInstance(c);
+    if (host_initialize(fmi, c, 0.0, fmi2False, 0.0, items) != fmi2OK) {
+        fmi->FreeInstance(c);
         return NULL;
     }
     uint64_t x = r->seed * 0x9E3779B97F4A7C15ull + 1;
-    double in[MAX_ITEMS];
+    double in[HOST_MAX_ITEMS];
     r->status = 5;
     for (long k = 0; k < p->steps; k++) {
-        for (size_t j = 0; j < p->n_in; j++)
-            in[j] = p->in_lo[j] + (p->in_hi[j] - p->in_lo[j]) * next_uniform(&x);
-        if (a->SetReal(c, p->in_vr, p->n_in, in) > fmi2Warning ||
-            a->DoStep(c, (double)k * p->h, p->h, fmi2True) ||
-            a->GetReal(c, p->out_vr, p->n_out, r->out + (size_t)k * p->n_out)) {
-            a->FreeInstance(c);
+        for (size_t j = 0; j < items->n_input; j++)
+            in[j] = items->input_lo[j] + (items->input_hi[j] - items->input_lo[j]) * next_uniform(&x);
+        if (fmi->SetReal(c, items->input_vr, items->n_input, in) > fmi2Warning ||
+            fmi->DoStep(c, (double)k * p->h, p->h, fmi2True) ||
+            fmi->GetReal(c, items->output_vr, items->n_output, r->out + (size_t)k * items->n_output)) {
+            fmi->FreeInstance(c);
             return NULL;
         }
     }
-    a->Terminate(c);
-    a->FreeInstance(c);
+    fmi->Terminate(c);
+    fmi->FreeInstance(c);
     r->status = 0;
     return NULL;
-}
-
-static int read_plan(int argc, char **argv, Plan *p)
-{
-    for (int k = 0; k < argc; k++) {
-        const char *s = argv[k];
-        unsigned vr;
-        double v, lo, hi;
-        int n = 0;
-        if (p->n_real == MAX_ITEMS || p->n_int == MAX_ITEMS || p->n_in == MAX_ITEMS || p->n_out == MAX_ITEMS)
-            return -1;
-        if (sscanf(s, "r%u=%lf%n", &vr, &v, &n) == 2 && s[n] == '\0') {
-            p->real_vr[p->n_real] = vr;
-            p->real[p->n_real++] = v;
-        } else if (sscanf(s, "i%u=%lf%n", &vr, &v, &n) == 2 && s[n] == '\0') {
-            p->int_vr[p->n_int] = vr;
-            p->integer[p->n_int++] = (int)v;
-        } else if (sscanf(s, "u%u=%lf:%lf%n", &vr, &lo, &hi, &n) == 3 && s[n] == '\0') {
-            p->in_vr[p->n_in] = vr;
-            p->in_lo[p->n_in] = lo;
-            p->in_hi[p->n_in++] = hi;
-        } else if (sscanf(s, "o%u%n", &vr, &n) == 1 && s[n] == '\0') {
-            p->out_vr[p->n_out++] = vr;
-        } else {
-            fprintf(stderr, "cannot read %s\n", s);
-            return -1;
-        }
-    }
-    return 0;
-}
-
-static int load_api(void *lib, Api *api)
-{
-    BENCH_LOAD(lib, Instantiate);
-    BENCH_LOAD(lib, SetupExperiment);
-    BENCH_LOAD(lib, EnterInitializationMode);
-    BENCH_LOAD(lib, ExitInitializationMode);
-    BENCH_LOAD(lib, SetReal);
-    BENCH_LOAD(lib, SetInteger);
-    BENCH_LOAD(lib, GetReal);
-    BENCH_LOAD(lib, DoStep);
-    BENCH_LOAD(lib, Terminate);
-    BENCH_LOAD(lib, FreeInstance);
-    Api loaded = {Instantiate,
-                  SetupExperiment,
-                  EnterInitializationMode,
-                  ExitInitializationMode,
-                  SetReal,
-                  SetInteger,
-                  GetReal,
-                  DoStep,
-                  Terminate,
-                  FreeInstance};
-    *api = loaded;
-    return 0;
 }
 
 int main(int argc, char **argv)
@@ -167,21 +84,17 @@ int main(int argc, char **argv)
         return 2;
     }
     static Plan plan;
-    static Api api;
-    plan.api = &api;
+    static HostFmi2 fmi;
+    plan.fmi = &fmi;
     plan.uri = argv[2];
     plan.guid = argv[3];
     plan.steps = atol(argv[4]);
     plan.h = atof(argv[5]);
-    if (plan.steps < 1 || !(plan.h > 0.0) || read_plan(argc - 6, argv + 6, &plan) || plan.n_out == 0)
+    if (plan.steps < 1 || !(plan.h > 0.0) || host_read_items(argc - 6, argv + 6, "riuo", &plan.items) ||
+        plan.items.n_output == 0)
         return 2;
-    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "cannot load %s: %s\n", argv[1], dlerror());
-        return 2;
-    }
-    if (load_api(lib, &api)) return 2;
-    const size_t n = (size_t)plan.steps * plan.n_out;
+    if (host_load(&fmi, argv[1])) return 2;
+    const size_t n = (size_t)plan.steps * plan.items.n_output;
     double *buf = calloc(4 * n, sizeof(double));
     if (!buf) return 2;
     Run seq[2] = {{&plan, 1, buf, 1, NULL}, {&plan, 2, buf + n, 1, NULL}};
@@ -207,10 +120,11 @@ int main(int argc, char **argv)
         }
     }
     /* the two seeds drive the instances differently, so a mix-up between them would show */
-    int runs_differ = plan.n_in == 0 || memcmp(seq[0].out, seq[1].out, n * sizeof(double)) != 0;
-    printf("%ld steps x %zu outputs, 2 instances in 2 threads: %s; the two runs %s\n", plan.steps, plan.n_out,
-           rc ? "MISMATCH" : "identical to the sequential runs", runs_differ ? "differ" : "are equal");
+    int runs_differ = plan.items.n_input == 0 || memcmp(seq[0].out, seq[1].out, n * sizeof(double)) != 0;
+    printf("%ld steps x %zu outputs, 2 instances in 2 threads: %s; the two runs %s\n", plan.steps,
+           plan.items.n_output, rc ? "MISMATCH" : "identical to the sequential runs",
+           runs_differ ? "differ" : "are equal");
     free(buf);
-    dlclose(lib);
+    host_unload(&fmi);
     return rc ? rc : (runs_differ ? 0 : 1);
 }

@@ -1,5 +1,5 @@
-"""The native stepping kernel under the master (fmu_src/kernel/, docs/master.md): the Jacobi and
-Gauss-Seidel loops of algorithm.py in C, calling the FMUs' fmi2SetReal / fmi2DoStep /
+"""The native stepping kernel under the master (fmu_src/host/srm_kernel.c, docs/master.md): the
+Jacobi and Gauss-Seidel loops of algorithm.py in C, calling the FMUs' fmi2SetReal / fmi2DoStep /
 fmi2GetReal / fmi2GetInteger through the same function pointers fmpy loaded, on the same
 components and the same recording rows. Python stays the orchestrator: it loads and instantiates
 the FMUs, applies scenario inputs between runs of steps, and turns a failing status into the

@@ -1,31 +1,21 @@
 /* Times SRMPlant's fmi2DoStep through the real FMI interface: the FMU's shared library is
- * loaded with dlopen, run at 400 rpm held speed with carrier PWM and an angle-based duty
- * pattern that keeps two phases conducting, and each 100 us step is timed separately.
- * Value references come from the generated model_vars.h, the single source of truth.
+ * loaded with the host layer's loader (fmu_src/host/fmi2_host.h), run at 400 rpm held speed with
+ * carrier PWM and an angle-based duty pattern that keeps two phases conducting, and each 100 us
+ * step is timed separately. Value references come from the generated model_vars.h, the single
+ * source of truth. Compiled by benchmarks.drivers; run by `make bench` and tests/test_memory.py.
  * usage: plant_bench <SRMPlant.so> <resources file: URI> <steps> [max_substep] */
 #define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 #include <time.h>
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
 
-#include "bench_dl.h"
-#include "fmi2Functions.h"
+#include "fmi2_host.h"
 #include "model_vars.h"
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...)
-{
-    (void)env;
-    fprintf(stderr, "[%s %d %s] %s\n", name, (int)status, category, message);
-}
 
 static int compare(const void *a, const void *b)
 {
@@ -40,7 +30,6 @@ static double now(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-#define LOAD(name) BENCH_LOAD(lib, name)
 #define WARMUP 2000 /* untimed steps first, so the timed ones start from a running drive */
 #define CHECK(call)                                \
     do {                                           \
@@ -64,8 +53,7 @@ static void commutation_duties(double theta, double duty[3])
 
 /* WARMUP untimed steps, then `steps` timed fmi2DoStep calls: their wall times go to cost[], the
  * mean number of conducting phases to *conducting. Returns 0, or the exit code of a failure. */
-static int time_steps(fmi2Component c, fmi2SetRealTYPE *SetReal, fmi2DoStepTYPE *DoStep,
-                      fmi2GetRealTYPE *GetReal, int steps, double *cost, double *conducting)
+static int time_steps(const HostFmi2 *fmi, fmi2Component c, int steps, double *cost, double *conducting)
 {
     const fmi2ValueReference duty_vr[] = {V_duty_1, V_duty_2, V_duty_3};
     const fmi2ValueReference out_vr[] = {V_theta, V_i_1, V_i_2, V_i_3};
@@ -73,15 +61,15 @@ static int time_steps(fmi2Component c, fmi2SetRealTYPE *SetReal, fmi2DoStepTYPE 
     double out[4] = {0}, duty[3];
     for (int k = -WARMUP; k < steps; k++) {
         commutation_duties(out[0], duty);
-        CHECK(SetReal(c, duty_vr, 3, duty));
+        CHECK(fmi->SetReal(c, duty_vr, 3, duty));
         double t0 = now();
-        fmi2Status s = DoStep(c, (k + WARMUP) * h, h, fmi2True);
+        fmi2Status s = fmi->DoStep(c, (k + WARMUP) * h, h, fmi2True);
         double t1 = now();
         if (s > fmi2Warning) {
             fprintf(stderr, "doStep failed\n");
             return 3;
         }
-        CHECK(GetReal(c, out_vr, 4, out));
+        CHECK(fmi->GetReal(c, out_vr, 4, out));
         if (k >= 0) {
             cost[k] = t1 - t0;
             *conducting += (out[1] > 0) + (out[2] > 0) + (out[3] > 0);
@@ -97,47 +85,30 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: %s <SRMPlant.so> <resources URI> <steps> [max_substep]\n", argv[0]);
         return 1;
     }
-    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "%s\n", dlerror());
-        return 2;
-    }
-    LOAD(Instantiate);
-    LOAD(SetupExperiment);
-    LOAD(EnterInitializationMode);
-    LOAD(ExitInitializationMode);
-    LOAD(SetReal);
-    LOAD(GetReal);
-    LOAD(SetInteger);
-    LOAD(DoStep);
-    LOAD(FreeInstance);
+    static HostFmi2 fmi;
+    if (host_load(&fmi, argv[1])) return 2;
     int steps = atoi(argv[3]);
-    const fmi2CallbackFunctions cb = {logger, NULL, NULL, NULL, NULL};
-    fmi2Component c = Instantiate("bench", fmi2CoSimulation, MODEL_GUID, argv[2], &cb, fmi2False, fmi2False);
+    fmi2Component c = host_instantiate(&fmi, "bench", MODEL_GUID, argv[2]);
     if (!c) return 3;
-    CHECK(SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0));
-    CHECK(EnterInitializationMode(c));
-    const fmi2ValueReference int_vr[] = {INTEGER_VR_BASE + VI_speed_mode, INTEGER_VR_BASE + VI_pwm_mode};
-    const fmi2Integer int_val[] = {1, 1};
-    CHECK(SetInteger(c, int_vr, 2, int_val));
-    const double omega = 400.0 * M_PI / 30.0;
-    fmi2ValueReference vr = REAL_VR_BASE + V_omega_set;
-    CHECK(SetReal(c, &vr, 1, &omega));
-    if (argc > 4) {
-        double substep = atof(argv[4]);
-        vr = REAL_VR_BASE + V_max_substep;
-        CHECK(SetReal(c, &vr, 1, &substep));
-    }
-    CHECK(ExitInitializationMode(c));
+    /* held speed (speed_mode 1) at 400 rpm, carrier PWM (pwm_mode 1), and the substep if given */
+    static HostItems items = {.setting = {{'i', INTEGER_VR_BASE + VI_speed_mode, 1.0, NULL},
+                                          {'i', INTEGER_VR_BASE + VI_pwm_mode, 1.0, NULL},
+                                          {'r', REAL_VR_BASE + V_omega_set, 400.0 * M_PI / 30.0, NULL}},
+                              .n_setting = 3};
+    if (argc > 4)
+        items.setting[items.n_setting++] =
+            (HostSetting){'r', REAL_VR_BASE + V_max_substep, atof(argv[4]), NULL};
+    CHECK(host_initialize(&fmi, c, 0.0, fmi2False, 0.0, &items));
 
     double *cost = malloc(sizeof(double) * (size_t)steps), conducting = 0.0;
     if (!cost) return 4;
-    int failed = time_steps(c, SetReal, DoStep, GetReal, steps, cost, &conducting);
+    int failed = time_steps(&fmi, c, steps, cost, &conducting);
     if (failed) return failed;
     qsort(cost, (size_t)steps, sizeof cost[0], compare);
     printf("%.4f %.4f %.4f %.3f\n", cost[steps / 2] * 1e6, cost[steps / 10] * 1e6, cost[steps * 9 / 10] * 1e6,
            conducting);
-    FreeInstance(c);
+    fmi.FreeInstance(c);
     free(cost);
+    host_unload(&fmi);
     return 0;
 }

@@ -2,7 +2,7 @@
  * same FMUs with the same start values and the same row layout, with no master around them. The
  * floor the master's stepping is measured against (`make bench`), and the independent loop the
  * master's results are checked against bit for bit (tests/test_kernel.py). The plan (which FMUs,
- * their start values, the row layout) is written by srm_cosim.bench_kernel from a Master.
+ * their start values, the row layout) is written by benchmarks.kernel from a Master.
  *
  * usage: drive_loop <plan file> [rows]
  *   rows: print every point's Real row (%a, every bit) after the timings
@@ -10,7 +10,8 @@
  * The plan, one record a line (numbers in %a or decimal, as strtod reads them):
  *   system <jacobi|gauss-seidel> <t0> <h> <steps> <stop time> <width> <int width> <fmu count>
  *   fmu <library> <resources URI> <GUID> <instance name>
- *   r <vr> <value> | i <vr> <value> | b <vr> <0|1> | s <vr> <text to the line end>   (start values)
+ *   set <item>     a start value, an item of the host layer (fmi2_host.h): r<vr>=<value>,
+ *                  i<vr>=<value>, b<vr>=<0|1> or s<vr>=<text to the line end>
  *   out <column> <count> <vr>...      (its fmi2GetReal)
  *   int <column> <count> <vr>...      (its fmi2GetInteger)
  *   feed <source> <column> <count> <vr>...
@@ -22,12 +23,11 @@
 #include <string.h>
 #include <time.h>
 
-#include "bench_dl.h"
+#include "fmi2_host.h"
 
 #define MAX_FMUS 8
 #define MAX_FEEDS 8
 #define MAX_VRS 256
-#define MAX_SETS 512
 
 typedef struct {
     size_t column, count;
@@ -40,24 +40,13 @@ typedef struct {
 } Feed;
 
 typedef struct {
-    char type; /* r, i, b, s */
-    fmi2ValueReference vr;
-    double real;
-    char *text;
-} Start;
-
-typedef struct {
     char library[4096], resources[4096], guid[256], name[256];
-    fmi2SetRealTYPE *SetReal;
-    fmi2GetRealTYPE *GetReal;
-    fmi2GetIntegerTYPE *GetInteger;
-    fmi2DoStepTYPE *DoStep;
+    HostFmi2 fmi;
     fmi2Component component;
     Block out, ints;
     Feed feeds[MAX_FEEDS];
     size_t feed_count;
-    Start starts[MAX_SETS];
-    size_t start_count;
+    HostItems starts; /* settings only */
 } Fmu;
 
 typedef struct {
@@ -75,13 +64,6 @@ static double now(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...)
-{
-    (void)env;
-    if (status > fmi2Warning) fprintf(stderr, "[%s %d %s] %s\n", name, (int)status, category, message);
-}
-
 /* Reads "<column> <count> <vr>..." from s into b; 0 if it fits. */
 static int read_block(const char *s, Block *b)
 {
@@ -97,16 +79,34 @@ static int read_block(const char *s, Block *b)
     return 0;
 }
 
-static int read_plan(FILE *f, Plan *p)
+/* The whole of a file, NUL-terminated (NULL if it cannot be read): the plan's lines are read in
+ * place and its start values point into it. */
+static char *read_file(const char *path)
 {
-    static char line[65536];
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    long size = fseek(f, 0, SEEK_END) == 0 ? ftell(f) : -1;
+    char *text = size >= 0 && fseek(f, 0, SEEK_SET) == 0 ? malloc((size_t)size + 1) : NULL;
+    if (text && fread(text, 1, (size_t)size, f) == (size_t)size) {
+        text[size] = '\0';
+    } else {
+        free(text);
+        text = NULL;
+    }
+    fclose(f);
+    return text;
+}
+
+/* Reads the plan from its text, whose lines it ends in place; 0 if it is complete. */
+static int read_plan(char *text, Plan *p)
+{
     char coupling[32];
     Fmu *fmu = NULL;
     size_t fmus = 0;
-    while (fgets(line, sizeof line, f)) {
-        line[strcspn(line, "\n")] = '\0';
+    for (char *line = text, *end; *line; line = end) {
+        end = line + strcspn(line, "\n");
+        if (*end) *end++ = '\0';
         int n = 0;
-        unsigned vr;
         if (sscanf(line, "system %31s %lf %lf %ld %lf %zu %zu %zu", coupling, &p->t0, &p->h, &p->steps,
                    &p->stop, &p->width, &p->int_width, &p->fmu_count) == 8) {
             p->gauss_seidel = strcmp(coupling, "gauss-seidel") == 0;
@@ -119,6 +119,8 @@ static int read_plan(FILE *f, Plan *p)
                 return -1;
         } else if (!fmu) {
             return -1;
+        } else if (strncmp(line, "set ", 4) == 0) {
+            if (host_read_item(line + 4, "ribs", &fmu->starts)) return -1;
         } else if (strncmp(line, "out ", 4) == 0) {
             if (read_block(line + 4, &fmu->out)) return -1;
         } else if (strncmp(line, "int ", 4) == 0) {
@@ -129,19 +131,6 @@ static int read_plan(FILE *f, Plan *p)
                 read_block(line + 5 + n, &feed->block))
                 return -1;
             fmu->feed_count++;
-        } else if (line[0] && strchr("ribs", line[0]) && line[1] == ' ' &&
-                   sscanf(line + 2, "%u %n", &vr, &n) == 1) {
-            if (fmu->start_count == MAX_SETS) return -1;
-            Start *s = &fmu->starts[fmu->start_count++];
-            s->type = line[0];
-            s->vr = vr;
-            if (s->type == 's') {
-                s->text = malloc(strlen(line + 2 + n) + 1);
-                if (!s->text) return -1;
-                strcpy(s->text, line + 2 + n);
-            } else {
-                s->real = strtod(line + 2 + n, NULL);
-            }
         } else if (line[0]) {
             fprintf(stderr, "cannot read the plan line '%.60s'\n", line);
             return -1;
@@ -151,46 +140,12 @@ static int read_plan(FILE *f, Plan *p)
 }
 
 /* Loads, instantiates and initializes one FMU; 0 on success. */
-static int start(Fmu *f, const fmi2CallbackFunctions *callbacks, double t0, double stop)
+static int start(Fmu *f, double t0, double stop)
 {
-    void *lib = dlopen(f->library, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "cannot load %s\n", f->library);
-        return 2;
-    }
-    BENCH_LOAD(lib, Instantiate);
-    BENCH_LOAD(lib, SetupExperiment);
-    BENCH_LOAD(lib, EnterInitializationMode);
-    BENCH_LOAD(lib, ExitInitializationMode);
-    BENCH_LOAD(lib, SetReal);
-    BENCH_LOAD(lib, SetInteger);
-    BENCH_LOAD(lib, SetBoolean);
-    BENCH_LOAD(lib, SetString);
-    BENCH_LOAD(lib, GetReal);
-    BENCH_LOAD(lib, GetInteger);
-    BENCH_LOAD(lib, DoStep);
-    f->SetReal = SetReal;
-    f->GetReal = GetReal;
-    f->GetInteger = GetInteger;
-    f->DoStep = DoStep;
-    f->component =
-        Instantiate(f->name, fmi2CoSimulation, f->guid, f->resources, callbacks, fmi2False, fmi2False);
+    if (host_load(&f->fmi, f->library)) return 2;
+    f->component = host_instantiate(&f->fmi, f->name, f->guid, f->resources);
     if (!f->component) return 3;
-    fmi2Component c = f->component;
-    if (SetupExperiment(c, fmi2False, 0.0, t0, fmi2True, stop) > fmi2Warning || EnterInitializationMode(c))
-        return 4;
-    for (size_t k = 0; k < f->start_count; k++) {
-        const Start *s = &f->starts[k];
-        const fmi2Integer integer = (fmi2Integer)s->real;
-        const fmi2Boolean boolean = s->real != 0.0;
-        const fmi2String text = s->text;
-        fmi2Status status = s->type == 'r'   ? SetReal(c, &s->vr, 1, &s->real)
-                            : s->type == 'i' ? SetInteger(c, &s->vr, 1, &integer)
-                            : s->type == 'b' ? SetBoolean(c, &s->vr, 1, &boolean)
-                                             : SetString(c, &s->vr, 1, &text);
-        if (status > fmi2Warning) return 4;
-    }
-    return ExitInitializationMode(c) > fmi2Warning ? 4 : 0;
+    return host_initialize(&f->fmi, f->component, t0, fmi2True, stop, &f->starts) > fmi2Warning ? 4 : 0;
 }
 
 int main(int argc, char **argv)
@@ -200,17 +155,15 @@ int main(int argc, char **argv)
         return 1;
     }
     static Plan plan;
-    FILE *f = fopen(argv[1], "r");
-    if (!f || read_plan(f, &plan)) {
+    char *text = read_file(argv[1]);
+    if (!text || read_plan(text, &plan)) {
         fprintf(stderr, "cannot read the plan %s\n", argv[1]);
         return 1;
     }
-    fclose(f);
     const int print_rows = argc > 2 && strcmp(argv[2], "rows") == 0;
-    const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
     for (size_t m = 0; m < plan.fmu_count; m++) {
         const double t = now();
-        int rc = start(&plan.fmu[m], &callbacks, plan.t0, plan.stop);
+        int rc = start(&plan.fmu[m], plan.t0, plan.stop);
         if (rc) return rc;
         printf("setup %.9f\n", now() - t);
     }
@@ -221,9 +174,10 @@ int main(int argc, char **argv)
     if (!real || !integer) return 6;
     for (size_t m = 0; m < plan.fmu_count; m++) {
         Fmu *u = &plan.fmu[m];
-        if (u->GetReal(u->component, u->out.vr, u->out.count, real + u->out.column) > fmi2Warning) return 5;
-        if (u->ints.count &&
-            u->GetInteger(u->component, u->ints.vr, u->ints.count, integer + u->ints.column) > fmi2Warning)
+        if (u->fmi.GetReal(u->component, u->out.vr, u->out.count, real + u->out.column) > fmi2Warning)
+            return 5;
+        if (u->ints.count && u->fmi.GetInteger(u->component, u->ints.vr, u->ints.count,
+                                               integer + u->ints.column) > fmi2Warning)
             return 5;
     }
     const double t_loop = now();
@@ -235,7 +189,7 @@ int main(int argc, char **argv)
             Fmu *u = &plan.fmu[m];
             for (size_t j = 0; j < u->feed_count && !plan.gauss_seidel; j++) {
                 const Block *b = &u->feeds[j].block;
-                if (u->SetReal(u->component, b->vr, b->count, row + b->column) > fmi2Warning) return 5;
+                if (u->fmi.SetReal(u->component, b->vr, b->count, row + b->column) > fmi2Warning) return 5;
             }
         }
         for (size_t m = 0; m < plan.fmu_count; m++) {
@@ -243,22 +197,22 @@ int main(int argc, char **argv)
             for (size_t j = 0; j < u->feed_count && plan.gauss_seidel; j++) {
                 const Block *b = &u->feeds[j].block;
                 const double *from = u->feeds[j].source < m ? next : row;
-                if (u->SetReal(u->component, b->vr, b->count, from + b->column) > fmi2Warning) return 5;
+                if (u->fmi.SetReal(u->component, b->vr, b->count, from + b->column) > fmi2Warning) return 5;
             }
-            if (u->DoStep(u->component, t, plan.h, fmi2True) > fmi2Warning) return 5;
+            if (u->fmi.DoStep(u->component, t, plan.h, fmi2True) > fmi2Warning) return 5;
             if (plan.gauss_seidel &&
-                u->GetReal(u->component, u->out.vr, u->out.count, next + u->out.column) > fmi2Warning)
+                u->fmi.GetReal(u->component, u->out.vr, u->out.count, next + u->out.column) > fmi2Warning)
                 return 5;
         }
         for (size_t m = 0; m < plan.fmu_count && !plan.gauss_seidel; m++) {
             Fmu *u = &plan.fmu[m];
-            if (u->GetReal(u->component, u->out.vr, u->out.count, next + u->out.column) > fmi2Warning)
+            if (u->fmi.GetReal(u->component, u->out.vr, u->out.count, next + u->out.column) > fmi2Warning)
                 return 5;
         }
         for (size_t m = 0; m < plan.fmu_count; m++) {
             Fmu *u = &plan.fmu[m];
-            if (u->ints.count &&
-                u->GetInteger(u->component, u->ints.vr, u->ints.count, inext + u->ints.column) > fmi2Warning)
+            if (u->ints.count && u->fmi.GetInteger(u->component, u->ints.vr, u->ints.count,
+                                                   inext + u->ints.column) > fmi2Warning)
                 return 5;
         }
     }
@@ -269,5 +223,6 @@ int main(int argc, char **argv)
     }
     free(real);
     free(integer);
+    free(text);
     return 0;
 }

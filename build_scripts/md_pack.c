@@ -1,6 +1,7 @@
-/* Writes the packed form of a srm-machine-data file (machine_data.c, docs/machine-data-format.md):
- * loads the text with the FMUs' own loader, every check included, and writes what it read. Run by
- * build_scripts/build_fmu.py, which ships the result next to the text in an FMU's resources.
+/* The build tool that writes the packed form of a srm-machine-data file
+ * (fmu_src/machine/machine_data.c, docs/machine-data-format.md): loads the text with the FMUs' own
+ * loader, every check included, and writes what it read. Compiled and run by build_fmu.py, which
+ * ships the result next to the text in an FMU's resources.
  *
  * usage: md_pack <machine_data.txt> <machine_data.bin> */
 #include <stdio.h>

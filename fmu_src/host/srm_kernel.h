@@ -1,45 +1,42 @@
 /* The native stepping kernel of the Python master (docs/master.md, "The stepping kernel"): runs
  * steps k0 .. k1-1 of a fixed-step Jacobi or Gauss-Seidel co-simulation over FMUs that the master
  * has loaded and instantiated, writing their outputs into its recording rows. The same FMI calls
- * in the same order on the same addresses as the Python loop (srm_cosim/algorithm.py), so the
- * two give bit-identical results; it returns at the first status above fmi2Warning with the step,
- * the call and the FMU, and the master reports the failure as its own loop does.
+ * in the same order on the same addresses as the Python loop (srm_cosim/cosim/algorithm.py), so
+ * the two give bit-identical results; it returns at the first status above fmi2Warning with the
+ * step, the call and the FMU, and the master reports the failure as its own loop does.
  *
- * The layouts below are mirrored by ctypes structures in srm_cosim/kernel.py; SRM_KERNEL_ABI is
- * checked at load. No global state: everything a call needs is in its arguments. */
+ * The layouts below are mirrored by ctypes structures in srm_cosim/cosim/kernel.py; SRM_KERNEL_ABI
+ * is checked at load. The fmi2 entry points have the types of the standard's fmi2FunctionTypes.h
+ * (fmi2Status an int enum, fmi2ValueReference an unsigned int, fmi2Integer an int). No global
+ * state: everything a call needs is in its arguments. */
 #ifndef SRM_KERNEL_H
 #define SRM_KERNEL_H
 
 #include <stddef.h>
 
-#define SRM_KERNEL_ABI 1
+#include "fmi2FunctionTypes.h"
 
-/* The fmi2 entry points the kernel calls, with fmi2's C types (fmi2Status is an int enum,
- * fmi2ValueReference an unsigned int, fmi2Integer an int, fmi2Boolean an int). */
-typedef int (*SrmSetReal)(void *component, const unsigned int *vr, size_t n, const double *value);
-typedef int (*SrmGetReal)(void *component, const unsigned int *vr, size_t n, double *value);
-typedef int (*SrmGetInteger)(void *component, const unsigned int *vr, size_t n, int *value);
-typedef int (*SrmDoStep)(void *component, double t, double h, int no_set_prior_state);
+#define SRM_KERNEL_ABI 1
 
 /* The inputs of one FMU fed by one source FMU: a contiguous block of a row. */
 typedef struct {
     size_t source; /* index of the source FMU in the stepping order */
     size_t column; /* first column of the block */
-    const unsigned int *vrs;
+    const fmi2ValueReference *vrs;
     size_t count;
 } SrmFeed;
 
 /* One FMU in stepping order. */
 typedef struct {
-    void *component;
-    SrmSetReal set_real;
-    SrmGetReal get_real;
-    SrmGetInteger get_integer;
-    SrmDoStep do_step;
-    const unsigned int *output_vrs; /* the Real outputs it writes per step, from `column` on */
+    fmi2Component component;
+    fmi2SetRealTYPE *set_real;
+    fmi2GetRealTYPE *get_real;
+    fmi2GetIntegerTYPE *get_integer;
+    fmi2DoStepTYPE *do_step;
+    const fmi2ValueReference *output_vrs; /* the Real outputs it writes per step, from `column` on */
     size_t output_count;
     size_t column;
-    const unsigned int *int_vrs; /* the Integer outputs it writes per step, from `int_column` on */
+    const fmi2ValueReference *int_vrs; /* the Integer outputs it writes per step, from `int_column` on */
     size_t int_count;
     size_t int_column;
     const SrmFeed *feeds;
@@ -65,7 +62,7 @@ typedef struct {
     long rows; /* recorded rows; the Real matrix has rows + 2 (two scratch rows), the Integer one rows + 1 */
     double *real;
     size_t real_width; /* doubles per Real row */
-    int *integer;
+    fmi2Integer *integer;
     size_t int_width; /* ints per Integer row */
 } SrmSystem;
 
