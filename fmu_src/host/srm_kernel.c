@@ -63,7 +63,7 @@ static int get_integers(const SrmSystem *s, fmi2Integer *row, long k, SrmOutcome
 /* fmi2SetReal of the feeds of member m: a feed from an FMU before m in stepping order reads the
  * row `advanced`, every other one the row `now` (Jacobi passes the row of t_k as both;
  * Gauss-Seidel passes as `advanced` the row of t_k+1, which those FMUs have written already). */
-static int set_inputs(const SrmMember *f, size_t m, const double *now, const double *advanced)
+static inline int set_inputs(const SrmMember *f, size_t m, const double *now, const double *advanced)
 {
     for (size_t j = 0; j < f->feed_count; j++) {
         const SrmFeed *feed = &f->feeds[j];
@@ -81,7 +81,7 @@ typedef struct {
     fmi2Integer *inext;
 } Step;
 
-static Step step_of(const SrmSystem *s, long k)
+static inline Step step_of(const SrmSystem *s, long k)
 {
     Step step;
     fmi2Integer *inow;
