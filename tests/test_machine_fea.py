@@ -179,9 +179,9 @@ def test_two_machine_table_side_by_side_with_each_machines_copper_bound(plant_fm
     including each machine's static copper-loss bound, which is the study's bound on that machine's
     own plant tables and lies below the I_cu of PWM-DITC and DPTC (both make the torque at every
     angle, the bound's premise)."""
+    from srm_cosim.cli.table import run_machine_tables
     from srm_cosim.fmi.fmu import unpacked
-    from srm_cosim.paper.study import copper_bound, operating_torque
-    from srm_cosim.paper.table import run_machine_tables
+    from srm_cosim.paper.bound import copper_bound, operating_torque
 
     machines = [resolve("analytic"), resolve("fea")]
     tables = run_machine_tables(

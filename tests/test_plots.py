@@ -43,7 +43,7 @@ def test_the_overview_shows_the_speed_step_and_the_load_step(step_run):
     load = next(line for line in torque_axis.lines if line.get_label() == "load")
     assert set(np.asarray(load.get_ydata()).tolist()) == {2.0, 4.0}
     for ax in fig.axes:
-        fig.canvas.draw()
+        fig.draw_without_rendering()  # a Figure without pyplot: canvas.draw() would draw nothing
         assert ax.yaxis.get_offset_text().get_text() == "", ax.get_ylabel()
     assert len(current_axis.lines) == 3
 

@@ -10,24 +10,31 @@ checks its own claims on this run's numbers, and writes its report and figures.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
 
 from srm_cosim.machine.data import lookup
-from srm_cosim.paper.study import DEG, StudyConfig, copper_bound, min_copper_at, operating_torque
+from srm_cosim.paper.bound import copper_bound, min_copper_at, operating_torque
+from srm_cosim.paper.study import DEG, StudyConfig
 from srm_cosim.paper.study_run import Plan, run_study
+from srm_cosim.report.study_figures import write_figures
+from srm_cosim.report.study_markdown import write_report
 
 
 @pytest.fixture(scope="module")
 def quick_study(plant_fmu, controller_fmu, tmp_path_factory):
     folder = tmp_path_factory.mktemp("study")
     config = StudyConfig(plant=plant_fmu, controller=controller_fmu)
-    return run_study(config, Plan.quick(), folder / "results", folder / "study.md", progress=False), folder
+    res = run_study(config, Plan.quick(), folder / "results", progress=False)
+    figures = write_figures(res, folder / "img")
+    write_report(res, folder / "study.md", folder / "results", folder / "img")
+    return res, folder, figures
 
 
 def test_the_bound_is_below_every_method(quick_study):
-    res, _ = quick_study
+    res, _, _ = quick_study
     assert res.bound_below_every_method() == []
     rows = [*res.protocol, *res.sweep, *(s.row for s in res.searches)]
     assert len(rows) > 10
@@ -39,9 +46,10 @@ def test_a_search_only_takes_runs_that_hold_their_operating_point(quick_study):
     """A run whose speed loop lost the speed or whose torque is not load + friction makes less
     torque than asked and can have any copper loss: the searches score it +inf, so a found best
     always holds its operating point (on the FEA machine some angles do not)."""
-    from srm_cosim.paper.study import LOAD, holds_operating_point, operating_torque, score
+    from srm_cosim.drive.operating_point import LOAD
+    from srm_cosim.paper.search import holds_operating_point, score
 
-    res, _ = quick_study
+    res, _, _ = quick_study
     assert res.searches and all(holds_operating_point(s.row) for s in res.searches)
     T = operating_torque(200.0)
     held = {"speed_rpm": 200.0, "T_avg": T * 1.005, "speed_error_rpm": -1.5, "I_cu": 5.2}
@@ -52,7 +60,7 @@ def test_a_search_only_takes_runs_that_hold_their_operating_point(quick_study):
 
 
 def test_the_found_best_angle_is_no_worse_than_its_neighbours(quick_study):
-    res, _ = quick_study
+    res, _, _ = quick_study
     assert res.neighbour_checks and all(len(nb) >= 1 for _, nb in res.neighbour_checks)
     assert res.best_not_worse_than_neighbours() == []
     for sr, _ in res.neighbour_checks:  # the search found a point at least as good as its whole grid
@@ -60,19 +68,32 @@ def test_the_found_best_angle_is_no_worse_than_its_neighbours(quick_study):
 
 
 def test_the_symmetric_reading_depends_less_on_theta_on(quick_study):
-    res, _ = quick_study
+    res, _, _ = quick_study
     sp = res.theta_on_spreads(200.0)
     print(f"\nI_cu range over theta_on 0..2 deg at 200 rpm: {sp}")
     assert sp["DPTC-sym"] < sp["DPTC"]
 
 
 def test_the_report_and_figures_are_written(quick_study):
-    res, folder = quick_study
+    res, folder, figures = quick_study
     text = (folder / "study.md").read_text()
     assert "## The static copper-loss bound" in text and "## The study's own checks" in text
     assert "NO:" not in text
-    for path in res.figures:
+    assert figures and all(path.parent == folder / "img" for path in figures)
+    for path in figures:
         assert path.is_file() and path.stat().st_size > 1000
+    assert sorted((folder / "results").glob("*.png")) == []  # the figures go where they were asked for
+
+
+def test_the_report_links_every_figure_where_it_was_written(quick_study):
+    """Every image the report links is a figure written for it (relative to the report), and
+    every figure written is linked: docs/study.md shows the figures `make study` commits."""
+    _, folder, figures = quick_study
+    text = (folder / "study.md").read_text()
+    links = re.findall(r"!\[[^]]*\]\(([^)]+)\)", text)
+    assert links and sorted((folder / link).resolve() for link in links) == sorted(p.resolve() for p in figures)
+    assert all(link.startswith("img/") for link in links)
+    assert "CSVs: `" in text and f"figures: `{folder / 'img'}`" in text
 
 
 def test_the_bound_with_one_phase_is_that_phases_current(plant_machine_data):
@@ -125,11 +146,12 @@ def test_at_800_rpm_the_voltage_limit_not_the_switch_makes_dptc_equal_pwm_ditc(p
     """docs/comparison.md's attribution, measured: with the speed-limit switch off DPTC at 800 rpm
     (default theta_on = 2 deg) still equals PWM-DITC and has no negative torque, and the cause is
     the voltage limit: demagnetising the outgoing phase takes more rotation than is left."""
-    from srm_cosim.paper.study import Point, demagnetisation_angle, row_of, run_point
+    from srm_cosim.paper.bound import demagnetisation_angle
+    from srm_cosim.paper.study import StudyPoint, row_of, run_point
 
     config = StudyConfig(plant=plant_fmu, controller=controller_fmu)
-    pwm = row_of(p := Point.of("PWM-DITC", 800.0), run_point(p, config))
-    off = row_of(q := Point.of("DPTC", 800.0, speed_limit=0), run_point(q, config))
+    pwm = row_of(p := StudyPoint.of("PWM-DITC", 800.0), run_point(p, config))
+    off = row_of(q := StudyPoint.of("DPTC", 800.0, speed_limit=0), run_point(q, config))
     print(
         f"\n800 rpm: PWM-DITC I_cu {pwm['I_cu']:.4f} A, DPTC switch off {off['I_cu']:.4f} A, T_e min {off['T_min']:.2f}"
     )
@@ -162,11 +184,11 @@ def test_the_study_rows_on_a_local_cluster_equal_the_serial_ones(plant_fmu, cont
     so the study's searches can run on a cluster without changing a figure."""
     from distributed import Client, LocalCluster
 
-    from srm_cosim.paper.study import Point, evaluate
+    from srm_cosim.paper.study import StudyPoint, evaluate
     from srm_cosim.sweep.engine import Engine
 
     config = StudyConfig(plant_fmu, controller_fmu, stop_periods=8)
-    points = [Point.of("PWM-DITC", 200.0, theta_on=0.0), Point.of("DPTC-sym", 400.0, theta_on=1.0 * DEG)]
+    points = [StudyPoint.of("PWM-DITC", 200.0, theta_on=0.0), StudyPoint.of("DPTC-sym", 400.0, theta_on=1.0 * DEG)]
     serial = evaluate(points, config)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         with Client(cluster) as client, Engine(client=client, progress=False) as engine:
@@ -185,13 +207,13 @@ def test_study_machine_option_sets_both_fmus_and_refuses_a_second_source(tmp_pat
     import sys
 
     from srm_cosim.machine.catalogue import resolve
-    from srm_cosim.paper.study import Point, overrides_of
+    from srm_cosim.paper.study import StudyPoint, overrides_of
 
     m = resolve("fea")
     config = StudyConfig(
         plant_machine=m.plant_data, controller_machine=m.controller_data, machine_parameters=tuple(m.parameters.items())
     )
-    o = overrides_of(Point.of("DPTC", 400.0, theta_on=0.0), config)
+    o = overrides_of(StudyPoint.of("DPTC", 400.0, theta_on=0.0), config)
     assert o["plant"]["machine_data"] == str(m.plant_data) and o["controller"]["machine_data"] == str(m.controller_data)
     assert o["plant"]["R"] == o["controller"]["R"] == m.parameters["R"] != 0.9
     proc = subprocess.run(

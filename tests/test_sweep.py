@@ -499,7 +499,8 @@ def test_figures_are_the_engine_s_list() -> None:
 
 @pytest.mark.slow
 def test_the_table_on_the_engine_is_the_serial_table(tmp_path: Path) -> None:
-    from srm_cosim.paper.table import markdown, run_table
+    from srm_cosim.cli.table import run_table
+    from srm_cosim.paper.table import markdown
 
     serial = run_table(tmp_path / "serial", speeds=[800.0], methods=[1, 4], progress=False)
     engine = run_table(tmp_path / "dask", speeds=[800.0], methods=[1, 4], progress=False, workers=2)

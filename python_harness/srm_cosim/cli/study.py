@@ -1,5 +1,6 @@
-"""`srm-cosim study`: its options and command (the work is in study.py and study_report.py,
-imported only when the command runs, as they pull in scipy and matplotlib)."""
+"""`srm-cosim study`: its options and command. The study runs in srm_cosim.paper.study_run (its
+CSVs in --output); its report and figures are written by srm_cosim.report (study_markdown,
+study_figures)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,12 @@ from typing import Any
 
 from srm_cosim.drive.options import add_engine_options
 from srm_cosim.errors import UserError
+from srm_cosim.machine.catalogue import resolve
+from srm_cosim.paper.study import StudyConfig
+from srm_cosim.paper.study_run import Plan, StudyResult, run_study
+from srm_cosim.report.study_figures import write_figures
+from srm_cosim.report.study_markdown import write_report
+from srm_cosim.sweep.engine import Engine
 
 
 def add_study_parser(sub: Any, default_plant: Path, default_controller: Path) -> None:
@@ -17,8 +24,11 @@ def add_study_parser(sub: Any, default_plant: Path, default_controller: Path) ->
         help="the paper study: protocol, best angles, copper-loss bound, sweeps, mismatch (docs/study.md)",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    s.add_argument("--output", type=Path, default=Path("results") / "study", help="folder for the figures and CSVs")
+    s.add_argument("--output", type=Path, default=Path("results") / "study", help="folder for the CSVs")
     s.add_argument("--report", type=Path, default=Path("docs") / "study.md", help="the report to (re)write")
+    s.add_argument(
+        "--figures", type=Path, help="folder for the figures the report links (default: the --output folder)"
+    )
     s.add_argument("--plant", type=Path, default=default_plant, help="the plant FMU")
     s.add_argument("--controller", type=Path, default=default_controller, help="the controller FMU")
     s.add_argument(
@@ -33,37 +43,43 @@ def add_study_parser(sub: Any, default_plant: Path, default_controller: Path) ->
     add_engine_options(s, serial_default=True)
 
 
-def cmd_study(args: argparse.Namespace) -> int:
-    from srm_cosim.paper.study import StudyConfig
-    from srm_cosim.paper.study_run import Plan, run_study
-
+def check_machine_files(args: argparse.Namespace) -> None:
     for option, path in (("--plant-machine", args.plant_machine), ("--controller-machine", args.controller_machine)):
         if path is not None and not Path(path).is_file():
             raise FileNotFoundError(f"{option} {path}: no such machine-data file")
+
+
+def study_config(args: argparse.Namespace) -> StudyConfig:
+    """The FMUs and their machine data from the options (--machine, or --plant-machine and
+    --controller-machine)."""
+    if args.machine is None:
+        return StudyConfig(args.plant, args.controller, args.plant_machine, args.controller_machine)
+    if args.plant_machine is not None or args.controller_machine is not None:
+        raise UserError("--machine: sets both FMUs' machine data; not with --plant-machine or --controller-machine")
+    m = resolve(args.machine)
+    return StudyConfig(
+        args.plant, args.controller, m.plant_data, m.controller_data, machine_parameters=tuple(m.parameters.items())
+    )
+
+
+def run(args: argparse.Namespace, config: StudyConfig, plan: Plan) -> StudyResult:
+    """The study in this process, or on the sweep's engine (--workers, --scheduler)."""
+    if args.workers is None and not args.scheduler:
+        return run_study(config, plan, args.output, not args.quiet)
+    with Engine(workers=args.workers, scheduler=args.scheduler, progress=False, use_env=False) as engine:
+        return run_study(config, plan, args.output, not args.quiet, engine)
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    check_machine_files(args)
     if args.workers is not None and args.scheduler:
         raise UserError("--workers: a local cluster; with --scheduler the cluster's workers run the simulations")
-    config = StudyConfig(args.plant, args.controller, args.plant_machine, args.controller_machine)
-    if args.machine is not None:
-        from srm_cosim.machine.catalogue import resolve
-
-        if args.plant_machine is not None or args.controller_machine is not None:
-            raise UserError("--machine: sets both FMUs' machine data; not with --plant-machine or --controller-machine")
-        m = resolve(args.machine)
-        config = StudyConfig(
-            args.plant, args.controller, m.plant_data, m.controller_data, machine_parameters=tuple(m.parameters.items())
-        )
-    plan = Plan.quick() if args.quick else Plan.full()
-    if args.workers is None and not args.scheduler:
-        res = run_study(config, plan, args.output, args.report, not args.quiet)
-    else:
-        from srm_cosim.sweep.engine import Engine
-
-        with Engine(workers=args.workers, scheduler=args.scheduler, progress=False, use_env=False) as engine:
-            res = run_study(config, plan, args.output, args.report, not args.quiet, engine)
-    print(
-        f"study: {res.runs} runs in {res.seconds:.0f} s; wrote {args.report} and {len(res.figures)} figures in "
-        f"{args.output}"
-    )
+    config = study_config(args)
+    res = run(args, config, Plan.quick() if args.quick else Plan.full())
+    folder = args.figures if args.figures is not None else args.output
+    figures = write_figures(res, folder)
+    write_report(res, args.report, args.output, folder)
+    print(f"study: {res.runs} runs in {res.seconds:.0f} s; wrote {args.report} and {len(figures)} figures in {folder}")
     problems = res.bound_below_every_method() + res.best_not_worse_than_neighbours()
     for p in problems:
         print(f"check failed: {p}")

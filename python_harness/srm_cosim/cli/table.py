@@ -1,8 +1,10 @@
-"""TODO docstring."""
+"""`srm-cosim table`: its options and command. The runs, rows and data files are srm_cosim.paper.table's;
+the figures srm_cosim.report.table's; run_table and run_machine_tables put them together."""
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -19,13 +21,55 @@ from srm_cosim.drive.scenario import (
     DEFAULT_PLANT,
     default_map,
 )
+from srm_cosim.errors import UserError
 from srm_cosim.fmi.fmu import model_description
+from srm_cosim.machine.catalogue import Machine, resolve
+from srm_cosim.paper.table import (
+    machine_bounds,
+    markdown,
+    merged_overrides,
+    run_all,
+    table_rows,
+    write_machines,
+    write_table,
+)
+from srm_cosim.report.table import plot_speeds
+
+
+def run_table(output: Path, **kwargs: Any) -> list[dict[str, Any]]:
+    """The table (paper.table.run_all's keyword arguments) in `output`: table.md, table.csv and
+    one figure per speed; the table printed; its rows returned."""
+    runs = run_all(**kwargs)
+    rows = table_rows(runs)
+    written = write_table(output, rows)
+    figures = plot_speeds(runs, output)
+    print(markdown(rows))
+    print("wrote " + ", ".join(map(str, [*written, *figures])))
+    return rows
+
+
+def run_machine_tables(
+    output: Path, *, machines: Sequence[Machine], overrides: dict[str, dict[str, Any]] | None = None, **kwargs: Any
+) -> dict[str, list[dict[str, Any]]]:
+    """The table for each machine (srm-cosim table --machine ...): one machine writes to `output`
+    as run_table does; several write one folder each and machines.md with them side by side."""
+    if len(machines) == 1:
+        return {machines[0].label: run_table(output, overrides=merged_overrides(machines[0], overrides), **kwargs)}
+    labels = [m.label for m in machines]
+    if len(set(labels)) != len(labels):
+        raise UserError(f"--machine: each machine once, got {', '.join(labels)}")
+    tables = {
+        m.label: run_table(output / m.label, overrides=merged_overrides(m, overrides), **kwargs) for m in machines
+    }
+    plant = kwargs.get("plant", DEFAULT_PLANT)
+    speeds = sorted({r["speed_rpm"] for rows in tables.values() for r in rows})
+    path = write_machines(output, tables, {m.label: machine_bounds(m, plant, speeds) for m in machines})
+    print(path.read_text())
+    print(f"wrote {path}")
+    return tables
 
 
 def cmd_table(args: argparse.Namespace) -> int:
-    from srm_cosim.machine.catalogue import resolve
-    from srm_cosim.paper.table import run_machine_tables, run_table
-
     sets = parse_sets(args.sets)
     cmap = default_map(args.plant, args.controller)
     check_sets(sets, {name: model_description(spec.path) for name, spec in cmap.fmus.items()})

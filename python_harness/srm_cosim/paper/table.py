@@ -1,5 +1,7 @@
-"""The paper's comparison: DITC, FCS-MPTC, PWM-DITC and DPTC at 200/400/800 rpm and 5 N.m, as
-table.md, table.csv and one figure per speed, printed next to the paper's figures."""
+"""The paper's comparison (`srm-cosim table`): DITC, FCS-MPTC, PWM-DITC and DPTC at 200/400/800 rpm
+and 5 N.m. The runs (run_all), the table's rows and its files table.md and table.csv (printed next
+to the paper's figures), and several machines side by side (machines.md) with each one's static
+copper-loss bound. The figure per speed: srm_cosim.report.table; the command: srm_cosim.cli.table."""
 
 from __future__ import annotations
 
@@ -9,22 +11,21 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
+from tqdm import tqdm
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from tqdm import tqdm  # noqa: E402
-
-from srm_cosim.cosim.master import Session  # noqa: E402
-from srm_cosim.drive.metrics import steady_window  # noqa: E402
-from srm_cosim.drive.operating_point import LOAD, plant_geometry, table_scenario  # noqa: E402
-from srm_cosim.drive.run import DriveRun, run_drive  # noqa: E402
-from srm_cosim.drive.scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHOD_NAMES  # noqa: E402
+from srm_cosim.cosim.master import Session
+from srm_cosim.drive.metrics import steady_window
+from srm_cosim.drive.operating_point import plant_geometry, table_scenario
+from srm_cosim.drive.run import DriveRun, run_drive
+from srm_cosim.drive.scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, METHOD_NAMES, default_map
 from srm_cosim.errors import UserError
-from srm_cosim.fmi.fmu import unpacked  # noqa: E402
-from srm_cosim.machine.catalogue import Machine  # noqa: E402
-from srm_cosim.machine.geometry import GeometryError, default_stop_time, plot_window  # noqa: E402
+from srm_cosim.fmi.fmu import unpacked
+from srm_cosim.machine.catalogue import Machine
+from srm_cosim.machine.data import load
+from srm_cosim.machine.geometry import GeometryError, default_stop_time
+from srm_cosim.paper.bound import copper_bound, operating_torque
+from srm_cosim.sweep.engine import Base, Engine, Point
 
 # torque-control.md, "What the paper reports" (simulation): K_pk [%] and I_cu [A]
 PAPER_K_PK = {
@@ -71,9 +72,6 @@ def run_all(
                     session=session,
                 )
         return runs
-    from srm_cosim.drive.scenario import default_map
-    from srm_cosim.sweep.engine import Base, Engine, Point
-
     points = [
         Point(
             table_scenario(m, s, default_stop_time(geometry.period_time(s), stop_periods)),
@@ -124,13 +122,13 @@ def table_rows(runs: dict[tuple[int, float], DriveRun]) -> list[dict[str, Any]]:
     return rows
 
 
-def _period(run: DriveRun) -> float:
+def electrical_period(run: DriveRun) -> float:
     if run.geometry is None:
         raise GeometryError("the table's FMUs ship no machine data: the electrical period is unknown")
     return run.geometry.electrical_period
 
 
-def _plant(run: DriveRun) -> dict[str, np.ndarray]:
+def plant_signals(run: DriveRun) -> dict[str, np.ndarray]:
     plant = run.signals_of("plant")
     if plant is None:
         raise ValueError("the table's run recorded no plant signals")
@@ -138,8 +136,8 @@ def _plant(run: DriveRun) -> dict[str, np.ndarray]:
 
 
 def _lowest_torque(run: DriveRun) -> float:
-    plant = _plant(run)
-    return float(np.min(plant["T_e_min"][steady_window(plant["theta"], _period(run))]))
+    plant = plant_signals(run)
+    return float(np.min(plant["T_e_min"][steady_window(plant["theta"], electrical_period(run))]))
 
 
 def fmt(value: float | None, spec: str) -> str:
@@ -162,60 +160,28 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_speed(runs: dict[tuple[int, float], DriveRun], speed: float, path: Path) -> Path:
-    methods = sorted(m for (m, s) in runs if s == speed)
-    fig, axes = plt.subplots(
-        len(methods), 2, figsize=(11, 2.3 * len(methods)), sharex="col", constrained_layout=True, squeeze=False
-    )
-    limits = [math.inf, -math.inf]
-    for row, method in enumerate(methods):
-        run = runs[(method, speed)]
-        sig = _plant(run)
-        period = _period(run)
-        window = plot_window(sig["theta"], steady_window(sig["theta"], period), period)
-        t = (sig["time"][window] - sig["time"][window][0]) * 1e3
-        for p in (1, 2, 3):
-            axes[row, 0].plot(t, sig[f"i[{p}]"][window], lw=0.9)
-        axes[row, 0].set_ylabel(f"{METHOD_NAMES[method]}\ni [A]")
-        axes[row, 1].fill_between(t, sig["T_e_min"][window], sig["T_e_max"][window], color="0.75", step="pre")
-        axes[row, 1].plot(t, sig["T_e_mean"][window], color="k", lw=0.8, drawstyle="steps-pre")
-        controller = run.signals_of("controller")
-        if controller is None:
-            raise ValueError("the table's run recorded no controller signals")
-        T_ref = controller["T_ref"][window]
-        axes[row, 1].plot(t, T_ref, color="tab:red", ls="--", lw=0.7)
-        axes[row, 1].set_ylabel("T_e [N.m]")
-        limits = [min(limits[0], sig["T_e_min"][window].min()), max(limits[1], sig["T_e_max"][window].max())]
-    for row in range(len(methods)):  # one torque scale for all methods, so ripples compare by eye
-        axes[row, 1].set_ylim(limits[0] - 0.1, limits[1] + 0.1)
-    axes[-1, 0].set_xlabel("time [ms]")
-    axes[-1, 1].set_xlabel("time [ms]")
-    fig.suptitle(
-        f"{speed:g} rpm, {LOAD:g} N.m load: phase currents; torque min..max (grey) and mean (black) "
-        f"per 100 us step, T_ref dashed"
-    )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
-
-
-def run_table(output: Path, **kwargs: Any) -> list[dict[str, Any]]:
-    runs = run_all(**kwargs)
-    rows = table_rows(runs)
+def write_table(output: Path, rows: list[dict[str, Any]]) -> list[Path]:
+    """table.md and table.csv of the rows in `output`."""
     output.mkdir(parents=True, exist_ok=True)
     (output / "table.md").write_text(markdown(rows))
     with (output / "table.csv").open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    figures = [plot_speed(runs, s, output / f"comparison_{s:g}rpm.png") for s in sorted({s for _, s in runs})]
-    print(markdown(rows))
-    print("wrote " + ", ".join(map(str, [output / "table.md", output / "table.csv", *figures])))
-    return rows
+    return [output / "table.md", output / "table.csv"]
 
 
-def _merged(machine: Machine, overrides: dict[str, dict[str, Any]] | None) -> dict[str, dict[str, Any]]:
+def write_machines(
+    output: Path, tables: dict[str, list[dict[str, Any]]], bounds: dict[str, dict[float, float]]
+) -> Path:
+    """machines.md in `output`: the machines' tables side by side with their bounds."""
+    output.mkdir(parents=True, exist_ok=True)
+    path = output / "machines.md"
+    path.write_text(side_by_side(tables, bounds))
+    return path
+
+
+def merged_overrides(machine: Machine, overrides: dict[str, dict[str, Any]] | None) -> dict[str, dict[str, Any]]:
     """The machine's FMU parameters with the user's --set on top."""
     merged = machine.overrides()
     for fmu, values in (overrides or {}).items():
@@ -223,13 +189,25 @@ def _merged(machine: Machine, overrides: dict[str, dict[str, Any]] | None) -> di
     return merged
 
 
+Keyed = dict[str, dict[tuple[float, str], dict[str, Any]]]  # machine label -> (speed, method) -> row
+METHODS_ORDER = {name: number for number, name in METHOD_NAMES.items()}
+
+
 def side_by_side(tables: dict[str, list[dict[str, Any]]], bounds: dict[str, dict[float, float]] | None = None) -> str:
     """One row per (speed, method), the figures of each machine next to each other, DPTC's
     copper-loss index against PWM-DITC's per machine and speed, and (bounds: I_cu per machine and
     speed) the static copper-loss bound with each method's distance to it."""
-    labels = list(tables)
     keyed = {label: {(r["speed_rpm"], r["method"]): r for r in rows} for label, rows in tables.items()}
     keys = sorted({k for rows in keyed.values() for k in rows}, key=lambda k: (k[0], METHODS_ORDER.get(k[1], 9)))
+    speeds = sorted({k[0] for k in keys})
+    lines = _figures_side_by_side(keyed, keys) + _gains_side_by_side(keyed, speeds)
+    if bounds:
+        lines += _bounds_side_by_side(keyed, speeds, bounds)
+    return "\n".join(lines) + "\n"
+
+
+def _figures_side_by_side(keyed: Keyed, keys: list[tuple[float, str]]) -> list[str]:
+    labels = list(keyed)
     head = "| speed [rpm] | method | " + " | ".join(
         f"{lab} T_avg | {lab} K_pk [%] | {lab} I_cu [A] | {lab} peak i [A]" for lab in labels
     )
@@ -242,70 +220,52 @@ def side_by_side(tables: dict[str, list[dict[str, Any]]], bounds: dict[str, dict
                 " | | | " if r is None else f"{r['T_avg']:.3f} | {r['K_pk']:.1f} | {r['I_cu']:.4f} | {r['i_peak']:.2f}"
             )
         lines.append(f"| {speed:g} | {method} | " + " | ".join(cells) + " |")
-    lines += ["", "DPTC's I_cu below PWM-DITC's (the copper-loss gain), per machine:", ""]
+    return lines
+
+
+def _gains_side_by_side(keyed: Keyed, speeds: list[float]) -> list[str]:
+    labels = list(keyed)
+    lines = ["", "DPTC's I_cu below PWM-DITC's (the copper-loss gain), per machine:", ""]
     lines += ["| speed [rpm] | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels)]
-    for speed in sorted({k[0] for k in keys}):
+    for speed in speeds:
         cells = []
         for lab in labels:
             pwm, dptc = keyed[lab].get((speed, METHOD_NAMES[3])), keyed[lab].get((speed, METHOD_NAMES[4]))
             cells.append("" if pwm is None or dptc is None else f"{100 * (1 - dptc['I_cu'] / pwm['I_cu']):.2f} %")
         lines.append(f"| {speed:g} | " + " | ".join(cells) + " |")
-    if bounds:
-        lines += [
-            "",
-            "The static copper-loss bound (the least I_cu of any torque sharing that makes T_load + B*omega at "
-            "every angle, srm_cosim.paper.study.copper_bound on the plant's tables) and each method's I_cu above it:",
-            "",
-            "| speed [rpm] | " + " | ".join(f"{lab} bound [A] | {lab} above it" for lab in labels) + " |",
-            "|---|" + "---|---|" * len(labels),
-        ]
-        for speed in sorted({k[0] for k in keys}):
-            cells = []
-            for lab in labels:
-                bound = bounds.get(lab, {}).get(speed)
-                if bound is None:
-                    cells.append(" | ")
-                    continue
-                above = [
-                    f"{method} {100 * (keyed[lab][(speed, method)]['I_cu'] / bound - 1):+.2f} %"
-                    for method in METHODS_ORDER
-                    if (speed, method) in keyed[lab]
-                ]
-                cells.append(f"{bound:.4f} | " + ", ".join(above))
-            lines.append(f"| {speed:g} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    return lines
+
+
+def _bounds_side_by_side(keyed: Keyed, speeds: list[float], bounds: dict[str, dict[float, float]]) -> list[str]:
+    labels = list(keyed)
+    lines = [
+        "",
+        "The static copper-loss bound (the least I_cu of any torque sharing that makes T_load + B*omega at "
+        "every angle, srm_cosim.paper.bound.copper_bound on the plant's tables) and each method's I_cu above it:",
+        "",
+        "| speed [rpm] | " + " | ".join(f"{lab} bound [A] | {lab} above it" for lab in labels) + " |",
+        "|---|" + "---|---|" * len(labels),
+    ]
+    for speed in speeds:
+        cells = []
+        for lab in labels:
+            bound = bounds.get(lab, {}).get(speed)
+            if bound is None:
+                cells.append(" | ")
+                continue
+            above = [
+                f"{method} {100 * (keyed[lab][(speed, method)]['I_cu'] / bound - 1):+.2f} %"
+                for method in METHODS_ORDER
+                if (speed, method) in keyed[lab]
+            ]
+            cells.append(f"{bound:.4f} | " + ", ".join(above))
+        lines.append(f"| {speed:g} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def machine_bounds(machine: Machine, plant: Path, speeds: Sequence[float]) -> dict[float, float]:
     """The static copper-loss bound's I_cu at each speed (the paper's load plus friction) on the
     machine's plant tables (its file, or the one the plant FMU ships)."""
-    from srm_cosim.machine.data import load
-    from srm_cosim.paper.study import copper_bound, operating_torque
-
     data = machine.plant_data or Path(unpacked(plant)) / "resources" / "machine_data.txt"
     md = load(data)
     return {float(s): float(copper_bound(md, operating_torque(float(s)))["I_cu"]) for s in speeds}
-
-
-METHODS_ORDER = {name: number for number, name in METHOD_NAMES.items()}
-
-
-def run_machine_tables(
-    output: Path, *, machines: Sequence[Machine], overrides: dict[str, dict[str, Any]] | None = None, **kwargs: Any
-) -> dict[str, list[dict[str, Any]]]:
-    """The table for each machine (srm-cosim table --machine ...): one machine writes to `output`
-    as run_table does; several write one folder each and machines.md with them side by side."""
-    if len(machines) == 1:
-        return {machines[0].label: run_table(output, overrides=_merged(machines[0], overrides), **kwargs)}
-    labels = [m.label for m in machines]
-    if len(set(labels)) != len(labels):
-        raise UserError(f"--machine: each machine once, got {', '.join(labels)}")
-    tables = {m.label: run_table(output / m.label, overrides=_merged(m, overrides), **kwargs) for m in machines}
-    output.mkdir(parents=True, exist_ok=True)
-    plant = kwargs.get("plant", DEFAULT_PLANT)
-    speeds = sorted({r["speed_rpm"] for rows in tables.values() for r in rows})
-    text = side_by_side(tables, {m.label: machine_bounds(m, plant, speeds) for m in machines})
-    (output / "machines.md").write_text(text)
-    print(text)
-    print(f"wrote {output / 'machines.md'}")
-    return tables

@@ -1,4 +1,5 @@
-"""Figures of a drive run in the paper's style (its Figures 6 to 8), headless (Agg), PNG:
+"""Figures of a drive run in the paper's style (its Figures 6 to 8), PNG, drawn on
+matplotlib.figure.Figure (no pyplot: no backend is chosen for whoever imports this):
 - the overview: the whole run, speed with its reference, torque with the reference torque as a
   trace, phase currents: what a speed step, a load profile or a start-up did;
 - the steady-state detail over a window of whole electrical periods: phase currents, phase
@@ -13,14 +14,11 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from srm_cosim.machine.speed import rad_per_s_array_to_rpm  # noqa: E402
+from srm_cosim.machine.speed import rad_per_s_array_to_rpm
 
 Signals = Mapping[str, np.ndarray]
 PHASE_COLORS = ("tab:blue", "tab:orange", "tab:green")
@@ -46,7 +44,6 @@ def _finish(fig: Figure, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
@@ -92,8 +89,9 @@ def overview_figure(
 ) -> Figure:
     """The whole run: speed (with its reference), torque (with T_ref and the load), currents.
     speed_ref_rpm and load: per recorded point, when the scenario knows them."""
-    with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True, constrained_layout=True)
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(8, 7), constrained_layout=True)
+        axes = fig.subplots(3, 1, sharex=True)
         w = slice(None)
         t = _time_ms(plant, w)
         axes[0].plot(t, rad_per_s_array_to_rpm(np.asarray(plant["omega"])), color="k", lw=0.9, label="speed")
@@ -116,9 +114,10 @@ def overview_figure(
 def steady_figure(plant: Signals, controller: Signals | None, *, title: str, window: slice) -> Figure:
     """A window of the steady state: currents, phase torques with their references, total
     torque, duties, fluxes."""
-    with plt.rc_context(STYLE):
+    with matplotlib.rc_context(STYLE):
         panels = 5 if controller is not None and _phases(controller, "duty") else 4
-        fig, axes = plt.subplots(panels, 1, figsize=(8, 2.0 * panels + 0.6), sharex=True, constrained_layout=True)
+        fig = Figure(figsize=(8, 2.0 * panels + 0.6), constrained_layout=True)
+        axes = fig.subplots(panels, 1, sharex=True)
         t = _time_ms(plant, window)
         _panel_currents(axes[0], plant, window, t)
         for k, name in enumerate(_phases(plant, "T_phase")):
