@@ -10,7 +10,8 @@
 #   make tolerances  the measurements behind the reference traces' tolerances (about 30 s)
 #   make bench  cost figures: plant step, controller period, master overhead, scenario wall times
 #   make table  the paper's comparison: 4 methods x 200/400/800 rpm, written to results/table/
-#   make study  the paper study on both machines (docs/study.md, docs/study-fea.md, figures in results/; under a minute)
+#   make study  the paper study on both machines: docs/study.md, docs/study-fea.md and their figures (committed:
+#               docs/img/study/, docs/img/study-fea/), CSVs in results/; under a minute
 #   make fea    recompute the finite-element machine (docs/machine-fea.md; the fea extra, 15-25 min)
 #   make fuzz   libFuzzer + ASan/UBSan on the machine-data loader and the FMU-state deserializer,
 #               >= 1,000,000 executions each (installs clang-14 as root if missing; else skips)
@@ -149,8 +150,9 @@ table: fmus
 	$(VENV)/bin/srm-cosim table --output results/table
 
 study: fmus
-	$(VENV)/bin/srm-cosim study --output results/study --report docs/study.md
-	$(VENV)/bin/srm-cosim study --machine fea --output results/study-fea --report docs/study-fea.md
+	$(VENV)/bin/srm-cosim study --output results/study --report docs/study.md --figures docs/img/study
+	$(VENV)/bin/srm-cosim study --machine fea --output results/study-fea --report docs/study-fea.md \
+	  --figures docs/img/study-fea
 
 clean:
 	rm -rf build dist results
