@@ -26,9 +26,7 @@ def add_study_parser(sub: Any, default_plant: Path, default_controller: Path) ->
     )
     s.add_argument("--output", type=Path, default=Path("results") / "study", help="folder for the CSVs")
     s.add_argument("--report", type=Path, default=Path("docs") / "study.md", help="the report to (re)write")
-    s.add_argument(
-        "--figures", type=Path, help="folder for the figures the report links (default: the --output folder)"
-    )
+    s.add_argument("--figures", type=Path, help="folder for the figures the report links (none: the --output folder)")
     s.add_argument("--plant", type=Path, default=default_plant, help="the plant FMU")
     s.add_argument("--controller", type=Path, default=default_controller, help="the controller FMU")
     s.add_argument(
