@@ -189,32 +189,44 @@ def setup_costs(repeats: int = 15) -> dict[str, tuple[float, float]]:
     return costs
 
 
-def run() -> list[BenchRow]:
-    load_before = os.getloadavg()[0]
-    scenario = Scenario(stop_time=STOP)
-    steps = round(STOP / scenario.step_size)
+def stepping_costs(scenario: Scenario, steps: int) -> tuple[float, float, float, tuple[float, float]]:
+    """Per step: the plain C loop, the master on the native kernel and on the Python loop
+    (interleaved, so the three see the same load); and the C loop's set-up of plant / controller."""
     plan_text = plan(default_master(scenario), STOP)
     c_runs, native_runs, python_runs = [], [], []
     with tempfile.TemporaryDirectory(prefix="srm_kernel_bench_") as folder:
         work = Path(folder)
         driver = compile_loop(work / "drive_loop")
-        for _ in range(REPEATS):  # interleaved: the three see the same load
+        for _ in range(REPEATS):
             c_runs.append(c_loop(driver, plan_text, work)[0])
             native_runs.append(stepping("native", scenario))
             python_runs.append(stepping("python", scenario))
         c_setup = c_loop(driver, plan_text, work)[1]
     c_step, native_step, python_step = (statistics.median(r) / steps for r in (c_runs, native_runs, python_runs))
+    return c_step, native_step, python_step, (c_setup[0], c_setup[1])
+
+
+def end_to_end_costs(scenario: Scenario) -> dict[str, float]:
+    """Whole runs, set-up included: the default scenario on each kernel and on a Session, the table."""
+    costs = {}
+    for kernel in ("native", "python"):
+        costs[kernel] = median_of(timed(partial(run_drive, scenario, progress=False, kernel=kernel)), REPEATS)
+    with Session() as session:
+        run_drive(scenario, progress=False, session=session)
+        costs["reused"] = median_of(timed(lambda: run_drive(scenario, progress=False, session=session)), REPEATS)
+    costs["table"] = median_of(timed(lambda: run_all(progress=False)), 3)
+    costs["table_python"] = median_of(timed(lambda: run_all(progress=False, kernel="python")), 3)
+    return costs
+
+
+def run() -> list[BenchRow]:
+    load_before = os.getloadavg()[0]
+    scenario = Scenario(stop_time=STOP)
+    c_step, native_step, python_step, c_setup = stepping_costs(scenario, round(STOP / scenario.step_size))
     fmpy_step = statistics.median(fmpy_api_loop(scenario, 2000) for _ in range(3)) / 2000
     calls = fmpy_call_costs()
     setup = setup_costs()
-    end_to_end = {}
-    for kernel in ("native", "python"):
-        end_to_end[kernel] = median_of(timed(partial(run_drive, scenario, progress=False, kernel=kernel)), REPEATS)
-    with Session() as session:
-        run_drive(scenario, progress=False, session=session)
-        reused = median_of(timed(lambda: run_drive(scenario, progress=False, session=session)), REPEATS)
-    table = median_of(timed(lambda: run_all(progress=False)), 3)
-    table_python = median_of(timed(lambda: run_all(progress=False, kernel="python")), 3)
+    whole = end_to_end_costs(scenario)
     load_after = os.getloadavg()[0]
     h = scenario.step_size
     rows: list[BenchRow] = [
@@ -239,20 +251,23 @@ def run() -> list[BenchRow]:
     for model, (fresh, reset) in setup.items():
         rows.append((f"set-up {model}: instantiate + initialize (goal <= 5 ms)", fresh * 1e3, "ms"))
         rows.append((f"  {model}: fmi2Reset + initialize (a Session's instance)", reset * 1e3, "ms"))
-    rows += [
+    return rows + [
         (
             "set-up in the plain C loop: plant / controller (instantiate..exit init)",
             c_setup[0] * 1e3,
             f"ms / {c_setup[1] * 1e3:.2f} ms",
         ),
-        ("default scenario 1 s end to end (run_drive, set-up incl.), native", end_to_end["native"], "s"),
-        ("  = faster than real time by (goal >= 30)", STOP / end_to_end["native"], "x"),
-        ("  the same, Python loop", end_to_end["python"], f"s = {STOP / end_to_end['python']:.1f} x real time"),
-        ("  the same on a Session's reused instances, native", reused, f"s = {STOP / reused:.1f} x real time"),
-        ("paper table, 12 runs in-process (run_all), native (goal < 2 s)", table, "s"),
-        ("  the same, Python loop", table_python, "s"),
+        ("default scenario 1 s end to end (run_drive, set-up incl.), native", whole["native"], "s"),
+        ("  = faster than real time by (goal >= 30)", STOP / whole["native"], "x"),
+        ("  the same, Python loop", whole["python"], f"s = {STOP / whole['python']:.1f} x real time"),
+        (
+            "  the same on a Session's reused instances, native",
+            whole["reused"],
+            f"s = {STOP / whole['reused']:.1f} x real time",
+        ),
+        ("paper table, 12 runs in-process (run_all), native (goal < 2 s)", whole["table"], "s"),
+        ("  the same, Python loop", whole["table_python"], "s"),
     ]
-    return rows
 
 
 if __name__ == "__main__":

@@ -71,6 +71,41 @@ def _written_columns(master: Master) -> list[tuple[str, list[int]]]:
     return [(m.name, list(range(m.column, m.column + len(m.output_vrs)))) for m in master.structure.members]
 
 
+def _in_the_child(
+    master: Master,
+    matrices: dict[np.dtype, np.ndarray],
+    note: np.ndarray,
+    stop_time: float,
+    start_time: float,
+    write_end: int,
+) -> None:
+    """The child's run, on the shared matrices, in the Python loop (it notes each call); its Result,
+    SimulationError or exception pickled to the parent."""
+    # the parent reports a crash, naming the FMU and the call; a Python traceback dump of the
+    # child (faulthandler, which pytest and `python -X faulthandler` enable) would only be noise
+    faulthandler.disable()
+    master.allocate = lambda shape, dtype: matrices[np.dtype(dtype)]
+    if master.kernel != "python":
+        master.kernel = "python"
+        master.notes.append(
+            "isolated: the steps ran in the Python loop, which names the FMU of every call "
+            "(the native kernel gives the same numbers)"
+        )
+    _note_calls(list(master.order), note)
+    try:
+        payload: tuple = ("ok", master.run(stop_time, start_time))
+    except SimulationError as exc:
+        payload = ("failed", str(exc), exc.result)
+    except BaseException as exc:  # noqa: BLE001 - handed to the parent, raised there
+        payload = ("raised", exc)
+    try:
+        data = pickle.dumps(payload)
+    except Exception:
+        data = pickle.dumps(("raised", RuntimeError(str(payload[-1]))))
+    with os.fdopen(write_end, "wb") as out:
+        out.write(data)
+
+
 def run_isolated(master: Master, stop_time: float, start_time: float = 0.0) -> Result:
     """master.run(stop_time, start_time) in a child process; the same Result or SimulationError,
     and a SimulationError with what was recorded if the child dies."""
@@ -96,30 +131,8 @@ def run_isolated(master: Master, stop_time: float, start_time: float = 0.0) -> R
     pid = os.fork()
     if pid == 0:  # the child: run, report, and leave without the parent's exit handlers
         os.close(read_end)
-        # the parent reports a crash, naming the FMU and the call; a Python traceback dump of the
-        # child (faulthandler, which pytest and `python -X faulthandler` enable) would only be noise
-        faulthandler.disable()
         try:
-            master.allocate = lambda shape, dtype: matrices[np.dtype(dtype)]
-            if master.kernel != "python":
-                master.kernel = "python"
-                master.notes.append(
-                    "isolated: the steps ran in the Python loop, which names the FMU of every call "
-                    "(the native kernel gives the same numbers)"
-                )
-            _note_calls(list(master.order), note)
-            try:
-                payload: tuple = ("ok", master.run(stop_time, start_time))
-            except SimulationError as exc:
-                payload = ("failed", str(exc), exc.result)
-            except BaseException as exc:  # noqa: BLE001 - handed to the parent, raised there
-                payload = ("raised", exc)
-            try:
-                data = pickle.dumps(payload)
-            except Exception:
-                data = pickle.dumps(("raised", RuntimeError(str(payload[-1]))))
-            with os.fdopen(write_end, "wb") as out:
-                out.write(data)
+            _in_the_child(master, matrices, note, stop_time, start_time, write_end)
         finally:
             os._exit(0)
     os.close(write_end)
