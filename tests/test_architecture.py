@@ -112,7 +112,7 @@ def test_the_layers_contract_catches_an_upward_import(tmp_path):
 def test_no_module_below_report_imports_matplotlib():
     """Statically (any import, inside functions too) and when every such module is imported."""
     graph = grimp.build_graph("srm_cosim", include_external_packages=True, cache_dir=None)
-    below = [m for m in package_modules() if m.split(".")[1] in BELOW_REPORT]
+    below = [m for m in package_modules() if m.count(".") and m.split(".")[1] in BELOW_REPORT]
     reaching = [m for m in below if graph.chain_exists(importer=m, imported="matplotlib")]
     assert not reaching, f"these reach matplotlib: {reaching}"
     code = textwrap.dedent(
@@ -129,7 +129,8 @@ def test_no_module_below_report_imports_matplotlib():
 
 
 def test_every_function_and_module_is_small():
-    found = [p for f in lint_structure.python_files(lint_structure.CHECKED) for p in lint_structure.problems(f, True)]
+    files = lint_structure.python_files(lint_structure.CHECKED)
+    found = [p for f in files for p in lint_structure.problems(f, in_package=f.is_relative_to(PACKAGE))]
     assert not found, "\n".join(found)
 
 
@@ -213,11 +214,34 @@ def test_a_user_error_exits_2_and_an_internal_value_error_exits_3(monkeypatch, c
 
         return command
 
-    monkeypatch.setitem(app.COMMANDS, "info", raising(UserError("--thing 3: expected a whole number from 1 to 2")))
+    monkeypatch.setattr(info, "cmd_info", raising(UserError("--thing 3: expected a whole number from 1 to 2")))
     assert app.main(["info", "x.fmu"]) == 2
     assert capsys.readouterr().err == "srm-cosim: --thing 3: expected a whole number from 1 to 2\n"
-    monkeypatch.setitem(app.COMMANDS, "info", raising(ValueError("math domain error")))
+    monkeypatch.setattr(info, "cmd_info", raising(ValueError("math domain error")))
     assert app.main(["info", "x.fmu"]) == 3
     assert "internal error: ValueError: math domain error" in capsys.readouterr().err
     assert issubclass(UserError, SrmCosimError) and issubclass(UserError, ValueError)
-    assert info is not None
+
+
+def test_each_command_says_in_its_module_what_the_top_level_help_says():
+    from srm_cosim.cli.app import COMMANDS, build_parser
+
+    action = next(a for a in build_parser()._actions if a.dest == "command")
+    declared = {choice.dest: choice.help for choice in action._choices_actions}
+    assert declared == {name: command.help for name, command in COMMANDS.items()}
+
+
+def test_a_command_imports_only_its_own_module():
+    """`srm-cosim info` (and --help) start without the study's scipy, the figures' matplotlib or Dask."""
+    code = textwrap.dedent(
+        """
+        import sys
+        from srm_cosim.cli.app import build_parser
+        build_parser(["info", "x.fmu"]).parse_args(["info", "x.fmu"])
+        print(sorted({m.split(".")[0] for m in sys.modules} & {"matplotlib", "dask", "distributed", "ngsolve"}),
+              "scipy.optimize" in sys.modules, "srm_cosim.cli.run" in sys.modules)
+        """
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["[]", "False", "False"]

@@ -15,19 +15,12 @@ srm-cosim export-fmu OUT.fmu
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 import warnings
-from pathlib import Path
+from typing import Any, NamedTuple
 
 from srm_cosim.cli.common import Parser
-from srm_cosim.cli.export import add_export_parsers, cmd_export_fmu, cmd_export_ssp
-from srm_cosim.cli.info import add_fmus_parser, cmd_fmus, cmd_info
-from srm_cosim.cli.run import add_run_parser, cmd_run
-from srm_cosim.cli.study import add_study_parser, cmd_study
-from srm_cosim.cli.sweep import add_sweep_parser, cmd_sweep
-from srm_cosim.cli.table import add_table_parser, cmd_table
-from srm_cosim.cli.traces import add_compare_parser, add_reference_parsers, cmd_compare, cmd_reference, cmd_verify
-from srm_cosim.drive.scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT
 from srm_cosim.errors import UserError
 from srm_cosim.fmi.fmu import FmuCallError
 
@@ -37,48 +30,116 @@ from srm_cosim.fmi.fmu import FmuCallError
 USER_ERRORS = (UserError, OSError)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The command's parser: one subparser per command, each declared by its command's module."""
+class Command(NamedTuple):
+    module: str  # the cli module that declares and runs the command
+    declare: str  # its function adding the command's parser (it may add a sibling's too)
+    run: str  # its function running the command
+    help: str  # the one line `srm-cosim --help` shows; the module's parser says the same (tested)
+
+
+#: the commands, in --help order. Only the module of the command given is imported: the others'
+#: dependencies (scipy's optimizers, matplotlib, Dask) cost up to a second of start-up, for nothing.
+COMMANDS: dict[str, Command] = {
+    "run": Command(
+        "srm_cosim.cli.run", "add_run_parser", "cmd_run", "co-simulate one scenario and print its figures of merit"
+    ),
+    "table": Command(
+        "srm_cosim.cli.table",
+        "add_table_parser",
+        "cmd_table",
+        "reproduce the paper's comparison: 4 methods x 200/400/800 rpm at 5 N.m",
+    ),
+    "sweep": Command(
+        "srm_cosim.cli.sweep",
+        "add_sweep_parser",
+        "cmd_sweep",
+        "run a sweep of operating points and parameters (a TOML spec) on Dask; one row per point",
+    ),
+    "study": Command(
+        "srm_cosim.cli.study",
+        "add_study_parser",
+        "cmd_study",
+        "the paper study: protocol, best angles, copper-loss bound, sweeps, mismatch (docs/study.md)",
+    ),
+    "info": Command(
+        "srm_cosim.cli.info", "add_info_parser", "cmd_info", "show an FMU's variables as the connection map sees them"
+    ),
+    "compare": Command(
+        "srm_cosim.cli.traces",
+        "add_compare_parser",
+        "cmd_compare",
+        "compare result traces with reference traces (CSV files or folders, FMPy layout)",
+    ),
+    "reference": Command(
+        "srm_cosim.cli.traces",
+        "add_reference_parsers",
+        "cmd_reference",
+        "list the shipped reference cases, or regenerate them all from the current FMUs (--update)",
+    ),
+    "verify": Command(
+        "srm_cosim.cli.traces",
+        "add_reference_parsers",
+        "cmd_verify",
+        "run the shipped reference cases on FMUs (default: ours) and compare with the references",
+    ),
+    "fmus": Command(
+        "srm_cosim.cli.info",
+        "add_fmus_parser",
+        "cmd_fmus",
+        "where our FMUs are (dist/ of a checkout, or those installed with the package)",
+    ),
+    "export-ssp": Command(
+        "srm_cosim.cli.export",
+        "add_export_parsers",
+        "cmd_export_ssp",
+        "write the drive (default map, or a connection map) as an SSP 1.0 archive with a parameter set "
+        "per method and operating point of the paper's table",
+    ),
+    "export-fmu": Command(
+        "srm_cosim.cli.export",
+        "add_export_parsers",
+        "cmd_export_fmu",
+        "build one FMI 2.0 Co-Simulation FMU of plant plus controller (fmu_manipulation_toolbox container)",
+    ),
+}
+
+
+def _command_in(argv: list[str]) -> str | None:
+    """The command argv names: its first word that is not an option (--debug is the only one)."""
+    return next((token for token in argv if not token.startswith("-")), None)
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The command's parser. The command argv names (all of them when argv is None) gets its whole
+    parser, declared by its module; the others a line of help, which is all `srm-cosim --help` shows."""
     parser = Parser(prog="srm-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True)
-    add_run_parser(sub)
-    add_table_parser(sub)
-    add_sweep_parser(sub)
-    add_study_parser(sub, DEFAULT_PLANT, DEFAULT_CONTROLLER)
-    i = sub.add_parser("info", help="show an FMU's variables as the connection map sees them")
-    i.add_argument("fmu", type=Path)
-    add_compare_parser(sub)
-    add_reference_parsers(sub)
-    add_fmus_parser(sub)
-    add_export_parsers(sub)
+    chosen = set(COMMANDS) if argv is None else {_command_in(argv)}
+    for name, command in COMMANDS.items():
+        if name in sub.choices:
+            continue  # declared with a sibling (reference and verify, the two exports)
+        if name in chosen:
+            getattr(importlib.import_module(command.module), command.declare)(sub)
+        else:
+            sub.add_parser(name, help=command.help)
     return parser
 
 
-COMMANDS = {
-    "run": cmd_run,
-    "table": cmd_table,
-    "sweep": cmd_sweep,
-    "study": cmd_study,
-    "info": cmd_info,
-    "compare": cmd_compare,
-    "reference": cmd_reference,
-    "verify": cmd_verify,
-    "fmus": cmd_fmus,
-    "export-ssp": cmd_export_ssp,
-    "export-fmu": cmd_export_fmu,
-}
+def _runner(name: str) -> Any:
+    command = COMMANDS[name]
+    return getattr(importlib.import_module(command.module), command.run)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Exit codes: 0 done, 1 a run or comparison failed (what was recorded is kept), 2 the input
     cannot be used (one line on stderr names it), 3 an internal error (--debug shows where)."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser().parse_args(argv)
+    args = build_parser(argv).parse_args(argv)
     args.argv = argv
     warnings.formatwarning = lambda message, category, *a, **k: f"srm-cosim: warning: {message}\n"
     try:
-        return COMMANDS[args.command](args)
+        return _runner(args.command)(args)
     except BrokenPipeError:  # (an OSError, so first) the reader went away (srm-cosim ... | head): nothing left to say
         sys.stderr.close()
         return 0

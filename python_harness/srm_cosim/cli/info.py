@@ -35,6 +35,11 @@ def cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_info_parser(sub: Any) -> None:
+    i = sub.add_parser("info", help="show an FMU's variables as the connection map sees them")
+    i.add_argument("fmu", type=Path)
+
+
 def add_fmus_parser(sub: Any) -> None:
     f = sub.add_parser("fmus", help="where our FMUs are (dist/ of a checkout, or those installed with the package)")
     f.add_argument("--copy-to", type=Path, metavar="DIR", help="copy SRMPlant.fmu and DPTCController.fmu into DIR")

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from srm_cosim.cli.common import add_engine_options
+from srm_cosim.drive.scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT
 from srm_cosim.errors import UserError
 from srm_cosim.machine.catalogue import resolve
 from srm_cosim.paper.study import StudyConfig
@@ -18,7 +19,9 @@ from srm_cosim.report.study_markdown import write_report
 from srm_cosim.sweep.engine import Engine
 
 
-def add_study_parser(sub: Any, default_plant: Path, default_controller: Path) -> None:
+def add_study_parser(
+    sub: Any, default_plant: Path = DEFAULT_PLANT, default_controller: Path = DEFAULT_CONTROLLER
+) -> None:
     s = sub.add_parser(
         "study",
         help="the paper study: protocol, best angles, copper-loss bound, sweeps, mismatch (docs/study.md)",
