@@ -51,9 +51,9 @@ MOVED: dict[str, tuple[str, ...]] = {
         "engine": "sweep.engine",
         "engine_upload": "sweep.upload",
         "engine_worker": "sweep.worker",
-        "comparison": "paper.table drive.operating_point",
-        "study": "paper.study",
-        "study_report": "paper.study_run",
+        "comparison": "paper.table drive.operating_point cli.table report.table",
+        "study": "paper.study paper.bound paper.search",
+        "study_report": "paper.study_run report.study_figures report.study_findings report.study_markdown",
         "plots": "report.drive",
         "sweep_plots": "report.sweep",
         "study_cli": "cli.study",
@@ -63,6 +63,8 @@ MOVED: dict[str, tuple[str, ...]] = {
 #: names that changed as well as their module: old module path -> {old name: new name}
 RENAMED: dict[str, dict[str, str]] = {
     "srm_cosim.reference": {"ReferenceError": "ReferenceCaseError"},  # it shadowed the builtin
+    "srm_cosim.study": {"Point": "StudyPoint", "Cache": "RunCache"},  # the sweep's are Point and PointCache
+    "srm_cosim.drive_setup": {"Feed": "InputSource"},  # cosim.system.Feed is the wiring's
 }
 
 

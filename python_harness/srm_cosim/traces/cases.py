@@ -239,7 +239,7 @@ DRIVE_PERIODS = 1.5  # from the operating point: every phase commutates, half of
 
 
 def table_case(method: int, speed_rpm: float, geometry: Geometry) -> DriveCase:
-    """One of the paper's table scenarios (comparison.table_scenario), cut to DRIVE_PERIODS."""
+    """One of the paper's table scenarios (drive.operating_point.table_scenario), cut to DRIVE_PERIODS."""
 
     scenario = table_scenario(method, speed_rpm, grid_stop(DRIVE_PERIODS * geometry.period_time(speed_rpm)))
     return DriveCase(
