@@ -231,6 +231,16 @@ def test_each_command_says_in_its_module_what_the_top_level_help_says():
     assert declared == {name: command.help for name, command in COMMANDS.items()}
 
 
+@pytest.mark.parametrize("name", ["run", "verify", "reference", "export-ssp", "export-fmu", "info", "study"])
+def test_each_command_parses_its_own_options(name):
+    """The command given gets its whole parser, its sibling declared with it included."""
+    from srm_cosim.cli.app import build_parser
+
+    with pytest.raises(SystemExit) as done:
+        build_parser([name, "--help"]).parse_args([name, "--help"])
+    assert done.value.code == 0
+
+
 def test_a_command_imports_only_its_own_module():
     """`srm-cosim info` (and --help) start without the study's scipy, the figures' matplotlib or Dask."""
     code = textwrap.dedent(

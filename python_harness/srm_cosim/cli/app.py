@@ -115,11 +115,13 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     parser = Parser(prog="srm-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True)
-    chosen = set(COMMANDS) if argv is None else {_command_in(argv)}
+    given = set(COMMANDS) if argv is None else {_command_in(argv)}
+    # a module's declare function may declare a sibling too (reference and verify, the two exports)
+    declared = {(c.module, c.declare) for name, c in COMMANDS.items() if name in given}
     for name, command in COMMANDS.items():
         if name in sub.choices:
-            continue  # declared with a sibling (reference and verify, the two exports)
-        if name in chosen:
+            continue  # declared with its sibling
+        if (command.module, command.declare) in declared:
             getattr(importlib.import_module(command.module), command.declare)(sub)
         else:
             sub.add_parser(name, help=command.help)
