@@ -11,14 +11,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 
 from srm_cosim.machine.speed import rad_per_s_array_to_rpm
+
+if TYPE_CHECKING:  # the annotations only; the figures import matplotlib when they are drawn
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 Signals = Mapping[str, np.ndarray]
 PHASE_COLORS = ("tab:blue", "tab:orange", "tab:green")
@@ -89,6 +90,11 @@ def overview_figure(
 ) -> Figure:
     """The whole run: speed (with its reference), torque (with T_ref and the load), currents.
     speed_ref_rpm and load: per recorded point, when the scenario knows them."""
+    # matplotlib (about half a second to import) only when a figure is drawn: a run with --no-plot,
+    # or a command that draws nothing, does not pay for it
+    import matplotlib
+    from matplotlib.figure import Figure
+
     with matplotlib.rc_context(STYLE):
         fig = Figure(figsize=(8, 7), constrained_layout=True)
         axes = fig.subplots(3, 1, sharex=True)
@@ -114,6 +120,11 @@ def overview_figure(
 def steady_figure(plant: Signals, controller: Signals | None, *, title: str, window: slice) -> Figure:
     """A window of the steady state: currents, phase torques with their references, total
     torque, duties, fluxes."""
+    # matplotlib (about half a second to import) only when a figure is drawn: a run with --no-plot,
+    # or a command that draws nothing, does not pay for it
+    import matplotlib
+    from matplotlib.figure import Figure
+
     with matplotlib.rc_context(STYLE):
         panels = 5 if controller is not None and _phases(controller, "duty") else 4
         fig = Figure(figsize=(8, 2.0 * panels + 0.6), constrained_layout=True)

@@ -10,15 +10,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from srm_cosim.sweep.points import FIGURE_UNITS  # noqa: E402
-from srm_cosim.sweep.run import SweepResult  # noqa: E402
-from srm_cosim.sweep.spec import PlotSpec, SweepSpec  # noqa: E402
+from srm_cosim.sweep.points import FIGURE_UNITS
+from srm_cosim.sweep.run import SweepResult
+from srm_cosim.sweep.spec import PlotSpec, SweepSpec
 
 
 def _label(value: Any) -> str:
@@ -53,9 +49,15 @@ def plot_sweep(spec: SweepSpec, table: Sequence[dict[str, Any]], plot: PlotSpec,
             grid[ys.index(r[plot.y]) if plot.y else 0, xs.index(r[plot.x])] = _value(r, plot.figure)
     unit = FIGURE_UNITS.get(plot.figure, "")
     label = f"{plot.figure} [{unit}]" if unit else plot.figure
-    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
+    # matplotlib (about half a second to import) only when a figure is drawn: a run with --no-plot,
+    # or a command that draws nothing, does not pay for it
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7, 4.5), constrained_layout=True)
+    ax = fig.add_subplot()
     if plot.kind == "heatmap":
-        cmap = plt.get_cmap("viridis").with_extremes(bad="0.8")
+        cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.8")
         image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=cmap)
         fig.colorbar(image, ax=ax, label=label)
         ax.set_xticks(range(len(xs)), [_label(v) for v in xs], rotation=45 if len(xs) > 8 else 0)
@@ -81,5 +83,4 @@ def plot_sweep(spec: SweepSpec, table: Sequence[dict[str, Any]], plot: PlotSpec,
     )
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
-    plt.close(fig)
     return path

@@ -8,7 +8,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from srm_cosim.traces.compare import FileReport, band
 
@@ -20,6 +19,10 @@ def _file_name(label: str, signal: str) -> str:
 def plot_failures(reports: Sequence[FileReport], out_dir: str | Path) -> list[Path]:
     """A PNG per failing signal: result, reference, the tube (tube mode) or the tolerance
     (strict), and the points out of tolerance marked."""
+    # matplotlib (about half a second to import) only when a figure is drawn: a run with --no-plot,
+    # or a command that draws nothing, does not pay for it
+    from matplotlib.figure import Figure
+
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
