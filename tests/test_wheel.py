@@ -25,6 +25,9 @@ def test_a_wheel_installed_elsewhere_finds_runs_and_verifies_its_fmus(tmp_path):
     assert sum(n.startswith("srm_cosim/traces/references/") for n in names) >= 90
     machines = {f"srm_cosim/machine/fea/fea_12_8{s}" for s in (".txt", "_coarse.txt", ".toml", "_fe.csv")}
     assert machines <= set(names)  # `--machine fea` (docs/machine-fea.md)
+    subpackages = ("fmi", "cosim", "machine", "drive", "interop", "traces", "sweep", "paper", "report", "cli")
+    assert {f"srm_cosim/{sub}/__init__.py" for sub in subpackages} <= set(names)
+    assert not [n for n in names if n.startswith("benchmarks/") or "bench" in n.rsplit("/", 1)[-1]]  # dev tooling
     env_dir = tmp_path / "venv"
     venv.create(env_dir, with_pip=True)
     python = env_dir / "bin" / "python"
