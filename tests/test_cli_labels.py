@@ -6,6 +6,7 @@ there are none, and a window that is not steady says so; `--window` picks a stea
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -116,14 +117,20 @@ def test_a_plant_role_without_the_figures_outputs_is_named(capsys, tmp_path, pla
     code, out, err = run_cli(capsys, *RUN, "--connections", str(cmap), "--output", str(tmp_path))
     assert code == 0, err
     assert out.splitlines()[2] == (
-        "  figures of merit: the plant (hyst, HysteresisController) has no outputs 'theta', 'omega', 'T_e_mean', "
-        "'T_e_min', 'T_e_max', 'T_e_sq_mean', 'i_sq_mean', 'i[1]', 'i[2]', 'i[3]'"
+        "  figures of merit: the plant (hyst, HysteresisController) has no outputs 'theta', 'omega', 'T_e', "
+        "'i[1]', 'i[2]', 'i[3]' (nor the step statistics 'T_e_mean', 'T_e_min', 'T_e_max', 'T_e_sq_mean', "
+        "'i_sq_mean'): no figure can be computed"
     )
-    # an output the plant has but the run did not record is named as such
+    # an output the plant has but the run did not record is named as such; the figures it allows
+    # are computed (I_cu exact from i_sq_mean), the torque figures are absent
     keep = [v for v in ("theta", "omega", "T_e_mean", "T_e_min", "T_e_sq_mean", "i_sq_mean", "i[1]", "i[2]", "i[3]")]
-    run = run_drive(Scenario(stop_time=0.02), record={"plant": keep}, progress=False)
-    assert run.figures is None
-    assert run.figures_note == "figures of merit: the plant (plant, SRMPlant) did not record 'T_e_max'"
+    run = run_drive(Scenario(stop_time=0.2), record={"plant": keep}, progress=False)
+    assert run.figures is not None and run.figures.sampled == ()
+    assert math.isnan(run.figures.K_pk) and math.isfinite(run.figures.I_cu)
+    assert (
+        "figures of merit: no T_avg, K_pk, K_rms: the plant (plant, SRMPlant) did not record 'T_e', 'T_e_max'"
+        in run.result.notes
+    )
 
 
 @pytest.mark.parametrize(

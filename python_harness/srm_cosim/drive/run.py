@@ -15,11 +15,16 @@ from srm_cosim.cosim.isolate import run_isolated
 from srm_cosim.cosim.master import InputSignal, Master, Session
 from srm_cosim.cosim.results import Result
 from srm_cosim.drive.metrics import (
-    FIGURE_SIGNALS,
+    EXACT_SIGNALS,
+    EXACT_TORQUE,
+    PHASE_CURRENTS,
+    SETTLE_FRACTION,
     Figures,
     figures_of_merit,
+    rotor_angle,
     steady_window,
     switching_frequency,
+    time_span,
     time_window,
 )
 from srm_cosim.drive.progress import step_bar
@@ -289,22 +294,10 @@ def summarize(
 
 def _figures(run: DriveRun, decimation: int) -> tuple[slice, Figures, float | None]:
     """The figures of the plant role's signals, their window and speed reference; NoFigures says
-    why there are none, WindowError that the window asked for cannot be used."""
+    why there are none, WindowError that the window asked for cannot be used. A plant without the
+    exact step statistics gets the figures its signals allow, sampled; the run's notes say so."""
     setup, asked = run.setup, run.window_asked
-    plant_name = setup.roles.get("plant")
-    if plant_name is None:
-        names = ", ".join(sorted(setup.fmus or run.result.signals))
-        raise NoFigures(f'figures of merit: no plant role in the map ([roles] plant = "<FMU>"; FMUs: {names})')
-    plant = run.signals_of("plant")
-    if plant is None:
-        raise NoFigures(f"figures of merit: {setup.who('plant')} recorded no signals")
-    missing = [name for name in FIGURE_SIGNALS if name not in plant]
-    if missing:
-        info = setup.fmu("plant")
-        absent = [n for n in missing if info is None or n not in info.outputs]
-        names = ", ".join(f"'{n}'" for n in (absent or missing))
-        what = (f"has no output{'s' if len(absent) > 1 else ''} {names}") if absent else f"did not record {names}"
-        raise NoFigures(f"figures of merit: {setup.who('plant')} {what}")
+    plant = _plant_signals(run)
     if run.geometry is None:
         raise NoFigures(
             "figures of merit: no FMU of the map ships machine data (resources/machine_data.txt): "
@@ -317,16 +310,25 @@ def _figures(run: DriveRun, decimation: int) -> tuple[slice, Figures, float | No
         raise NoFigures(
             f"figures of merit: they need every step recorded; this run kept one in {decimation} (decimation)"
         )
+    angle, _basis = rotor_angle(plant)
     if asked is None:
         try:
-            window = steady_window(plant["theta"], period)
+            window = (
+                steady_window(angle, period)
+                if angle is not None
+                else time_span(plant["time"], SETTLE_FRACTION * run.scenario.stop_time, run.scenario.stop_time)
+            )
         except ValueError as exc:
             raise NoFigures(f"figures of merit: {exc}") from None
         t_reference = run.scenario.stop_time
     else:
         t0, t1 = asked
         try:
-            window = time_window(plant["time"], plant["theta"], period, t0, t1)
+            window = (
+                time_window(plant["time"], angle, period, t0, t1)
+                if angle is not None
+                else time_span(plant["time"], t0, t1)
+            )
         except ValueError as exc:
             raise WindowError(asked, str(exc)) from None
         t_reference = t1
@@ -335,4 +337,69 @@ def _figures(run: DriveRun, decimation: int) -> tuple[slice, Figures, float | No
         figures = figures_of_merit(plant, period, omega_ref=omega_ref, window=window)
     except ValueError as exc:
         raise NoFigures(f"figures of merit: {exc}") from None
+    run.result.notes.extend(figures_notes(run, figures))
     return window, figures, omega_ref
+
+
+def _plant_signals(run: DriveRun) -> dict[str, np.ndarray]:
+    """The plant role's recorded signals; NoFigures when there is none, or it recorded nothing a
+    figure is computed from (no torque, no phase current)."""
+    setup = run.setup
+    plant_name = setup.roles.get("plant")
+    if plant_name is None:
+        names = ", ".join(sorted(setup.fmus or run.result.signals))
+        raise NoFigures(f'figures of merit: no plant role in the map ([roles] plant = "<FMU>"; FMUs: {names})')
+    plant = run.signals_of("plant")
+    if plant is None:
+        raise NoFigures(f"figures of merit: {setup.who('plant')} recorded no signals")
+    torque = "T_e" in plant or all(name in plant for name in EXACT_TORQUE)
+    if not torque and not any(name in plant for name in (*PHASE_CURRENTS, "i_sq_mean")):
+        wanted = [name for name in ("theta", "omega", "T_e", *PHASE_CURRENTS) if name not in plant]
+        exact = [name for name in EXACT_SIGNALS if name not in plant]
+        raise NoFigures(
+            f"figures of merit: {setup.who('plant')} {_lacks(run, wanted)} "
+            f"(nor the step statistics {_quoted(exact)}): no figure can be computed"
+        )
+    return plant
+
+
+def _quoted(names: Sequence[str]) -> str:
+    return ", ".join(f"'{name}'" for name in names)
+
+
+def _lacks(run: DriveRun, names: Sequence[str]) -> str:
+    """ "has no outputs 'a', 'b'" or, for outputs the plant has but the run left out, "did not record 'a'"."""
+    info = run.setup.fmu("plant")
+    absent = [n for n in names if info is None or n not in info.outputs]
+    unrecorded = [n for n in names if n not in absent]
+    parts = [f"has no output{'s' if len(absent) > 1 else ''} {_quoted(absent)}"] if absent else []
+    parts += [f"did not record {_quoted(unrecorded)}"] if unrecorded else []
+    return " and ".join(parts)
+
+
+def figures_notes(run: DriveRun, figures: Figures) -> list[str]:
+    """The run's notes on figures that are sampled, absent, or over a window not found from theta."""
+    who = run.setup.who("plant")
+    plant = run.signals_of("plant") or {}
+    notes = []
+    if figures.sampled:
+        lacking = [name for name in EXACT_SIGNALS if name not in plant]
+        at = f" ({1e-3 / run.result.step_size:g} kHz)" if run.result.step_size > 0 else ""
+        notes.append(
+            f"figures of merit: {', '.join(figures.sampled)} are sampled, from the values at the communication "
+            f"points{at}: {who} {_lacks(run, lacking)} (the exact per-step statistics); a peak between two "
+            "points is missed"
+        )
+    for what, signals in figures.absent:
+        notes.append(f"figures of merit: no {what}: {who} {_lacks(run, signals)}")
+    if figures.basis == "omega":
+        notes.append(
+            f"figures of merit: {who} {_lacks(run, ['theta'])}: the window's electrical periods are counted on the "
+            "integral of omega"
+        )
+    elif figures.basis == "time":
+        notes.append(
+            f"figures of merit: {who} {_lacks(run, ['theta', 'omega'])}: no rotor angle, so the window is the last "
+            f"{(1 - SETTLE_FRACTION) * 100:g} % of the run (or --window) in time, not whole electrical periods"
+        )
+    return notes

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from srm_cosim.drive.metrics import Figures, rotor_angle
 from srm_cosim.drive.scenario import Profile
 from srm_cosim.drive.setup import FmuInfo
 from srm_cosim.machine.speed import rad_per_s_array_to_rpm, rad_per_s_to_rpm
@@ -180,12 +181,15 @@ def _window_times(run: DriveRun) -> tuple[np.ndarray, np.ndarray]:
     return time[np.maximum(rows - 1, 0)], time[rows]
 
 
-def _period_means(run: DriveRun, values: np.ndarray) -> np.ndarray:
-    """The mean of a per-step signal over each electrical period of the figures' window."""
+def _period_means(run: DriveRun, values: np.ndarray) -> np.ndarray | None:
+    """The mean of a per-step signal over each electrical period of the figures' window; None
+    without a rotor angle (metrics.rotor_angle)."""
     plant = run.signals_of("plant")
     assert plant is not None and run.window is not None and run.geometry is not None
     period = run.geometry.electrical_period
-    theta = np.asarray(plant["theta"])
+    theta, _basis = rotor_angle(plant)
+    if theta is None:
+        return None
     rows = np.arange(run.window.start, run.window.stop)
     start_angle = theta[np.maximum(rows - 1, 0)]
     # the window starts on a period boundary, less than one step's angle before its first step
@@ -220,10 +224,11 @@ def steadiness(run: DriveRun) -> list[str]:
                 f"(1 % of the reference, at least {SPEED_ERROR_FLOOR_RPM:g} rpm)"
             )
     plant = run.signals_of("plant")
-    if held_speed(run) is False and plant is not None:
+    means = _period_means(run, np.asarray(plant["omega"])[run.window]) if plant and "omega" in plant else None
+    if held_speed(run) is False and means is not None:
         # also where no loop holds a speed (torque control, a controller of currents): a rotor
         # still speeding up or slowing down is no operating point
-        speeds = rad_per_s_array_to_rpm(_period_means(run, np.asarray(plant["omega"])[run.window]))
+        speeds = rad_per_s_array_to_rpm(means)
         bound = max(SPEED_ERROR_SHARE * abs(float(np.mean(speeds))), SPEED_ERROR_FLOOR_RPM)
         if speeds.max() - speeds.min() > bound:
             reasons.append(
@@ -231,8 +236,8 @@ def steadiness(run: DriveRun) -> list[str]:
                 f"(steady: within {bound:.1f} rpm)"
             )
     signals = run.signals_of("controller")
-    if signals is not None and "T_ref" in signals:
-        means = _period_means(run, np.asarray(signals["T_ref"])[run.window])
+    means = _period_means(run, np.asarray(signals["T_ref"])[run.window]) if signals and "T_ref" in signals else None
+    if means is not None:
         mean = float(np.mean(means))
         spread = float(means.max() - means.min())
         if abs(mean) > 1e-9 and spread > T_REF_DRIFT_SHARE * abs(mean):
@@ -260,6 +265,29 @@ def _last_change(run: DriveRun) -> float | None:
     return max(times) if times else None
 
 
+def _figure(f: Figures, name: str, value: float, text: str) -> str:
+    """ "K_pk 8.1 %", "K_pk 8.1 % (sampled)" or "K_pk n/a": one figure of the line."""
+    if not math.isfinite(value):
+        return f"{name} n/a"
+    return f"{name} {text}" + (" (sampled)" if name in f.sampled else "")
+
+
+def figures_line(f: Figures) -> str:
+    """The figures of merit on one line; a sampled figure says so, an absent one is n/a (the run's
+    notes say why)."""
+    if math.isfinite(f.speed_error):
+        speed_error = f"{f.speed_error:+.2f} rpm"
+    else:
+        speed_error = "n/a" if any(what == "speed error" for what, _ in f.absent) else "n/a (no speed reference)"
+    span = f"{f.periods} electrical periods, " if f.basis != "time" else "no rotor angle: "
+    return (
+        f"{_figure(f, 'T_avg', f.T_avg, f'{f.T_avg:.3f} N.m')}  {_figure(f, 'K_pk', f.K_pk, f'{f.K_pk:.1f} %')}  "
+        f"{_figure(f, 'K_rms', f.K_rms, f'{f.K_rms:.2f} %')}  {_figure(f, 'I_cu', f.I_cu, f'{f.I_cu:.4f} A')}  "
+        f"{_figure(f, 'peak current', f.i_peak, f'{f.i_peak:.2f} A')}  speed error {speed_error}  "
+        f"({span}{f.window * 1e3:.1f} ms)"
+    )
+
+
 def format_figures(run: DriveRun) -> str:
     """The header, then the figures of merit (or why there are none), switching and fallback, and
     whether the window was steady, with the --window hint when it was not."""
@@ -268,12 +296,7 @@ def format_figures(run: DriveRun) -> str:
     if f is None:
         lines.append(f"  {run.figures_note or 'figures of merit: none'}")
         return "\n".join(lines)
-    speed_error = f"{f.speed_error:+.2f} rpm" if math.isfinite(f.speed_error) else "n/a (no speed reference)"
-    lines.append(
-        f"  T_avg {f.T_avg:.3f} N.m  K_pk {f.K_pk:.1f} %  K_rms {f.K_rms:.2f} %  I_cu {f.I_cu:.4f} A  "
-        f"peak current {f.i_peak:.2f} A  speed error {speed_error}  "
-        f"({f.periods} electrical periods, {f.window * 1e3:.1f} ms)"
-    )
+    lines.append(f"  {figures_line(f)}")
     starts, ends = _window_times(run)
     if run.window_asked is not None:
         t0, t1 = run.window_asked

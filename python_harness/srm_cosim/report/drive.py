@@ -9,7 +9,7 @@ Every axis shows plain values (no offset labels), time in ms."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -48,24 +48,39 @@ def _finish(fig: Figure, path: str | Path) -> Path:
     return path
 
 
+def _legend(ax: Axes, missing: str, **options: Any) -> None:
+    """The panel's legend; a panel with nothing to draw says what the FMUs did not give instead
+    (no empty legend, no warning)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**options)
+    else:
+        ax.text(0.5, 0.5, missing, transform=ax.transAxes, ha="center", va="center", color="0.4")
+
+
 def _panel_currents(ax: Axes, plant: Signals, w: slice, t: np.ndarray) -> None:
     for k, name in enumerate(_phases(plant, "i")):
         ax.plot(t, np.asarray(plant[name])[w], color=PHASE_COLORS[k % 3], lw=0.8, label=name)
     ax.set_ylabel("phase current [A]")
-    ax.legend(loc="upper right", ncols=3)
+    _legend(ax, "the plant has no phase currents i[1..3]", loc="upper right", ncols=3)
 
 
 def _panel_torque(ax: Axes, plant: Signals, controller: Signals | None, w: slice, t: np.ndarray) -> None:
-    ax.fill_between(
-        t,
-        np.asarray(plant["T_e_min"])[w],
-        np.asarray(plant["T_e_max"])[w],
-        color="0.75",
-        step="pre",
-        lw=0,
-        label="T_e min..max per step",
-    )
-    ax.plot(t, np.asarray(plant["T_e_mean"])[w], color="k", lw=0.9, drawstyle="steps-pre", label="T_e (step mean)")
+    """T_e: the plant's step statistics (min..max band and step mean) where it has them, else
+    its values at the communication points; with T_ref."""
+    if "T_e_min" in plant and "T_e_max" in plant:
+        ax.fill_between(
+            t,
+            np.asarray(plant["T_e_min"])[w],
+            np.asarray(plant["T_e_max"])[w],
+            color="0.75",
+            step="pre",
+            lw=0,
+            label="T_e min..max per step",
+        )
+    if "T_e_mean" in plant:
+        ax.plot(t, np.asarray(plant["T_e_mean"])[w], color="k", lw=0.9, drawstyle="steps-pre", label="T_e (step mean)")
+    elif "T_e" in plant:
+        ax.plot(t, np.asarray(plant["T_e"])[w], color="k", lw=0.9, label="T_e (sampled)")
     if controller is not None and "T_ref" in controller:
         ax.plot(
             t,
@@ -77,7 +92,7 @@ def _panel_torque(ax: Axes, plant: Signals, controller: Signals | None, w: slice
             label="T_ref",
         )
     ax.set_ylabel("torque [N.m]")
-    ax.legend(loc="lower right", ncols=3)
+    _legend(ax, "no torque: the plant has no T_e", loc="lower right", ncols=3)
 
 
 def overview_figure(
@@ -100,13 +115,14 @@ def overview_figure(
         axes = fig.subplots(3, 1, sharex=True)
         w = slice(None)
         t = _time_ms(plant, w)
-        axes[0].plot(t, rad_per_s_array_to_rpm(np.asarray(plant["omega"])), color="k", lw=0.9, label="speed")
+        if "omega" in plant:
+            axes[0].plot(t, rad_per_s_array_to_rpm(np.asarray(plant["omega"])), color="k", lw=0.9, label="speed")
         if speed_ref_rpm is not None:
             axes[0].plot(
                 t, speed_ref_rpm, color="tab:red", ls="--", lw=0.8, drawstyle="steps-post", label="speed reference"
             )
         axes[0].set_ylabel("speed [rpm]")
-        axes[0].legend(loc="lower right")
+        _legend(axes[0], "the plant has no omega", loc="lower right")
         _panel_torque(axes[1], plant, controller, w, t)
         if load is not None:
             axes[1].plot(t, load, color="tab:purple", ls=":", lw=1.0, drawstyle="steps-post", label="load")
@@ -117,56 +133,72 @@ def overview_figure(
     return fig
 
 
+def _panel_phase_torques(ax: Axes, plant: Signals, controller: Signals | None, w: slice, t: np.ndarray) -> None:
+    for k, name in enumerate(_phases(plant, "T_phase")):
+        ax.plot(t, np.asarray(plant[name])[w], color=PHASE_COLORS[k % 3], lw=0.8, label=name)
+    for k, name in enumerate(_phases(controller or {}, "T_ref_phase")):
+        assert controller is not None
+        ax.plot(
+            t,
+            np.asarray(controller[name])[w],
+            color=PHASE_COLORS[k % 3],
+            ls="--",
+            lw=0.7,
+            drawstyle="steps-pre",
+            label=name,
+        )
+    ax.set_ylabel("phase torque [N.m]")
+    _legend(ax, "no phase torques", loc="upper right", ncols=3)
+
+
+def _panel_duties(ax: Axes, plant: Signals, controller: Signals | None, w: slice, t: np.ndarray) -> None:
+    assert controller is not None
+    for k, name in enumerate(_phases(controller, "duty")):
+        ax.plot(
+            t, np.asarray(controller[name])[w], color=PHASE_COLORS[k % 3], lw=0.8, drawstyle="steps-pre", label=name
+        )
+    ax.set_ylabel("duty command")
+    ax.set_ylim(-1.1, 1.1)
+    _legend(ax, "no duties", loc="upper right", ncols=3)
+
+
+def _panel_fluxes(ax: Axes, plant: Signals, controller: Signals | None, w: slice, t: np.ndarray) -> None:
+    for k, name in enumerate(_phases(plant, "psi")):
+        ax.plot(t, np.asarray(plant[name])[w], color=PHASE_COLORS[k % 3], lw=0.8, label=name)
+    ax.set_ylabel("flux linkage [Wb]")
+    _legend(ax, "no flux linkages", loc="upper right", ncols=3)
+
+
 def steady_figure(plant: Signals, controller: Signals | None, *, title: str, window: slice) -> Figure:
     """A window of the steady state: currents, phase torques with their references, total
-    torque, duties, fluxes."""
+    torque, duties, fluxes; a panel the FMUs have no signal for is left out (the currents and the
+    torque panels say what is missing instead)."""
     # matplotlib (about half a second to import) only when a figure is drawn: a run with --no-plot,
     # or a command that draws nothing, does not pay for it
     import matplotlib
     from matplotlib.figure import Figure
 
+    phase_torques = bool(_phases(plant, "T_phase") or _phases(controller or {}, "T_ref_phase"))
+    panels = [
+        lambda ax, w, t: _panel_currents(ax, plant, w, t),
+        *([_curry(_panel_phase_torques, plant, controller)] if phase_torques else []),
+        lambda ax, w, t: _panel_torque(ax, plant, controller, w, t),
+        *([_curry(_panel_duties, plant, controller)] if controller is not None and _phases(controller, "duty") else []),
+        *([_curry(_panel_fluxes, plant, controller)] if _phases(plant, "psi") else []),
+    ]
     with matplotlib.rc_context(STYLE):
-        panels = 5 if controller is not None and _phases(controller, "duty") else 4
-        fig = Figure(figsize=(8, 2.0 * panels + 0.6), constrained_layout=True)
-        axes = fig.subplots(panels, 1, sharex=True)
+        fig = Figure(figsize=(8, 2.0 * len(panels) + 0.6), constrained_layout=True)
+        axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
         t = _time_ms(plant, window)
-        _panel_currents(axes[0], plant, window, t)
-        for k, name in enumerate(_phases(plant, "T_phase")):
-            axes[1].plot(t, np.asarray(plant[name])[window], color=PHASE_COLORS[k % 3], lw=0.8, label=name)
-            reference = f"T_ref_phase[{k + 1}]"
-            if controller is not None and reference in controller:
-                axes[1].plot(
-                    t,
-                    np.asarray(controller[reference])[window],
-                    color=PHASE_COLORS[k % 3],
-                    ls="--",
-                    lw=0.7,
-                    drawstyle="steps-pre",
-                    label=reference,
-                )
-        axes[1].set_ylabel("phase torque [N.m]")
-        axes[1].legend(loc="upper right", ncols=3)
-        _panel_torque(axes[2], plant, controller, window, t)
-        if panels == 5 and controller is not None:
-            for k, name in enumerate(_phases(controller, "duty")):
-                axes[3].plot(
-                    t,
-                    np.asarray(controller[name])[window],
-                    color=PHASE_COLORS[k % 3],
-                    lw=0.8,
-                    drawstyle="steps-pre",
-                    label=name,
-                )
-            axes[3].set_ylabel("duty command")
-            axes[3].set_ylim(-1.1, 1.1)
-            axes[3].legend(loc="upper right", ncols=3)
-        for k, name in enumerate(_phases(plant, "psi")):
-            axes[-1].plot(t, np.asarray(plant[name])[window], color=PHASE_COLORS[k % 3], lw=0.8, label=name)
-        axes[-1].set_ylabel("flux linkage [Wb]")
-        axes[-1].legend(loc="upper right", ncols=3)
+        for ax, panel in zip(axes, panels):
+            panel(ax, window, t)
         axes[-1].set_xlabel("time [ms]")
         fig.suptitle(title, fontsize=9)
     return fig
+
+
+def _curry(panel: Callable[..., None], plant: Signals, controller: Signals | None) -> Callable[..., None]:
+    return lambda ax, w, t: panel(ax, plant, controller, w, t)
 
 
 def plot_overview(

@@ -5,9 +5,7 @@ from __future__ import annotations
 import textwrap
 from pathlib import Path
 
-from srm_cosim.drive.metrics import (
-    steady_window,
-)
+from srm_cosim.drive.metrics import rotor_angle, steady_window
 from srm_cosim.drive.run import DriveRun
 from srm_cosim.drive.scenario import Scenario
 from srm_cosim.drive.summary import load_torque_applied, run_title, speed_profile_applied
@@ -16,6 +14,22 @@ from srm_cosim.machine.geometry import plot_window
 from srm_cosim.report.drive import plot_overview, plot_steady
 
 PLOT_KINDS = ("overview", "steady", "both")
+
+
+def _steady_plot_window(run: DriveRun) -> slice:
+    """Two electrical periods of the figures' window (metrics.rotor_angle: theta, else the
+    integral of omega); the whole figures' window without a rotor angle, the whole run without
+    either."""
+    plant = run.signals_of("plant")
+    angle, _basis = rotor_angle(plant) if plant is not None else (None, "time")
+    if run.geometry is None or angle is None:
+        return run.window if run.window is not None and angle is None else slice(None)
+    period = run.geometry.electrical_period
+    try:
+        figures_window = run.window if run.window is not None else steady_window(angle, period)
+        return plot_window(angle, figures_window, period)
+    except ValueError:
+        return slice(None)  # too short for a steady window: the whole run
 
 
 PLOT_FILES = {"overview": "drive_overview.png", "steady": "drive.png"}
@@ -54,13 +68,6 @@ def plot_run(run: DriveRun, folder: Path, kind: str | None = None) -> list[Path]
             )
         )
     if kind in ("steady", "both"):
-        window = slice(None)
-        if run.geometry is not None:
-            period = run.geometry.electrical_period
-            try:
-                figures_window = run.window if run.window is not None else steady_window(plant["theta"], period)
-                window = plot_window(plant["theta"], figures_window, period)
-            except ValueError:
-                window = slice(None)  # too short for a steady window: the whole run
+        window = _steady_plot_window(run)
         written.append(plot_steady(folder / PLOT_FILES["steady"], plant, controller, title=title, window=window))
     return written
