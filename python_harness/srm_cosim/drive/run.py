@@ -385,8 +385,9 @@ def figures_notes(run: DriveRun, figures: Figures) -> list[str]:
     if figures.sampled:
         lacking = [name for name in EXACT_SIGNALS if name not in plant]
         at = f" ({1e-3 / run.result.step_size:g} kHz)" if run.result.step_size > 0 else ""
+        verb = "is" if len(figures.sampled) == 1 else "are"
         notes.append(
-            f"figures of merit: {', '.join(figures.sampled)} are sampled, from the values at the communication "
+            f"figures of merit: {', '.join(figures.sampled)} {verb} sampled, from the values at the communication "
             f"points{at}: {who} {_lacks(run, lacking)} (the exact per-step statistics); a peak between two "
             "points is missed"
         )
