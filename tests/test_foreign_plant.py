@@ -231,3 +231,18 @@ def test_a_plant_without_a_figure_signal_gets_the_rest(
         assert named in out, out
     assert (out_folder / "drive.png").stat().st_size > 10_000
     assert (out_folder / "drive_overview.png").stat().st_size > 10_000
+
+
+def test_the_two_plants_sampled_alike_agree(tmp_path, foreign_plants):
+    """The same machine in two independent models (ours: tables, carrier PWM, exact statistics;
+    theirs: the analytic magnetisation, average PWM): their sampled figures agree closely."""
+    ours = run_drive(Scenario(method=4), progress=False)
+    theirs = run_drive(Scenario(method=4), cmap=load_map(foreign_map(tmp_path, foreign_plants[""])), progress=False)
+    plant = ours.signals_of("plant")
+    assert plant is not None and ours.geometry is not None and theirs.figures is not None
+    sampled = figures_of_merit(
+        {k: v for k, v in plant.items() if k not in EXACT}, ours.geometry.electrical_period, window=ours.window
+    )
+    assert theirs.figures.T_avg == pytest.approx(sampled.T_avg, rel=2e-3)
+    assert theirs.figures.I_cu == pytest.approx(sampled.I_cu, rel=2e-3)
+    assert theirs.figures.K_pk == pytest.approx(sampled.K_pk, abs=1.0)

@@ -388,8 +388,8 @@ def figures_notes(run: DriveRun, figures: Figures) -> list[str]:
         verb = "is" if len(figures.sampled) == 1 else "are"
         notes.append(
             f"figures of merit: {', '.join(figures.sampled)} {verb} sampled, from the values at the communication "
-            f"points{at}: {who} {_lacks(run, lacking)} (the exact per-step statistics); a peak between two "
-            "points is missed"
+            f"points{at}: {who} {_lacks(run, lacking)} (the exact per-step statistics)"
+            + ("; a torque peak between two points is missed" if "K_pk" in figures.sampled else "")
         )
     for what, signals in figures.absent:
         notes.append(f"figures of merit: no {what}: {who} {_lacks(run, signals)}")
@@ -399,8 +399,9 @@ def figures_notes(run: DriveRun, figures: Figures) -> list[str]:
             "integral of omega"
         )
     elif figures.basis == "time":
+        span = "--window's span" if run.window_asked else f"the last {(1 - SETTLE_FRACTION) * 100:g} % of the run"
         notes.append(
-            f"figures of merit: {who} {_lacks(run, ['theta', 'omega'])}: no rotor angle, so the window is the last "
-            f"{(1 - SETTLE_FRACTION) * 100:g} % of the run (or --window) in time, not whole electrical periods"
+            f"figures of merit: {who} {_lacks(run, ['theta', 'omega'])}: no rotor angle, so the window is {span} "
+            "in time, not whole electrical periods"
         )
     return notes

@@ -300,7 +300,8 @@ def format_figures(run: DriveRun) -> str:
     starts, ends = _window_times(run)
     if run.window_asked is not None:
         t0, t1 = run.window_asked
-        lines.append(f"  over --window {t0:g}:{t1:g}: its whole electrical periods, {starts[0]:.4f}..{ends[-1]:.4f} s")
+        what = "its whole electrical periods" if f.basis != "time" else "its steps (no rotor angle)"
+        lines.append(f"  over --window {t0:g}:{t1:g}: {what}, {starts[0]:.4f}..{ends[-1]:.4f} s")
     if run.switching_hz is not None:
         lines.append(f"  mean switching frequency {run.switching_hz / 1e3:.2f} kHz per phase")
     if run.fallback_share is not None and run.fallback_share > 0:
