@@ -93,6 +93,8 @@ def _panel_torque(ax: Axes, plant: Signals, controller: Signals | None, w: slice
         )
     ax.set_ylabel("torque [N.m]")
     _legend(ax, "no torque: the plant has no T_e", loc="lower right", ncols=3)
+    if ax.get_legend_handles_labels()[0] and not any(name in plant for name in ("T_e", "T_e_mean")):
+        ax.text(0.5, 0.9, "the plant has no T_e", transform=ax.transAxes, ha="center", va="top", color="0.4")
 
 
 def overview_figure(
