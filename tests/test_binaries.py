@@ -203,7 +203,7 @@ def run_steps(command: list[str], platform: str, fmu: Path, model: str, winepref
         f"{'r' if variables[name].type == 'Real' else 'i'}{variables[name].valueReference}={value!r}"
         for name, value in settings.items()
     ] + [f"o{variables[name].valueReference}" for name in outputs]
-    unzipdir = Path(unpacked(fmu))
+    unzipdir = Path(unpacked(fmu, platform))
     library = unzipdir / "binaries" / platform / f"{model}{build_fmu.TARGETS[platform].suffix}"
     if platform == "win64":  # a drive letter in the URI, as fmpy on Windows passes file:///C:/...
         location, resources = windows_path(library), "file:///Z:" + quote(str((unzipdir / "resources").resolve()))

@@ -6,6 +6,7 @@ look."""
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
@@ -51,3 +52,33 @@ def kernel_path() -> Path:
         path = Path(chosen)
         return path if path.is_absolute() else ROOT / path
     return ROOT / "build" / "kernel" / "linux64" / "libsrm_kernel.so" if in_checkout() else PACKAGED_KERNEL
+
+
+CACHE_OFF = ("off", "0", "no", "none")  # values of SRM_COSIM_CACHE that turn the cache off
+DEFAULT_CACHE_MB = 256
+
+
+def cache_dir() -> Path | None:
+    """Where extracted FMUs are kept between processes (srm_cosim.fmi.cache): SRM_COSIM_CACHE when
+    set (None for 'off'); else $XDG_CACHE_HOME/srm-cosim, ~/.cache/srm-cosim when unset (Linux);
+    ~/Library/Caches/srm-cosim (macOS); %LOCALAPPDATA%/srm-cosim/Cache (Windows)."""
+    chosen = os.environ.get("SRM_COSIM_CACHE")
+    if chosen:
+        return None if chosen.strip().lower() in CACHE_OFF else Path(chosen).expanduser()
+    if sys.platform.startswith("win"):
+        base = os.environ.get("LOCALAPPDATA")
+        return Path(base, "srm-cosim", "Cache") if base else Path.home() / "AppData" / "Local" / "srm-cosim" / "Cache"
+    if sys.platform == "darwin":
+        return Path.home() / "Library" / "Caches" / "srm-cosim"
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return Path(xdg if xdg and Path(xdg).is_absolute() else Path.home() / ".cache") / "srm-cosim"
+
+
+def cache_limit_bytes() -> int:
+    """The bound of that cache: SRM_COSIM_CACHE_MB megabytes (256 by default)."""
+    text = os.environ.get("SRM_COSIM_CACHE_MB", "")
+    try:
+        megabytes = float(text) if text else DEFAULT_CACHE_MB
+    except ValueError:
+        megabytes = DEFAULT_CACHE_MB
+    return int(max(megabytes, 0.0) * 1e6)

@@ -2,8 +2,9 @@
 benchmarks: a context manager with typed get/set by name (after FMPy's `_FMU2`), a fixed time
 grid, FMU state, and the raw ctypes entry points the master's hot loop calls without a wrapper.
 
-fmpy extracts the FMU, reads its model description and loads its library; every status that
-comes back is checked here, and a failure raises FmuCallError with what the FMU logged."""
+fmpy extracts the FMU (into the extraction cache, fmi/cache.py), reads its model description and
+loads its library; every status that comes back is checked here, and a failure raises
+FmuCallError with what the FMU logged."""
 
 from __future__ import annotations
 
@@ -17,16 +18,19 @@ from types import TracebackType
 from typing import Any
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import platform as HOST_PLATFORM
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 from srm_cosim.errors import SrmCosimError, UserError
+from srm_cosim.fmi.cache import cached_extraction, temporary_extraction
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
 
-_UNPACKED: dict[tuple[str, int, int], str] = {}  # one unzip per process and file version
+_UNPACKED: dict[tuple[str, int, int], str] = {}  # one look-up of the cache per process and file version
+_UNPACKED_FOR: dict[str, dict[tuple[str, int, int], str]] = {}  # the same, for another platform's binaries
 _DESCRIBED: dict[tuple[str, int, int], ModelDescription] = {}
 
 
@@ -48,16 +52,27 @@ def _readable(path: Path) -> Path:
     return path
 
 
-def unpacked(path: str | Path) -> str:
-    """The folder an FMU is extracted to: once per process and file version (read-only after)."""
+def _extraction(path: Path, platform: str) -> str:
+    try:
+        try:
+            entry = cached_extraction(path, platform)
+        except OSError:  # a cache that cannot be written (a read-only home): this process's own copy
+            entry = None
+        return str(entry if entry is not None else temporary_extraction(path, platform))
+    except Exception as exc:  # zipfile's errors, OSError, fmpy's plain Exception for an illegal member path
+        raise FmuFileError(f"FMU '{path}' cannot be extracted: {exc}") from None
+
+
+def unpacked(path: str | Path, platform: str = HOST_PLATFORM) -> str:
+    """The folder an FMU is extracted to, with what runs on `platform` (this one by default): the
+    model description, that platform's binaries and the resources. Taken from the extraction cache
+    shared between processes (fmi/cache.py), once per process and file version; read-only."""
     path = _readable(Path(path))
     key = file_key(path)
-    folder = _UNPACKED.get(key)
+    memo = _UNPACKED if platform == HOST_PLATFORM else _UNPACKED_FOR.setdefault(platform, {})
+    folder = memo.get(key)
     if folder is None or not Path(folder, "modelDescription.xml").exists():
-        try:
-            folder = _UNPACKED[key] = extract(str(path))
-        except (zipfile.BadZipFile, OSError, RuntimeError) as exc:
-            raise FmuFileError(f"FMU '{path}' cannot be extracted: {exc}") from None
+        folder = memo[key] = _extraction(path, platform)
     return folder
 
 
