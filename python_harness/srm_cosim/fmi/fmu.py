@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import os
 import zipfile
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -30,14 +31,28 @@ STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
 
 _UNPACKED: dict[tuple[str, int, int], str] = {}  # one look-up of the cache per process and file version
+_RESOLVED: dict[str, str] = {}  # absolute path -> resolved path, per process
 _UNPACKED_FOR: dict[str, dict[tuple[str, int, int], str]] = {}  # the same, for another platform's binaries
 _DESCRIBED: dict[tuple[str, int, int], ModelDescription] = {}
 
 
-def file_key(path: Path) -> tuple[str, int, int]:
-    """A file version: its resolved path, size and modification time (what the caches key on)."""
-    stat = path.stat()
-    return str(path.resolve()), stat.st_size, stat.st_mtime_ns
+def file_key(path: str | Path) -> tuple[str, int, int]:
+    """A file version: its resolved path, size and modification time (what the caches key on).
+    One stat; the path is resolved once per process (a stat per folder of it)."""
+    absolute = os.path.abspath(path)
+    stat = os.stat(absolute)
+    resolved = _RESOLVED.get(absolute)
+    if resolved is None:
+        resolved = _RESOLVED[absolute] = str(Path(absolute).resolve())
+    return resolved, stat.st_size, stat.st_mtime_ns
+
+
+def _known(memo: dict[tuple[str, int, int], Any], path: Path) -> Any:
+    """What a per-process memo holds for this version of the file, else None (also for no file)."""
+    try:
+        return memo.get(file_key(path))
+    except OSError:
+        return None
 
 
 class FmuFileError(UserError):
@@ -67,21 +82,21 @@ def unpacked(path: str | Path, platform: str = HOST_PLATFORM) -> str:
     """The folder an FMU is extracted to, with what runs on `platform` (this one by default): the
     model description, that platform's binaries and the resources. Taken from the extraction cache
     shared between processes (fmi/cache.py), once per process and file version; read-only."""
-    path = _readable(Path(path))
-    key = file_key(path)
+    path = Path(path)
     memo = _UNPACKED if platform == HOST_PLATFORM else _UNPACKED_FOR.setdefault(platform, {})
-    folder = memo.get(key)
-    if folder is None or not Path(folder, "modelDescription.xml").exists():
+    folder = _known(memo, path)
+    if folder is None or not os.path.exists(os.path.join(folder, "modelDescription.xml")):
+        key = file_key(_readable(path))
         folder = memo[key] = _extraction(path, platform)
     return folder
 
 
 def model_description(path: str | Path) -> ModelDescription:
     """An FMU's model description, read once per process and file version."""
-    path = _readable(Path(path))
-    key = file_key(path)
-    md = _DESCRIBED.get(key)
+    path = Path(path)
+    md = _known(_DESCRIBED, path)
     if md is None:
+        key = file_key(_readable(path))
         try:
             md = _DESCRIBED[key] = read_model_description(str(path))
         except Exception as exc:  # fmpy raises plain Exceptions, lxml its own, zipfile KeyError
