@@ -71,6 +71,7 @@ def main() -> int:
         "benchmarks.kernel",
         "benchmarks.compare",
         "benchmarks.sweep",
+        "benchmarks.startup",
     )
     for module in modules:
         rows += optional_rows(module)

@@ -10,7 +10,6 @@ here, so no import statement ties this table to the modules it names.
 from __future__ import annotations
 
 import importlib
-import importlib.abc
 import importlib.machinery
 import importlib.util
 import sys
@@ -94,11 +93,14 @@ class _Forward(types.ModuleType):
         return sorted({n for target in self.__dict__["_targets"] for n in dir(target)})
 
 
-class MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+class MovedModules:
+    """The finder and loader of the old paths (the import system's protocols; not importlib.abc's
+    classes, whose import loads importlib.resources: 10 ms at every start)."""
+
     def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> importlib.machinery.ModuleSpec | None:
         if fullname not in MOVED:
             return None
-        return importlib.machinery.ModuleSpec(fullname, self)
+        return importlib.machinery.ModuleSpec(fullname, self)  # type: ignore[arg-type]  # a Loader by protocol
 
     def create_module(self, spec: importlib.machinery.ModuleSpec) -> types.ModuleType:
         new = MOVED[spec.name]
