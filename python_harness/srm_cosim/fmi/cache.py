@@ -20,6 +20,7 @@ extracts to a temporary folder per process instead, as before).
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import json
 import os
@@ -177,5 +178,8 @@ def cached_extraction(fmu: Path, platform: str = HOST_PLATFORM) -> Path | None:
 
 
 def temporary_extraction(fmu: Path, platform: str = HOST_PLATFORM) -> Path:
-    """A process's own extraction (the cache off): what runs on `platform`, in a temporary folder."""
-    return Path(extract(fmu, include=members_for(platform)))
+    """A process's own extraction (the cache off, or not writable): what runs on `platform`, in a
+    temporary folder removed when the process exits."""
+    folder = Path(tempfile.mkdtemp(prefix="srm-cosim-fmu-"))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return Path(extract(fmu, folder, include=members_for(platform)))
