@@ -239,7 +239,10 @@ class Master:
         driven = []
         for position, name in enumerate(self.order):
             signals = [s for s in self.inputs if s.fmu == name]
-            if not signals:
+            if all(np.ndim(s.values) == 0 for s in signals):  # constants (or none): nothing changes
+                for s in signals:
+                    if not math.isfinite(float(s.values)):
+                        raise UserError(f"scenario input {name}.{s.variable}: values must be finite")
                 continue
             table = np.empty((n, len(signals)))
             for j, s in enumerate(signals):
