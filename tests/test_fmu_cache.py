@@ -178,3 +178,13 @@ def test_the_cache_folder_follows_the_platform(monkeypatch, tmp_path):
         assert cache_dir() == tmp_path / "srm-cosim"
     monkeypatch.setenv("SRM_COSIM_CACHE", "~/elsewhere")
     assert cache_dir() == Path.home() / "elsewhere"
+
+
+def test_a_read_only_cache_is_still_used(store, plant_fmu, monkeypatch):
+    entry = cache.cached_extraction(plant_fmu)
+
+    def refused(*args, **kwargs):
+        raise PermissionError("read-only")
+
+    monkeypatch.setattr(cache.os, "utime", refused)
+    assert cache.cached_extraction(plant_fmu) == entry

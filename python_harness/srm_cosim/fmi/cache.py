@@ -21,6 +21,7 @@ extracts to a temporary folder per process instead, as before).
 from __future__ import annotations
 
 import atexit
+import contextlib
 import hashlib
 import json
 import os
@@ -166,7 +167,8 @@ def cached_extraction(fmu: Path, platform: str = HOST_PLATFORM) -> Path | None:
     entry = root / f"{digest}-{platform}"
     for _ in range(3):  # a damaged entry is moved aside and extracted again; a race lost is retried
         if _valid(entry, digest):
-            os.utime(entry / MANIFEST)  # recently used, for the eviction
+            with contextlib.suppress(OSError):  # a cache shared read-only is still used
+                os.utime(entry / MANIFEST)  # recently used, for the eviction
             return entry
         if entry.exists():
             _discard(entry)
