@@ -7,10 +7,12 @@ in the functions that need them, so that importing the engine (a serial run) doe
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.util
+import logging
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 from srm_cosim.cosim.connections import ConnectionMap
@@ -83,7 +85,22 @@ class Cluster:
 
     def close(self) -> None:
         if self._own_client and self.client is not None:
-            self.client.close()
-            if self._local is not None:
-                self._local.close()
+            with _quiet_teardown():
+                self.client.close()
+                if self._local is not None:
+                    self._local.close()
             self.client, self._local, self._own_client = None, None, False
+
+
+@contextlib.contextmanager
+def _quiet_teardown() -> Iterator[None]:
+    """While a cluster of ours shuts down (after a Ctrl-C its comms close under it), tornado's event
+    loop may log a callback's error with its traceback ("Exception in callback ..."): teardown noise,
+    not a fault of the sweep, whose own outcome the caller reports."""
+    log = logging.getLogger("tornado.application")
+    level = log.level
+    log.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
