@@ -179,6 +179,25 @@ def test_study_command_names_a_missing_machine_data_file(tmp_path):
 
 
 @pytest.mark.slow
+def test_a_figures_folder_that_is_a_file_is_refused_before_the_runs(tmp_path):
+    import subprocess
+    import sys
+
+    taken = tmp_path / "taken"
+    taken.write_text("")
+    proc = subprocess.run(
+        [sys.executable, "-m", "srm_cosim.cli", "study", "--quick", "--figures", str(taken), "--output", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        f"srm-cosim: --figures {taken}: is a file, expected a folder for the results"
+    ]
+    assert proc.stdout == ""  # nothing ran
+
+
 def test_the_study_rows_on_a_local_cluster_equal_the_serial_ones(plant_fmu, controller_fmu):
     """evaluate on the sweep's engine (two worker processes) gives the serial rows bit for bit,
     so the study's searches can run on a cluster without changing a figure."""

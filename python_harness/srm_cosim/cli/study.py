@@ -8,7 +8,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from srm_cosim.cli.common import add_engine_options
+from srm_cosim.cli.common import add_engine_options, output_folder
 from srm_cosim.drive.scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT
 from srm_cosim.errors import UserError
 from srm_cosim.machine.catalogue import resolve
@@ -75,9 +75,10 @@ def cmd_study(args: argparse.Namespace) -> int:
     check_machine_files(args)
     if args.workers is not None and args.scheduler:
         raise UserError("--workers: a local cluster; with --scheduler the cluster's workers run the simulations")
+    # the folders made before the runs, not after them: a bad one is refused before any work is lost
+    folder = output_folder(args.figures, "--figures") if args.figures is not None else args.output
     config = study_config(args)
     res = run(args, config, Plan.quick() if args.quick else Plan.full())
-    folder = args.figures if args.figures is not None else args.output
     figures = write_figures(res, folder)
     write_report(res, args.report, args.output, folder)
     print(f"study: {res.runs} runs in {res.seconds:.0f} s; wrote {args.report} and {len(figures)} figures in {folder}")
