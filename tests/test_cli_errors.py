@@ -88,7 +88,7 @@ def test_each_user_error_is_one_line_naming_the_thing(args, message):
 @pytest.mark.parametrize(
     "kind, message",
     [
-        ("truncated", "is not a zip archive (expected an FMI 2.0 .fmu file)"),
+        ("truncated", "is not a zip archive (expected an .fmu file)"),
         ("no_description", "has no valid modelDescription.xml"),
         ("bad_xml", "has no valid modelDescription.xml"),
     ],

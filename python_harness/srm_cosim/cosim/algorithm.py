@@ -27,7 +27,8 @@ import numpy as np
 
 from srm_cosim.cosim.observer import DOUBLE, INT32, Observer
 from srm_cosim.cosim.system import Conversion, SystemStructure
-from srm_cosim.fmi.fmu import FMI2_WARNING, Fmu, value_references
+from srm_cosim.fmi.fmu import FMI2_WARNING, value_references
+from srm_cosim.fmi.instance import Instance
 
 
 class ConvertingGet:
@@ -62,7 +63,7 @@ class ConvertingGet:
 class FixedStepAlgorithm:
     """Binds the FMUs (in the structure's order) to the rows; `advance` runs steps."""
 
-    def __init__(self, fmus: Sequence[Fmu], structure: SystemStructure, observer: Observer, t0: float, h: float):
+    def __init__(self, fmus: Sequence[Instance], structure: SystemStructure, observer: Observer, t0: float, h: float):
         self.observer, self.t0, self.h = observer, t0, h
         self.completed = 0  # the last communication point whose outputs are recorded
         # per FMU: (fmu, component, fmi2SetReal, fmi2DoStep, fmi2GetReal or its ConvertingGet, output vrs,

@@ -7,6 +7,7 @@ each connection's units (fmi_units.py): the conversions the master applies, and 
     path = "dist/SRMPlant.fmu"            # relative to the map file
     parameters = { speed_mode = 1 }
     inputs = { T_load = 0.0 }             # constant input values
+    solver = { name = "cvode", rtol = 1e-6 }   # a Model Exchange FMU: how the master integrates it
 
     [connections]                         # output = input, or output = [inputs]
     "plant.i[1]" = "controller.i[1]"
@@ -33,6 +34,7 @@ from typing import Any
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 from srm_cosim.errors import UserError
+from srm_cosim.fmi.solver import Solver, parse_solver
 from srm_cosim.fmi.units import Linear, declared_unit, judge, unit_table
 
 if sys.version_info >= (3, 11):
@@ -54,6 +56,7 @@ class FmuSpec:
     path: Path
     parameters: dict[str, Any] = field(default_factory=dict)
     inputs: dict[str, float] = field(default_factory=dict)
+    solver: Solver | None = None  # how the master integrates a Model Exchange FMU (fmi/solver.py)
 
 
 @dataclass(frozen=True)
@@ -118,6 +121,15 @@ def _split(entry: str, label: str) -> tuple[str, str]:
     return fmu, var
 
 
+def _solver(entry: Any, label: str) -> Solver | None:
+    if entry is None:
+        return None
+    try:
+        return parse_solver(entry, label)
+    except UserError as exc:
+        raise MapError(str(exc)) from None
+
+
 def map_from_dict(data: dict[str, Any], *, base_dir: Path = Path("."), origin: str = "<map>") -> ConnectionMap:
     """Builds a map from parsed TOML/JSON; relative FMU paths are taken from base_dir."""
     unknown = set(data) - {"fmus", "connections", "coupling", "roles"}
@@ -129,15 +141,16 @@ def map_from_dict(data: dict[str, Any], *, base_dir: Path = Path("."), origin: s
             raise MapError(f"fmus.{name}: an FMU name may not contain '.'")
         if not isinstance(spec, dict) or "path" not in spec:
             raise MapError(f"fmus.{name}: expected a table with 'path' (and optional parameters, inputs)")
-        extra = set(spec) - {"path", "parameters", "inputs"}
+        extra = set(spec) - {"path", "parameters", "inputs", "solver"}
         if extra:
-            raise MapError(f"fmus.{name}: unknown key(s) {sorted(extra)}; expected path, parameters, inputs")
+            raise MapError(f"fmus.{name}: unknown key(s) {sorted(extra)}; expected path, parameters, inputs, solver")
         path = Path(spec["path"])
         fmus[name] = FmuSpec(
             name,
             path if path.is_absolute() else base_dir / path,
             dict(spec.get("parameters") or {}),
             dict(spec.get("inputs") or {}),
+            _solver(spec.get("solver"), f"fmus.{name}.solver"),
         )
     if not fmus:
         raise MapError(f"{origin}: the map names no FMU ([fmus.<name>] with a path)")

@@ -21,7 +21,7 @@ from srm_cosim.cosim.algorithm import FixedStepAlgorithm
 from srm_cosim.cosim.observer import Observer
 from srm_cosim.cosim.system import SystemStructure
 from srm_cosim.errors import UserError
-from srm_cosim.fmi.fmu import Fmu
+from srm_cosim.fmi.instance import Instance
 from srm_cosim.locations import kernel_path
 
 ABI = 1  # SRM_KERNEL_ABI of srm_kernel.h
@@ -153,7 +153,7 @@ class NativeAlgorithm(FixedStepAlgorithm):
 
     gauss_seidel = 0
 
-    def __init__(self, fmus: Sequence[Fmu], structure: SystemStructure, observer: Observer, t0: float, h: float):
+    def __init__(self, fmus: Sequence[Instance], structure: SystemStructure, observer: Observer, t0: float, h: float):
         super().__init__(fmus, structure, observer, t0, h)
         advance, reason = _load(str(kernel_path()))
         if advance is None:

@@ -1,4 +1,5 @@
-"""The co-simulation master: couples FMI 2.0 CS FMUs at a fixed step through a connection map.
+"""The co-simulation master: couples FMUs at a fixed step through a connection map: FMI 2.0 and
+3.0, Co-Simulation and Model Exchange (fmi/members.py), mixed in one map.
 
 It is three parts, after libcosim's split (docs/master.md): the system structure (system.py:
 the wiring and row layout, built once from the map), the fixed-step algorithm (algorithm.py:
@@ -24,7 +25,10 @@ from srm_cosim.cosim.observer import Observer
 from srm_cosim.cosim.results import Result
 from srm_cosim.cosim.system import SystemStructure, build_structure, recorded_outputs
 from srm_cosim.errors import SrmCosimError, UserError
-from srm_cosim.fmi.fmu import Fmu, FmuCallError, RealBuffer, file_key, model_description
+from srm_cosim.fmi.fmu import FmuCallError, RealBuffer, file_key, model_description
+from srm_cosim.fmi.instance import Instance
+from srm_cosim.fmi.members import member_kind, open_fmu
+from srm_cosim.fmi.solver import Solver, check_step
 
 CHUNK = 2000  # steps between progress updates (and the longest run of steps without a Python check)
 
@@ -53,7 +57,7 @@ class Session:
     one session per thread or process."""
 
     def __init__(self) -> None:
-        self._instances: dict[tuple[str, tuple[str, int, int]], Fmu] = {}
+        self._instances: dict[tuple[str, tuple[str, int, int], Solver | None], Instance] = {}
         self._used: set[int] = set()  # instances that ran since they were instantiated or reset
         self.reused = 0  # how many times an instance was reset for another run (for the bench)
 
@@ -63,13 +67,13 @@ class Session:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def instance(self, name: str, path: Path) -> Fmu:
+    def instance(self, name: str, path: Path, solver: Solver | None = None) -> Instance:
         """The instance of FMU `name` from `path`: a fresh one the first time, else the kept one
         after fmi2Reset (its logged messages cleared, so a failure reports this run's)."""
-        key = (name, file_key(path))
+        key = (name, file_key(path), solver)
         fmu = self._instances.get(key)
         if fmu is None or fmu.freed:
-            fmu = self._instances[key] = Fmu(path, name)
+            fmu = self._instances[key] = open_fmu(path, name, solver=solver)
         elif id(fmu) in self._used:
             fmu.reset()
             fmu.messages.clear()
@@ -182,6 +186,11 @@ class Master:
             if not spec.path.is_file():
                 raise MapError(f"fmus.{name}.path: FMU '{spec.path}' does not exist")
         self.descriptions = {n: model_description(s.path) for n, s in cmap.fmus.items()}
+        self.kinds = {n: member_kind(s.path, s.solver) for n, s in cmap.fmus.items()}  # refuses what it cannot run
+        for name, spec in cmap.fmus.items():
+            if spec.solver is not None:
+                check_step(spec.solver, self.step_size, f"fmus.{name}.solver")
+        self.kernel, kernel_note = self._kernel_for(self.kernel, kernel_note)
         self._check_inputs()
         checked = validate(
             cmap, self.descriptions, {(s.fmu, s.variable) for s in self.inputs}, allow_unit_mismatch=allow_unit_mismatch
@@ -198,6 +207,17 @@ class Master:
         # and "stepping" (every step, scenario inputs included), for the benchmarks
         self.timing: dict[str, float] = {}
         self.allocate: Any = np.zeros  # the observer's matrices (isolate.py puts them in shared memory)
+
+    def _kernel_for(self, kernel: str, note: str | None) -> tuple[str, str | None]:
+        """The native kernel steps FMI 2.0 Co-Simulation members (their C entry points); a map with
+        another kind steps in Python, with a note (the results are the same)."""
+        others = [f"{n} ({k.label})" for n, k in self.kinds.items() if not k.native_cs2]
+        if kernel != "native" or not others:
+            return kernel, note
+        return "python", (
+            f"kernel python: {', '.join(others)} stepped through Python; the native kernel steps "
+            "FMI 2.0 Co-Simulation members only"
+        )
 
     def _check_inputs(self) -> None:
         for s in self.inputs:
@@ -216,14 +236,17 @@ class Master:
         start_inputs = {s.variable: float(np.atleast_1d(s.values)[0]) for s in self.inputs if s.fmu == name}
         return {**spec.parameters, **spec.inputs, **self.overrides.get(name, {}), **start_inputs}
 
-    def _instantiate(self, start_time: float, stop_time: float, session: Session | None = None) -> list[Fmu]:
+    def _instantiate(self, start_time: float, stop_time: float, session: Session | None = None) -> list[Instance]:
         """Every FMU instantiated (or taken from the session) and initialized, in stepping order;
         all freed if one fails (those of a session are reset at their next run instead)."""
-        fmus: list[Fmu] = []
+        fmus: list[Instance] = []
         try:
             for name in self.order:
                 spec = self.cmap.fmus[name]
-                fmu = session.instance(name, spec.path) if session is not None else Fmu(spec.path, name)
+                if session is not None:
+                    fmu = session.instance(name, spec.path, spec.solver)
+                else:
+                    fmu = open_fmu(spec.path, name, solver=spec.solver)
                 fmus.append(fmu)
                 fmu.initialize(self.start_values(name), start_time, stop_time)
         except BaseException:
@@ -233,7 +256,7 @@ class Master:
             raise
         return fmus
 
-    def _driven(self, n: int, fmus: list[Fmu]) -> list[_Driven]:
+    def _driven(self, n: int, fmus: list[Instance]) -> list[_Driven]:
         """Per FMU, the scenario inputs that change during the run (constant ones were set as start
         values at initialization)."""
         driven = []
@@ -313,7 +336,8 @@ class Master:
         completed = algorithm.completed
         points = start_time + observer.kept_points(completed) * h  # the same t0 + k*h as the steps
         ran = "native" if type(algorithm) in NATIVE.values() else "python"  # what stepped, not what was asked
-        result = Result(points, observer.signals(completed), self.coupling, h, failure, list(self.notes), ran)
+        notes = [*self.notes, *(note for fmu in fmus for note in fmu.notes)]
+        result = Result(points, observer.signals(completed), self.coupling, h, failure, notes, ran)
         if failure:
             raise SimulationError(f"co-simulation stopped: {failure}", result)
         return result

@@ -13,22 +13,27 @@ import math
 import os
 import zipfile
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
-import numpy as np
 from fmpy import platform as HOST_PLATFORM
 from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.model_description import ModelDescription, ScalarVariable
 
-from srm_cosim.errors import SrmCosimError, UserError
+from srm_cosim.errors import UserError
 from srm_cosim.fmi.cache import cached_extraction, temporary_extraction
-
-STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
-FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
+from srm_cosim.fmi.flat import scalar_view
+from srm_cosim.fmi.instance import (  # noqa: F401 (FmuCallError, RealBuffer, STATUS_NAMES: imported from here too)
+    FMI2_ERROR,
+    FMI2_FATAL,
+    FMI2_WARNING,
+    STATUS_NAMES,
+    FmuCallError,
+    Instance,
+    RealBuffer,
+)
+from srm_cosim.fmi.kinds import CO_SIMULATION, MODEL_EXCHANGE, Kind, offered
 
 _UNPACKED: dict[tuple[str, int, int], str] = {}  # one look-up of the cache per process and file version
 _RESOLVED: dict[str, str] = {}  # absolute path -> resolved path, per process
@@ -63,7 +68,7 @@ def _readable(path: Path) -> Path:
     if not path.is_file():
         raise FmuFileError(f"FMU '{path}' does not exist (expected a .fmu file)")
     if not zipfile.is_zipfile(path):
-        raise FmuFileError(f"FMU '{path}' is not a zip archive (expected an FMI 2.0 .fmu file)")
+        raise FmuFileError(f"FMU '{path}' is not a zip archive (expected an .fmu file)")
     return path
 
 
@@ -91,16 +96,27 @@ def unpacked(path: str | Path, platform: str = HOST_PLATFORM) -> str:
     return folder
 
 
+def _reason(exc: Exception) -> str:
+    """One line of why a model description was refused: fmpy's validator lists its problems."""
+    problems = [str(p) for p in getattr(exc, "problems", None) or []]
+    if problems:
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        return f"{problems[0].splitlines()[0]}{more}"
+    lines = [line for line in str(exc).splitlines() if line.strip()]
+    return lines[0] if lines else type(exc).__name__
+
+
 def model_description(path: str | Path) -> ModelDescription:
-    """An FMU's model description, read once per process and file version."""
+    """An FMU's model description as scalars (fmi/flat.py: an FMI 3.0 one flattened, its arrays
+    as elements), read once per process and file version."""
     path = Path(path)
     md = _known(_DESCRIBED, path)
     if md is None:
         key = file_key(_readable(path))
         try:
-            md = _DESCRIBED[key] = read_model_description(str(path))
+            md = _DESCRIBED[key] = scalar_view(read_model_description(str(path)))
         except Exception as exc:  # fmpy raises plain Exceptions, lxml its own, zipfile KeyError
-            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            reason = _reason(exc)
             raise FmuFileError(f"FMU '{path}' has no valid modelDescription.xml: {reason}") from None
     return md
 
@@ -137,48 +153,6 @@ def coerce(var: ScalarVariable, value: Any, owner: str = "") -> float | int | bo
     raise UserError(f"{label}: expected {expected} ({kind}), got {value!r}")
 
 
-class FmuCallError(SrmCosimError, RuntimeError):
-    """An FMI call returned Discard, Error or Fatal (or the instance could not be created)."""
-
-    def __init__(self, instance: str, function: str, status: int, time: float | None, messages: list[str]):
-        when = f" at t = {time:.9g} s" if time is not None else ""
-        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
-        text = f"{instance}: {function} returned fmi2{label}{when}"
-        if messages:
-            text += "\n  " + "\n  ".join(messages[-5:])
-        super().__init__(text)
-        self.instance, self.function, self.status, self.time = instance, function, status, time
-        self.messages = list(messages)
-        self.label = label
-
-    @property
-    def brief(self) -> str:
-        """One line: what the FMU said last (its reason), then which call failed."""
-        when = f" at t = {self.time:.9g} s" if self.time is not None else ""
-        reason = next(
-            (m.split(": ", 1)[-1] for m in reversed(self.messages) if m.startswith(("[Error]", "[Fatal]"))), None
-        )
-        call = f"{self.function} returned fmi2{self.label}{when}"
-        return f"{self.instance}: {reason} ({call})" if reason else f"{self.instance}: {call}"
-
-
-@dataclass
-class RealBuffer:
-    """Value references and values of a fixed list of Real variables, allocated once."""
-
-    names: list[str]
-    vr: Any = field(repr=False)
-    raw: Any = field(repr=False)
-    values: np.ndarray = field(repr=False)
-
-    @classmethod
-    def of(cls, names: list[str], refs: list[int]) -> RealBuffer:
-        vr = (ctypes.c_uint * max(1, len(refs)))(*refs)
-        raw = (ctypes.c_double * max(1, len(refs)))()
-        values = np.ctypeslib.as_array(raw)[: len(refs)]
-        return cls(list(names), vr, raw, values)
-
-
 def value_references(refs: Iterable[int]) -> ctypes.Array:
     """A C array of value references (at least one slot, so an empty list is a valid pointer)."""
     refs = list(refs)
@@ -196,31 +170,44 @@ _ARRAY_CALL = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_
 _FUNCTION_TABLES: dict[type, list[tuple[str, Any, Any, Any]]] = {}
 
 
+def _load_tabled(fmu: Any, load: Callable[[], None]) -> None:
+    """fmpy's function table of an FMI 2.0 instance, worked out once per process and class: fmpy
+    inspects the signatures of its fmi2 methods at every instantiation (about 1.5 ms, a third of
+    the plant's set-up); the first instance does it as fmpy does (`load`), the others take the
+    same names, argument and result types from that table."""
+    table = _FUNCTION_TABLES.get(type(fmu))
+    functions = getattr(fmu, "_functions", None)
+    if table is None or functions is None:  # the first instance, or an fmpy without the table
+        load()
+        if functions is not None:
+            _FUNCTION_TABLES[type(fmu)] = [
+                (name, getattr(f, "argnames", None), f.argtypes, f.restype) for name, f in functions.items()
+            ]
+        return
+    for name, argnames, argtypes, restype in table:
+        function = getattr(fmu.dll, name)
+        function.argnames, function.argtypes, function.restype = argnames, argtypes, restype
+        functions[name] = function
+
+
 class FMU2SlaveTabled(FMU2Slave):
-    """fmpy's FMU2Slave with its function table worked out once per process: fmpy inspects the
-    signatures of its 34 fmi2 methods at every instantiation (about 1.5 ms, a third of the
-    plant's set-up); the first instance does it as fmpy does, the others take the same names,
-    argument and result types from that table. (Named FMU2...: fmpy picks the FMI version of
-    the functions it binds by the class name.)"""
+    """fmpy's FMU2Slave with its function table bound once per process (_load_tabled). (Named
+    FMU2...: fmpy picks the FMI version of the functions it binds by the class name.)"""
 
     def _loadFunctions(self) -> None:
-        table = _FUNCTION_TABLES.get(type(self))
-        functions = getattr(self, "_functions", None)
-        if table is None or functions is None:  # the first instance, or an fmpy without the table
-            super()._loadFunctions()
-            if functions is not None:
-                _FUNCTION_TABLES[type(self)] = [
-                    (name, getattr(f, "argnames", None), f.argtypes, f.restype) for name, f in functions.items()
-                ]
-            return
-        for name, argnames, argtypes, restype in table:
-            function = getattr(self.dll, name)
-            function.argnames, function.argtypes, function.restype = argnames, argtypes, restype
-            functions[name] = function
+        _load_tabled(self, super()._loadFunctions)
 
 
-class Fmu:
-    """An instantiated FMI 2.0 CS FMU, freed by close() or at the end of a `with` block.
+class FMU2ModelTabled(FMU2Model):
+    """fmpy's FMU2Model, the same way."""
+
+    def _loadFunctions(self) -> None:
+        _load_tabled(self, super()._loadFunctions)
+
+
+class Fmu(Instance):
+    """An instantiated FMI 2.0 CS FMU, freed by close() or at the end of a `with` block (and the
+    base of the FMI 2.0 Model Exchange member, me.py: `model_exchange`, which steps it).
 
     Parameters:
         path            the .fmu file
@@ -238,26 +225,22 @@ class Fmu:
         logging_on: bool = False,
         unzipdir: str | Path | None = None,
         guid: str | None = None,
+        model_exchange: bool = False,
     ):
-        self.path = Path(path)
-        self.name = instance_name
-        self.model_description = model_description(self.path)
-        md = self.model_description
-        if md.fmiVersion != "2.0" or md.coSimulation is None:
-            raise UserError(f"FMU '{self.path}' is not an FMI 2.0 Co-Simulation FMU")
-        self.variables: dict[str, ScalarVariable] = {v.name: v for v in md.modelVariables}
+        md = model_description(path)
+        interface = md.modelExchange if model_exchange else md.coSimulation
+        kind = Kind("2.0", MODEL_EXCHANGE if model_exchange else CO_SIMULATION, offered(md))
+        if md.fmiVersion != "2.0" or interface is None:
+            raise UserError(f"FMU '{path}' is not an {kind.label} FMU")
+        super().__init__(Path(path), instance_name, md, kind)
         self.unzipdir = str(unzipdir) if unzipdir is not None else unpacked(self.path)
-        self.messages: list[str] = []
-        self.grid = (0.0, 0.0, 0)  # (t0, h, k): the current communication point is t0 + k*h
-        self.freed = False
-        self.fatal = False  # a call returned fmi2Fatal: no further call to this FMU is allowed
-        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        self._logger = fmi2CallbackLoggerTYPE(self._log2)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = self._logger
-        self.fmpy = FMU2SlaveTabled(
+        self.fmpy = (FMU2ModelTabled if model_exchange else FMU2SlaveTabled)(
             guid=guid or md.guid,
             unzipDirectory=self.unzipdir,
-            modelIdentifier=md.coSimulation.modelIdentifier,
+            modelIdentifier=interface.modelIdentifier,
             instanceName=instance_name,
         )
         try:
@@ -272,49 +255,11 @@ class Fmu:
         self.c_get_real = _bind(dll.fmi2GetReal, _ARRAY_CALL)
         self.c_set_real = _bind(dll.fmi2SetReal, _ARRAY_CALL)
         self.c_get_integer = _bind(dll.fmi2GetInteger, _ARRAY_CALL)
-        self.c_do_step = _bind(dll.fmi2DoStep, [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int])
+        if not model_exchange:
+            self.c_do_step = _bind(dll.fmi2DoStep, [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int])
 
-    def __enter__(self) -> Fmu:
-        return self
-
-    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None, tb: TracebackType | None) -> None:
-        self.close()
-
-    def _log(self, env: Any, name: bytes, status: int, category: bytes, message: bytes) -> None:
-        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
-        self.messages.append(f"[{label}] {category.decode(errors='replace')}: {message.decode(errors='replace')}")
-
-    @property
-    def time(self) -> float:
-        """The current communication point [s]."""
-        t0, h, k = self.grid
-        return t0 + k * h
-
-    def check(self, function: str, status: int, time: float | None = None) -> int:
-        """Raises FmuCallError for a status above Warning; returns the status otherwise."""
-        if status > FMI2_WARNING:
-            self.fatal = self.fatal or status == FMI2_FATAL
-            raise FmuCallError(self.name, function, status, self.time if time is None else time, self.messages)
-        return status
-
-    def _call(self, function: str, call: Callable[..., Any], *args: Any) -> Any:
-        """A call through fmpy's wrapper, whose failures become FmuCallError with the status."""
-        try:
-            return call(*args)
-        except Exception as exc:
-            status = getattr(exc, "status", FMI2_ERROR)
-            self.fatal = self.fatal or status == FMI2_FATAL
-            raise FmuCallError(self.name, function, status, self.time, self.messages) from None
-
-    # ------------------------------------------------------------------ set-up
-    def variable(self, name: str) -> ScalarVariable:
-        try:
-            return self.variables[name]
-        except KeyError:
-            raise KeyError(f"{self.name}: no variable named '{name}'") from None
-
-    def refs(self, names: Iterable[str]) -> list[int]:
-        return [self.variable(n).valueReference for n in names]
+    def _log2(self, env: Any, name: bytes, status: int, category: bytes, message: bytes) -> None:
+        self._log(status, category, message)
 
     def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
         self._call("fmi2SetupExperiment", self.fmpy.setupExperiment, None, start_time, stop_time)
@@ -376,31 +321,6 @@ class Fmu:
 
     def get_integers(self, names: Iterable[str]) -> list[int]:
         return list(self._call("fmi2GetInteger", self.fmpy.getInteger, self.refs(names)))
-
-    # ------------------------------------------------------------------ preallocated buffers
-    def real_buffer(self, names: Iterable[str]) -> RealBuffer:
-        names = list(names)
-        return RealBuffer.of(names, self.refs(names))
-
-    def read(self, buf: RealBuffer) -> None:
-        """fmi2GetReal into the buffer's values."""
-        self.check("fmi2GetReal", self.c_get_real(self.component, buf.vr, len(buf.names), buf.raw))
-
-    def write(self, buf: RealBuffer) -> None:
-        """fmi2SetReal from the buffer's values."""
-        self.check("fmi2SetReal", self.c_set_real(self.component, buf.vr, len(buf.names), buf.raw))
-
-    # ------------------------------------------------------------------ stepping
-    def do_step(self, h: float, t: float | None = None) -> None:
-        """One step of h from t (default: the current point). Time stays on the grid t0 + k*h; a
-        step of another size, or from another time, starts a new grid there."""
-        t0, grid_h, k = self.grid
-        if t is None:
-            t = self.time
-        if h != grid_h or t != t0 + k * grid_h:
-            t0, k = t, 0
-        self.check("fmi2DoStep", self.c_do_step(self.component, t, h, 1), time=t)
-        self.grid = (t0, h, k + 1)
 
     # ------------------------------------------------------------------ FMU state
     def get_state(self) -> Any:

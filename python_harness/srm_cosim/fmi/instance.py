@@ -1,0 +1,194 @@
+"""What the master needs of an FMU instance, whatever its FMI version and kind: the name-based
+look-ups, the status check that turns a failing call into FmuCallError, preallocated buffers of
+Real values, and the four stepping entry points with the calling convention of FMI 2.0's
+(fmi2SetReal / fmi2GetReal / fmi2GetInteger: component, value references, count, address;
+fmi2DoStep: component, t, h, flag). fmu.py (FMI 2.0 CS) binds them to the FMU's own functions;
+fmu3.py (FMI 3.0 CS) and me.py (Model Exchange) to Python code that calls fmpy's."""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+from fmpy.model_description import ModelDescription, ScalarVariable
+
+from srm_cosim.errors import SrmCosimError
+from srm_cosim.fmi.kinds import Kind
+
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
+
+
+class FmuCallError(SrmCosimError, RuntimeError):
+    """An FMI call returned Discard, Error or Fatal (or the instance could not be created)."""
+
+    def __init__(self, instance: str, function: str, status: int, time: float | None, messages: list[str]):
+        when = f" at t = {time:.9g} s" if time is not None else ""
+        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        self.prefix = "fmi3" if function.startswith("fmi3") else "fmi2"  # the status type's name
+        text = f"{instance}: {function} returned {self.prefix}{label}{when}"
+        if messages:
+            text += "\n  " + "\n  ".join(messages[-5:])
+        super().__init__(text)
+        self.instance, self.function, self.status, self.time = instance, function, status, time
+        self.messages = list(messages)
+        self.label = label
+
+    @property
+    def brief(self) -> str:
+        """One line: what the FMU said last (its reason), then which call failed."""
+        when = f" at t = {self.time:.9g} s" if self.time is not None else ""
+        reason = next(
+            (m.split(": ", 1)[-1] for m in reversed(self.messages) if m.startswith(("[Error]", "[Fatal]"))), None
+        )
+        call = f"{self.function} returned {self.prefix}{self.label}{when}"
+        return f"{self.instance}: {reason} ({call})" if reason else f"{self.instance}: {call}"
+
+
+@dataclass
+class RealBuffer:
+    """Value references and values of a fixed list of Real variables, allocated once."""
+
+    names: list[str]
+    vr: Any = field(repr=False)
+    raw: Any = field(repr=False)
+    values: np.ndarray = field(repr=False)
+
+    @classmethod
+    def of(cls, names: list[str], refs: list[int]) -> RealBuffer:
+        vr = (ctypes.c_uint * max(1, len(refs)))(*refs)
+        raw = (ctypes.c_double * max(1, len(refs)))()
+        values = np.ctypeslib.as_array(raw)[: len(refs)]
+        return cls(list(names), vr, raw, values)
+
+
+def address(pointer: Any) -> int:
+    """The address a stepping entry point was given: an int, or a ctypes array or pointer."""
+    if isinstance(pointer, int):
+        return pointer
+    if isinstance(pointer, ctypes.Array):
+        return ctypes.addressof(pointer)
+    return ctypes.cast(pointer, ctypes.c_void_p).value or 0
+
+
+class Instance:
+    """The part of every instance the master steps (see the module's docstring). Subclasses set
+    component and the c_* entry points, and `calls`: the names of their own functions for the
+    FMI 2.0 names the master's loops report a failure with."""
+
+    calls: dict[str, str] = {}
+
+    def __init__(self, path: Path, instance_name: str, md: ModelDescription, kind: Kind):
+        self.path = path
+        self.name = instance_name
+        self.model_description = md
+        self.kind = kind
+        self.variables: dict[str, ScalarVariable] = {v.name: v for v in md.modelVariables}
+        self.messages: list[str] = []
+        self.grid = (0.0, 0.0, 0)  # (t0, h, k): the current communication point is t0 + k*h
+        self.freed = False
+        self.fatal = False  # a call returned Fatal: no further call to this FMU is allowed
+        self.component: Any = None
+        self.c_set_real: Callable[..., int]
+        self.c_get_real: Callable[..., int]
+        self.c_get_integer: Callable[..., int]
+        self.c_do_step: Callable[..., int]
+
+    @property
+    def notes(self) -> list[str]:
+        """What a run's Result notes about this member (how it was run, when not as FMI 2.0 CS)."""
+        return []
+
+    def __enter__(self) -> Instance:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None, tb: TracebackType | None) -> None:
+        self.close()
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def initialize(
+        self, parameters: Mapping[str, Any] | None = None, start_time: float = 0.0, stop_time: float | None = None
+    ) -> Instance:
+        """Start values and parameters set, initialization done: ready to step."""
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """Back to the instantiated state (start values)."""
+        raise NotImplementedError
+
+    def set(self, values: Mapping[str, Any]) -> None:
+        """Sets variables by name."""
+        raise NotImplementedError
+
+    def get(self, name: str) -> Any:
+        """One variable's value by name."""
+        raise NotImplementedError
+
+    def _log(self, status: int, category: bytes | None, message: bytes | None) -> None:
+        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        text = (category or b"").decode(errors="replace"), (message or b"").decode(errors="replace")
+        self.messages.append(f"[{label}] {text[0]}: {text[1]}")
+
+    @property
+    def time(self) -> float:
+        """The current communication point [s]."""
+        t0, h, k = self.grid
+        return t0 + k * h
+
+    def check(self, function: str, status: int, time: float | None = None) -> int:
+        """Raises FmuCallError for a status above Warning; returns the status otherwise."""
+        if status > FMI2_WARNING:
+            self.fatal = self.fatal or status == FMI2_FATAL
+            call = self.calls.get(function, function)
+            raise FmuCallError(self.name, call, status, self.time if time is None else time, self.messages)
+        return status
+
+    def _call(self, function: str, call: Callable[..., Any], *args: Any) -> Any:
+        """A call through fmpy's wrapper, whose failures become FmuCallError with the status."""
+        try:
+            return call(*args)
+        except Exception as exc:
+            status = getattr(exc, "status", FMI2_ERROR)
+            self.fatal = self.fatal or status == FMI2_FATAL
+            raise FmuCallError(self.name, function, status, self.time, self.messages) from None
+
+    # ------------------------------------------------------------------ look-ups
+    def variable(self, name: str) -> ScalarVariable:
+        try:
+            return self.variables[name]
+        except KeyError:
+            raise KeyError(f"{self.name}: no variable named '{name}'") from None
+
+    def refs(self, names: Iterable[str]) -> list[int]:
+        return [self.variable(n).valueReference for n in names]
+
+    # ------------------------------------------------------------------ preallocated buffers
+    def real_buffer(self, names: Iterable[str]) -> RealBuffer:
+        names = list(names)
+        return RealBuffer.of(names, self.refs(names))
+
+    def read(self, buf: RealBuffer) -> None:
+        """The buffer's variables into its values."""
+        self.check("fmi2GetReal", self.c_get_real(self.component, buf.vr, len(buf.names), buf.raw))
+
+    def write(self, buf: RealBuffer) -> None:
+        """The buffer's values into its variables."""
+        self.check("fmi2SetReal", self.c_set_real(self.component, buf.vr, len(buf.names), buf.raw))
+
+    def do_step(self, h: float, t: float | None = None) -> None:
+        """One step of h from t (default: the current point). Time stays on the grid t0 + k*h; a
+        step of another size, or from another time, starts a new grid there."""
+        t0, grid_h, k = self.grid
+        if t is None:
+            t = self.time
+        if h != grid_h or t != t0 + k * grid_h:
+            t0, k = t, 0
+        self.check("fmi2DoStep", self.c_do_step(self.component, t, h, 1), time=t)
+        self.grid = (t0, h, k + 1)
