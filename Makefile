@@ -34,7 +34,7 @@ SANITIZED := $(MODELS:%=build/sanitize/%.fmu)
 # (every target that runs the master depends on `fmus`)
 KERNEL := build/kernel/linux64/libsrm_kernel.so
 TEST_FMUS := build/test_fmus/Probe.fmu build/test_fmus/HysteresisController.fmu build/test_fmus/AngleProbe.fmu \
-             build/test_fmus/Fault.fmu
+             build/test_fmus/Fault.fmu build/test_fmus/AveragedPlantME.fmu
 # every FMU built with ThreadSanitizer, for the two-threads test (tests/test_threads.py)
 TSAN_FMUS := $(MODELS:%=build/tsan/%.fmu) $(TEST_FMUS:build/test_fmus/%=build/tsan/%)
 # libstdc++ too: ASan's __cxa_throw interceptor needs the real one loaded up front, or the first
@@ -61,6 +61,7 @@ Probe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/probe/*) tests/fmus/Probe.xml
 HysteresisController_INPUTS := $(COMMON_C) $(wildcard tests/fmus/hysteresis/*) tests/fmus/HysteresisController.xml
 AngleProbe_INPUTS := $(COMMON_C) $(wildcard tests/fmus/angle_probe/*) tests/fmus/AngleProbe.xml
 Fault_INPUTS := $(COMMON_C) $(wildcard tests/fmus/fault/*) tests/fmus/Fault.xml
+AveragedPlantME_INPUTS := $(COMMON_C) $(wildcard tests/fmus/averaged_plant_me/*) tests/fmus/AveragedPlantME.xml
 
 PY_SOURCES := python_harness tests build_scripts benchmarks
 C_SOURCES  := $(wildcard fmu_src/*/*.c fmu_src/*/*.h tests/fmus/*/*.c tests/fmus/*/*.h tests/c/*.c tests/c/*.h tests/fuzz/*.c \

@@ -106,6 +106,15 @@ RECIPES = {
         True,
         shared=("common",),
     ),
+    # the plant of tests/foreign/srm_plant.py as Model Exchange, standalone (fmi2_cs.c is
+    # Co-Simulation only): the master's Model Exchange tests
+    "AveragedPlantME": FmuRecipe(
+        ROOT / "tests" / "fmus" / "averaged_plant_me",
+        ROOT / "tests" / "fmus" / "AveragedPlantME.xml",
+        None,
+        True,
+        shared=("common",),
+    ),
 }
 
 
@@ -237,7 +246,7 @@ def compile_program(
 
 def source_files(xml_path: Path) -> list[str]:
     root = ET.parse(xml_path).getroot()
-    files = root.findall("CoSimulation/SourceFiles/File")
+    files = gen_model_vars.interface(root).findall("SourceFiles/File")
     return [f.get("name") for f in files]
 
 

@@ -111,17 +111,35 @@ def check(xml_path: Path, root: ET.Element, variables: list[Variable]) -> None:
         )
     initial_el = root.find("ModelStructure/InitialUnknowns")
     initial = [int(u.get("index")) for u in initial_el] if initial_el is not None else []
-    # FMI 2.0 3.2.2: outputs with initial "approx" or "calculated" (the default without a start)
-    # and calculated parameters
+    # FMI 2.0 3.2.2: outputs with initial "approx" or "calculated" (the default without a start),
+    # calculated parameters and, of a Model Exchange FMU, the states and state derivatives whose
+    # initial is not "exact"
+    derivatives = [int(u.get("index")) for u in root.findall("ModelStructure/Derivatives/Unknown")]
+    by_index = {v.index: v for v in variables}
+    states = {int(el.get("derivative")) for el in root.findall("ModelVariables/ScalarVariable/Real[@derivative]")}
+    continuous = {k for k in [*derivatives, *states] if k in by_index and by_index[k].initial != "exact"}
     expected_initial = [
         v.index
         for v in variables
-        if (v.causality == "output" and v.initial != "exact") or v.causality == "calculatedParameter"
+        if (v.causality == "output" and v.initial != "exact")
+        or v.causality == "calculatedParameter"
+        or v.index in continuous
     ]
     if initial != expected_initial:
         raise ModelDescriptionError(
             f"{xml_path}: ModelStructure/InitialUnknowns must list {expected_initial}, got {initial}"
         )
+
+
+def interface(root: ET.Element) -> ET.Element:
+    """The <CoSimulation> element of the model description, else its <ModelExchange> (the test
+    FMU AveragedPlantME); one of them names the model identifier and the source files."""
+    element = root.find("CoSimulation")
+    if element is None:
+        element = root.find("ModelExchange")
+    if element is None:
+        raise ModelDescriptionError("the model description has neither CoSimulation nor ModelExchange")
+    return element
 
 
 def c_string(text: str) -> str:
@@ -145,7 +163,7 @@ def c_starts(v: Variable) -> str:
 def generate(xml_path: Path, out_dir: Path) -> None:
     root, variables = read_variables(xml_path)
     check(xml_path, root, variables)
-    model_id = root.find("CoSimulation").get("modelIdentifier")
+    model_id = interface(root).get("modelIdentifier")
     guid = root.get("guid")
     prefix = {"Real": "V", "Integer": "VI", "Boolean": "VB", "String": "VS"}
     header = [
