@@ -72,7 +72,8 @@ static void log_message(Instance *c, fmi2Status status, int category, const char
     vsnprintf(text, sizeof text, fmt, args);
     va_end(args);
     fmu_escape_percent(text, escaped, sizeof escaped);
-    c->logger(c->env, c->instance_name, status, LOG_CATEGORY_NAMES[category], escaped);
+    c->logger(c->env, c->instance_name ? c->instance_name : "?", status, LOG_CATEGORY_NAMES[category],
+              escaped);
 }
 
 static const char *state_name(CallState s)
@@ -210,8 +211,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     else if (!fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0)
         why = "wrong GUID, expected " MODEL_GUID;
     if (why) {
-        functions->logger(functions->componentEnvironment, instanceName ? instanceName : "?", fmi2Error,
-                          "logStatusError", "fmi2Instantiate: %s", why);
+        log_message(c, fmi2Error, LOG_logStatusError, "fmi2Instantiate: %s", why);
         free_instance(c);
         return NULL;
     }
