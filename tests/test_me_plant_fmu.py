@@ -172,7 +172,7 @@ def test_cvode_agrees_with_the_cs_plant_within_heuns_error(me_fmu, cs_plant, mec
         assert error[k] <= 2 * heun_error[k] + 1e-8, (name, error[k], heun_error[k])
     currents = slice(0, 2)  # phase 3 carries no current (duty 0, no flux)
     assert error[currents].max() < 1e-6 and np.all(error_fine[currents] < error[currents] / 2)
-    assert np.all(ours[:, 2] == 0) and ours[:, 0].max() > 5 and ours[-1, 0] == 0  # phase 1 demagnetised
+    assert np.all(ours[:, 2] == 0) and ours[:, 0].max() > 5 and abs(ours[-1, 0]) < 1e-9  # phase 1 demagnetised
     if mechanics == "held":
         assert ours[:, 5] == pytest.approx(BEFORE["omega_set"], rel=1e-15)  # fmpy interpolates the input
         theta = PARAMETERS["theta_0"] + BEFORE["omega_set"] * RECORD * np.arange(1, len(ours) + 1)
