@@ -235,7 +235,7 @@ def given_options(argv: list[str]) -> set[str]:
     return given
 
 
-def _checked_sets(args: argparse.Namespace, cmap: ConnectionMap) -> dict[str, dict[str, Any]]:
+def checked_sets(args: argparse.Namespace, cmap: ConnectionMap) -> dict[str, dict[str, Any]]:
     sets = parse_sets(args.sets)
     check_sets(sets, {name: model_description(spec.path) for name, spec in cmap.fmus.items()})
     return sets
@@ -248,7 +248,7 @@ def _drive(args: argparse.Namespace, scenario: Scenario, cmap: ConnectionMap, **
             scenario,
             cmap=cmap,
             coupling=args.coupling,
-            overrides=_checked_sets(args, cmap),
+            overrides=checked_sets(args, cmap),
             decimation=args.decimation,
             progress=False if args.quiet else None,
             allow_unit_mismatch=args.allow_unit_mismatch,
@@ -289,7 +289,7 @@ def cmd_run_ssp(args: argparse.Namespace) -> int:
     return _report(args, run)
 
 
-def _scenario(args: argparse.Namespace, cmap: ConnectionMap) -> Scenario:
+def scenario_from_options(args: argparse.Namespace, cmap: ConnectionMap) -> Scenario:
     """The scenario the options describe, checked against the map's FMUs."""
     speed = Profile.parse(args.speed, "--speed")
     load = Profile.parse(args.load, "--load")
@@ -319,7 +319,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     cmap = load_map(args.connections) if args.connections else default_map(args.plant, args.controller)
     check_map_conflicts(cmap, given_options(args.argv))
     output_folder(args.output)
-    scenario = _scenario(args, cmap)
+    scenario = scenario_from_options(args, cmap)
     try:
         run = _drive(
             args, scenario, cmap, plant=args.plant, controller=args.controller, window=args.window, isolate=args.isolate

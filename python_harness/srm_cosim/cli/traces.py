@@ -1,4 +1,6 @@
-"""TODO docstring."""
+"""srm-cosim compare, reference and verify: traces compared with references; the shipped cases
+listed and regenerated, or a case recorded from any map and scenario (`reference --record`); the
+cases of a folder run on FMUs and checked (docs/reference-traces.md)."""
 
 from __future__ import annotations
 
@@ -7,13 +9,17 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from srm_cosim.drive.scenario import (
-    DEFAULT_CONTROLLER,
-    DEFAULT_PLANT,
-)
+from srm_cosim.cli.common import declare
+from srm_cosim.cli.run import RUN_OPTIONS, checked_sets, given_options, scenario_from_options
+from srm_cosim.cosim.connections import MapError, load_map
+from srm_cosim.cosim.master import SimulationError
+from srm_cosim.drive.options import check_map_conflicts
+from srm_cosim.drive.scenario import default_map
+from srm_cosim.errors import UserError
 from srm_cosim.report.traces import plot_failures
 from srm_cosim.traces.compare import compare_paths
 from srm_cosim.traces.formats import failure_lines, format_table, write_junit
+from srm_cosim.traces.recorded import RecordedRun, record_case
 from srm_cosim.traces.store import REFERENCES, find_cases
 from srm_cosim.traces.update import update
 from srm_cosim.traces.verify import junit_reports, outcome_line, summary, verify
@@ -71,15 +77,32 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+# the `run` options that do not describe the run itself: where its results and figures go
+NOT_RECORDED = ("--output", "--plot", "--window", "--no-plot", "--quiet", "--isolate")
+
+
 def add_reference_parsers(sub: Any) -> None:
     r = sub.add_parser(
         "reference",
         help="list the shipped reference cases, or regenerate them all from the current FMUs (--update)",
+        description="--update regenerates the shipped cases (with --plant/--controller: from those FMUs); "
+        "--record NAME --output DIR records one case from any map and scenario, with the options of "
+        "`srm-cosim run`, into DIR/recorded/NAME/ (or DIR/FAMILY/NAME/), for `srm-cosim verify --references DIR`.",
     )
     r.add_argument("--update", action="store_true", help="regenerate every case (deterministic: same FMUs, same bytes)")
-    r.add_argument("--output", type=Path, default=None, help="where to write (default: the package's references/)")
-    r.add_argument("--plant", type=Path, default=DEFAULT_PLANT)
-    r.add_argument("--controller", type=Path, default=DEFAULT_CONTROLLER)
+    r.add_argument(
+        "--record",
+        metavar="NAME",
+        help="record a case from the run the options below describe (every output of every FMU of the map)",
+    )
+    r.add_argument(
+        "--output",
+        type=Path,
+        default=None,
+        help="where to write (default: the package's references/; --record: required)",
+    )
+    declare(r, [option for option in RUN_OPTIONS if option[0][0] not in NOT_RECORDED])
+    r.set_defaults(window=None)  # the figures' window: the scenario checks of `run` read it
     v = sub.add_parser(
         "verify",
         help="run the shipped reference cases on FMUs (default: ours) and compare with the references",
@@ -101,8 +124,42 @@ def add_reference_parsers(sub: Any) -> None:
     v.add_argument("--junit", type=Path, metavar="FILE", help="write a JUnit XML report, a test case per signal")
 
 
-def cmd_reference(args: argparse.Namespace) -> int:
+def cmd_record(args: argparse.Namespace) -> int:
+    """reference --record NAME: the run of `srm-cosim run` with the same options, recorded as a case."""
+    if args.output is None:
+        raise UserError(f"--record {args.record}: give --output DIR, the folder of your cases (it is committed)")
+    if args.update:
+        raise UserError("--record and --update: one at a time (--update regenerates the shipped cases)")
+    if args.ssp is not None:
+        raise MapError(
+            f"--ssp {args.ssp}: a case cannot be recorded from an SSP yet; record it from a connection map "
+            "of the same FMUs (--connections MAP)"
+        )
+    cmap = load_map(args.connections) if args.connections else default_map(args.plant, args.controller)
+    check_map_conflicts(cmap, given_options(args.argv))
+    run = RecordedRun(
+        scenario_from_options(args, cmap),
+        cmap,
+        coupling=args.coupling or cmap.coupling or "jacobi",
+        decimation=args.decimation,
+        overrides=checked_sets(args, cmap),
+        allow_unit_mismatch=args.allow_unit_mismatch,
+    )
+    try:
+        case, written = record_case(args.output, args.record, run, kernel=args.kernel)
+    except SimulationError as exc:
+        print(f"srm-cosim: {exc}", file=sys.stderr)
+        print(f"srm-cosim: the case {args.record} was not recorded", file=sys.stderr)
+        return 1
+    fmus = ", ".join(f"{name} {spec.path}" for name, spec in cmap.fmus.items())
+    print(f"reference: recorded {case.name} in {args.output} ({len(written)} files; FMUs: {fmus})")
+    print(f"  check it with: srm-cosim verify --references {args.output} --case '{case.name}'")
+    return 0
 
+
+def cmd_reference(args: argparse.Namespace) -> int:
+    if args.record is not None:
+        return cmd_record(args)
     out = args.output or REFERENCES
     if args.update:
         written, unchanged, removed = update(out, args.plant, args.controller)

@@ -3,6 +3,7 @@ the check of what it gives against the case's reference (srm-cosim verify)."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -30,6 +31,7 @@ from srm_cosim.traces.compare import (
     read_options,
     read_trace,
 )
+from srm_cosim.traces.recorded import digest_notes, interface_of, read_recorded, recorded_fmus, run_recorded
 from srm_cosim.traces.store import SCENARIO_FILE, Case, ReferenceCaseError, read_header, read_scenario
 
 ROLES = {PLANT_MODEL: "plant", CONTROLLER_MODEL: "controller"}  # the master's FMU name per model
@@ -103,7 +105,11 @@ class Interface:
 
 
 def interfaces(case: Case) -> dict[str, Interface]:
-    """Per role of the case (the model of a single case; plant and controller in a closed loop)."""
+    """Per role of the case (the model of a single case; plant and controller in a closed loop;
+    each FMU of the map, by its name, in a recorded case)."""
+    if case.is_recorded:
+        recorded = interface_of(read_recorded(case), case.references())
+        return {fmu: Interface(*(frozenset(names) for names in sets)) for fmu, sets in recorded.items()}
     if not case.is_drive:
         model = case.model
         header = read_header(case.folder / f"{model}_in.csv")
@@ -149,7 +155,10 @@ def our_fmus() -> dict[str, Path]:
 
 def assign_roles(case: Case, given: Sequence[Path] | None) -> dict[str, Path] | None:
     """The FMU per role of the case: the first given FMU that declares the role's interface, ours
-    elsewhere in a closed loop. None when no given FMU takes a role (the case does not apply)."""
+    elsewhere in a closed loop, the case's own in a recorded case. None when no given FMU takes a
+    role (the case does not apply)."""
+    if case.is_recorded:
+        return _recorded_roles(case, given)
     ours = our_fmus()
     roles = interfaces(case)
     if given is None:
@@ -169,6 +178,20 @@ def assign_roles(case: Case, given: Sequence[Path] | None) -> dict[str, Path] | 
     return chosen
 
 
+def _recorded_roles(case: Case, given: Sequence[Path] | None) -> dict[str, Path] | None:
+    """A recorded case's FMUs: the given FMU that declares an FMU's interface in its place, the
+    file the case's map names elsewhere (which must exist)."""
+    run = read_recorded(case)
+    if given is None:
+        return recorded_fmus(case, run)
+    chosen: dict[str, Path] = {}
+    for fmu, interface in interfaces(case).items():
+        path = next((p for p in given if not interface.missing(model_description(p))), None)
+        if path is not None:
+            chosen[fmu] = path
+    return recorded_fmus(case, run, chosen) if chosen else None
+
+
 # ---------------------------------------------------------------------------------- checking
 @dataclass
 class CaseOutcome:
@@ -176,6 +199,7 @@ class CaseOutcome:
     fmus: dict[str, Path]
     reports: list[FileReport] = field(default_factory=list)
     error: str | None = None  # the run failed: an FMU error, or a result compare cannot use
+    notes: list[str] = field(default_factory=list)  # e.g. an FMU that is not the file recorded
     seconds: float = 0.0
 
     @property
@@ -194,6 +218,15 @@ def run_case(
 
     overrides: extra parameters per role; coupling: instead of the case's (a closed loop)."""
     overrides = overrides or {}
+    if case.is_recorded:
+        recorded = read_recorded(case)
+        if overrides or coupling:
+            merged = {fmu: {**recorded.overrides.get(fmu, {}), **extra} for fmu, extra in overrides.items()}
+            recorded = dataclasses.replace(
+                recorded, overrides={**recorded.overrides, **merged}, coupling=coupling or recorded.coupling
+            )
+        result = run_recorded(recorded, fmus)
+        return {fmu: result.of(fmu) for fmu in result.signals}
     if not case.is_drive:
         model = case.model
         role = ROLES.get(model, model)
@@ -228,6 +261,8 @@ def check_case(
 
     started = time.perf_counter()
     outcome = CaseOutcome(case, dict(fmus))
+    if case.is_recorded:
+        outcome.notes = digest_notes(read_recorded(case), fmus)
     try:
         results = run_case(case, fmus, overrides, coupling=coupling)
         for label, reference in case.references().items():

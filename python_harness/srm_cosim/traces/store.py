@@ -5,10 +5,12 @@ checks it against its reference (`srm-cosim verify`). Layout and format: docs/re
     references/SRMPlant/<case>/SRMPlant_in.csv, SRMPlant_ref.csv, SRMPlant_ref.opt
     references/DPTCController/<case>/DPTCController_in.csv, ..._ref.csv, ..._ref.opt
     references/drive/<case>/scenario.toml, plant_ref.csv, plant_ref.opt, controller_ref.csv, controller_ref.opt
+    <family>/<case>/scenario.toml, map.toml, <fmu>_ref.csv, <fmu>_ref.opt   (a case recorded from a map)
 """
 
 from __future__ import annotations
 
+import json
 import shutil
 import sys
 from dataclasses import dataclass
@@ -33,6 +35,7 @@ else:  # Python 3.10
 REFERENCES = Path(__file__).resolve().parent / "references"
 WRITTEN_BY = "written by `srm-cosim reference --update` from the FMUs of the checkout; never edit by hand"
 SCENARIO_FILE = "scenario.toml"
+MAP_FILE = "map.toml"  # a recorded case's connection map (srm-cosim reference --record)
 
 
 class ReferenceCaseError(UserError):
@@ -53,8 +56,14 @@ class Case:
         return self.folder.relative_to(self.root).as_posix()
 
     @property
+    def is_recorded(self) -> bool:
+        """A case recorded from a connection map (scenario.toml and map.toml; traces.recorded)."""
+        return (self.folder / SCENARIO_FILE).is_file() and (self.folder / MAP_FILE).is_file()
+
+    @property
     def is_drive(self) -> bool:
-        return (self.folder / SCENARIO_FILE).is_file()
+        """One of our closed-loop cases: plant and controller in the default wiring."""
+        return (self.folder / SCENARIO_FILE).is_file() and not self.is_recorded
 
     def references(self) -> dict[str, Path]:
         """Per FMU label (the model of a single case, the role in a closed loop), its _ref.csv."""
@@ -112,42 +121,59 @@ def read_scenario(path: Path) -> DriveCase:
         raise ReferenceCaseError(f"{path}: not a scenario this version can run ({type(exc).__name__}: {exc})") from None
 
 
+def toml_value(v: Any) -> str:
+    """A value as TOML writes it: booleans, round-trip floats, JSON-quoted strings, lists."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    return str(v)
+
+
+def scenario_lines(s: Scenario, coupling: str, decimation: int) -> list[str]:
+    """The scenario's keys of a scenario.toml, as `read_scenario` reads them."""
+    key = next(k for k, v in METHODS.items() if v == s.method)
+    return [
+        f"method = {toml_value(key)}",
+        f"speed = {toml_value(profile_text(s.speed))}  # rpm: a number, or <time>:<value> steps",
+        f"load = {toml_value(profile_text(s.load))}  # N.m",
+        f"stop_time = {toml_value(s.stop_time)}",
+        f"step_size = {toml_value(s.step_size)}",
+        f"coupling = {toml_value(coupling)}",
+        f"pwm = {toml_value(s.pwm)}",
+        f"speed_mode = {toml_value(s.speed_mode)}",
+        f"control_mode = {toml_value(s.control_mode)}",
+        f"start_at_operating_point = {toml_value(s.start_at_operating_point)}",
+        f"decimation = {decimation}",
+    ]
+
+
+def run_options(s: Scenario, coupling: str, decimation: int) -> str:
+    """The `srm-cosim run` options of a scenario (after `srm-cosim run`)."""
+    key = next(k for k, v in METHODS.items() if v == s.method)
+    return (
+        f"--method {key} --speed {profile_text(s.speed)} --load {profile_text(s.load)} "
+        f"--stop-time {s.stop_time!r} --coupling {coupling} --pwm {s.pwm} --speed-mode {s.speed_mode}"
+        + (f" --decimation {decimation}" if decimation > 1 else "")
+    )
+
+
 def scenario_text(case: DriveCase) -> str:
     """scenario.toml: what `read_scenario` reads back, and what `srm-cosim run` options it means."""
-    s = case.scenario
-    key = next(k for k, v in METHODS.items() if v == s.method)
-
-    def value(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, str):
-            return f'"{v}"'
-        if isinstance(v, float):
-            return repr(v)
-        return str(v)
-
     lines = [
         f"# {WRITTEN_BY}",
         f"# {case.describe()}",
-        f"# the same run: srm-cosim run --method {key} --speed {profile_text(s.speed)} --load {profile_text(s.load)} "
-        f"--stop-time {s.stop_time!r} --coupling {case.coupling} --pwm {s.pwm} --speed-mode {s.speed_mode}"
-        + (f" --decimation {case.decimation}" if case.decimation > 1 else ""),
-        f"method = {value(key)}",
-        f"speed = {value(profile_text(s.speed))}  # rpm: a number, or <time>:<value> steps",
-        f"load = {value(profile_text(s.load))}  # N.m",
-        f"stop_time = {value(s.stop_time)}",
-        f"step_size = {value(s.step_size)}",
-        f"coupling = {value(case.coupling)}",
-        f"pwm = {value(s.pwm)}",
-        f"speed_mode = {value(s.speed_mode)}",
-        f"control_mode = {value(s.control_mode)}",
-        f"start_at_operating_point = {value(s.start_at_operating_point)}",
-        f"decimation = {case.decimation}",
+        f"# the same run: srm-cosim run {run_options(case.scenario, case.coupling, case.decimation)}",
+        *scenario_lines(case.scenario, case.coupling, case.decimation),
         "",
         "[record]  # the outputs recorded per FMU (every output when a list is missing)",
     ]
     for role, outputs in case.record().items():
-        lines.append(f"{role} = [{', '.join(value(o) for o in outputs)}]")
+        lines.append(f"{role} = [{', '.join(toml_value(o) for o in outputs)}]")
     return "\n".join(lines) + "\n"
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from srm_cosim.fmi.fmu import model_description
 from srm_cosim.traces.compare import FileReport, Options, SignalReport
-from srm_cosim.traces.run import CaseOutcome, assign_roles, check_case, interfaces, usable_fmu
+from srm_cosim.traces.run import CaseOutcome, assign_roles, check_case, interfaces, our_fmus, usable_fmu
 from srm_cosim.traces.store import REFERENCES, Case, ReferenceCaseError, find_cases
 
 
@@ -42,11 +42,13 @@ def verify(
                 )
     if not plan:
         raise ReferenceCaseError(f"no case of '{references}' applies to the given FMUs")
+    ours = set(our_fmus().values())
     for path in sorted({p for _, roles in plan if roles for p in roles.values()}):
         try:
             usable_fmu(path)
         except ReferenceCaseError as exc:
-            raise ReferenceCaseError(f"{exc} (our FMUs are built by `make fmus`)") from None
+            hint = " (our FMUs are built by `make fmus`)" if path in ours else ""
+            raise ReferenceCaseError(f"{exc}{hint}") from None
     return [check_case(case, roles, mode) for case, roles in plan if roles]
 
 
@@ -72,18 +74,25 @@ def outcome_line(outcome: CaseOutcome) -> str:
     signals = sum(len(r.signals) for r in outcome.reports)
     points = max((s.points for r in outcome.reports for s in r.signals), default=0)
     head = f"{'PASS' if outcome.passed else 'FAIL'}  {outcome.case.name}  ({roles}; {outcome.seconds:.2f} s)"
+    notes = "".join(f"; note: {note}" for note in outcome.notes)
     if outcome.error:
-        return f"{head}: {outcome.error}"
+        return f"{head}: {outcome.error}{notes}"
     failed = [(r, s) for r in outcome.reports for s in r.failed]
     if not failed:
-        return f"{head}: {signals} signals x {points} points"
+        return f"{head}: {signals} signals x {points} points{notes}"
     report, first = min(failed, key=lambda rs: math.inf if rs[1].first_violation is None else rs[1].first_violation)
     when = "" if first.first_violation is None else f" from t = {first.first_violation:.6g} s"
-    more = f"; {len(failed) - 1} more signal(s) fail" if len(failed) > 1 else ""
+    others: dict[str, list[str]] = {}  # per FMU, the other failing signals: every one is named
+    for r, s in failed:
+        if s is not first:
+            others.setdefault(r.label.rsplit("/", 1)[-1], []).append(s.name)
+    shown = "; ".join(f"{label} {', '.join(names)}" for label, names in others.items())
+    count = sum(map(len, others.values()))
+    more = f"; {count} more signal(s) fail: {shown}" if others else ""
     return (
         f"{head}: {report.label.rsplit('/', 1)[-1]} {first.name} out of tolerance{when} "
         f"({first.violations}/{first.points} points, max error {first.max_abs:.3g} at t = {first.worst_time:.6g} s, "
-        f"{first.tolerance}){more}"
+        f"{first.tolerance}){more}{notes}"
     )
 
 
