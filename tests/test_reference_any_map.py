@@ -254,3 +254,35 @@ def test_bad_record_options_are_one_line(capsys, tmp_path):
         capsys, "reference", "--record", "x", "--output", str(tmp_path), "--connections", str(tmp_path / "no.toml")
     )
     assert code == 2 and "does not exist" in err and err.count("\n") == 1
+
+
+def test_a_case_recorded_from_an_ssp(capsys, tmp_path):
+    """--ssp and --parameter-set as `srm-cosim run` takes them: the case names the archive (and
+    its sha256), runs its FMUs with its start values, fails after a 1 % change of a --set value
+    in the recorded scenario, and a missing archive is one line, exit 2."""
+    ssp = tmp_path / "repo" / "drive.ssp"
+    ssp.parent.mkdir()
+    assert cli(capsys, "export-ssp", str(ssp))[0] == 0
+    refs = tmp_path / "repo" / "refs"
+    record = ("reference", "--record", "ssp_dptc_800rpm", "--output", str(refs), "--ssp", str(ssp))
+    code, out, err = cli(
+        capsys, *record, "--parameter-set", "dptc_800rpm", "--stop-time", "0.01", "--set", "plant.U_dc=300"
+    )
+    assert code == 0, err
+    case = refs / "recorded" / "ssp_dptc_800rpm"
+    scenario = tomllib.loads((case / "scenario.toml").read_text())
+    assert scenario["ssp"] == "../../../drive.ssp" and scenario["parameter_set"] == "dptc_800rpm"
+    assert scenario["ssp_sha256"] == fmu_digest(ssp) and not (case / "map.toml").exists()
+    assert scenario["speed"] == 800.0  # what the parameter set describes
+    code, out, err = cli(capsys, "verify", "--references", str(refs))
+    assert code == 0 and "PASS  recorded/ssp_dptc_800rpm" in out, out + err
+    text = (case / "scenario.toml").read_text()
+    (case / "scenario.toml").write_text(text.replace('"U_dc" = 300', '"U_dc" = 303.0'))
+    code, out, err = cli(capsys, "verify", "--references", str(refs))
+    assert code == 1 and "FAIL  recorded/ssp_dptc_800rpm" in out, out + err
+    ssp.unlink()
+    code, out, err = cli(capsys, "verify", "--references", str(refs))
+    assert code == 2 and err.count("\n") == 1, err
+    assert err.startswith(f"srm-cosim: recorded/ssp_dptc_800rpm: SSP '{ssp}' does not exist")
+    code, out, err = cli(capsys, "reference", "--record", "x", "--output", str(refs), "--ssp", str(ssp), "--speed", "3")
+    assert code == 2 and "--speed cannot be given with --ssp" in err

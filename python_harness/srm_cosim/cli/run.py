@@ -273,13 +273,18 @@ def _report(args: argparse.Namespace, run: DriveRun) -> int:
     return 0
 
 
-def cmd_run_ssp(args: argparse.Namespace) -> int:
+def check_ssp_options(args: argparse.Namespace) -> None:
+    """No option that the SSP itself supplies is given with --ssp (MapError naming them)."""
     clash = sorted(f"--{d.replace('_', '-')}" for d in given_options(args.argv) if d in SSP_SUPPLIES)
     if clash:
         raise MapError(
             f"--ssp {args.ssp}: {', '.join(clash)} cannot be given with --ssp, the SSP sets it "
             "(choose a --parameter-set, or --set FMU.VAR=VALUE)"
         )
+
+
+def cmd_run_ssp(args: argparse.Namespace) -> int:
+    check_ssp_options(args)
     output_folder(args.output)
     system = read_ssp(args.ssp, args.parameter_set)
     run = _drive(args, scenario_of(system, args.stop_time), system.cmap, apply_scenario=False)

@@ -10,16 +10,17 @@ from pathlib import Path
 from typing import Any
 
 from srm_cosim.cli.common import declare
-from srm_cosim.cli.run import RUN_OPTIONS, checked_sets, given_options, scenario_from_options
-from srm_cosim.cosim.connections import MapError, load_map
+from srm_cosim.cli.run import RUN_OPTIONS, check_ssp_options, checked_sets, given_options, scenario_from_options
+from srm_cosim.cosim.connections import ConnectionMap, MapError, load_map
 from srm_cosim.cosim.master import SimulationError
 from srm_cosim.drive.options import check_map_conflicts
-from srm_cosim.drive.scenario import default_map
+from srm_cosim.drive.scenario import Scenario, default_map
 from srm_cosim.errors import UserError
+from srm_cosim.interop.ssp import read_ssp, scenario_of
 from srm_cosim.report.traces import plot_failures
 from srm_cosim.traces.compare import compare_paths
 from srm_cosim.traces.formats import failure_lines, format_table, write_junit
-from srm_cosim.traces.recorded import RecordedRun, record_case
+from srm_cosim.traces.recorded import RecordedRun, record_case, use_ssp_reader
 from srm_cosim.traces.store import REFERENCES, find_cases
 from srm_cosim.traces.update import update
 from srm_cosim.traces.verify import junit_reports, outcome_line, summary, verify
@@ -124,34 +125,54 @@ def add_reference_parsers(sub: Any) -> None:
     v.add_argument("--junit", type=Path, metavar="FILE", help="write a JUnit XML report, a test case per signal")
 
 
+def open_ssp(path: Path, parameter_set: str | None, stop_time: float | None) -> tuple[ConnectionMap, Scenario]:
+    """An SSP as a recorded case runs it: as `srm-cosim run --ssp` does."""
+    system = read_ssp(path, parameter_set)
+    return system.cmap, scenario_of(system, stop_time)
+
+
+use_ssp_reader(open_ssp)  # verify runs the cases recorded from an SSP (traces cannot import interop)
+
+
+def _recorded_run(args: argparse.Namespace) -> RecordedRun:
+    """The run `srm-cosim run` would make of the same options, as a case records it."""
+    if args.ssp is not None:
+        check_ssp_options(args)
+        cmap, scenario = open_ssp(args.ssp, args.parameter_set, args.stop_time)
+    elif args.parameter_set is not None:
+        raise MapError(f"--parameter-set {args.parameter_set}: only with --ssp FILE.ssp")
+    else:
+        cmap = load_map(args.connections) if args.connections else default_map(args.plant, args.controller)
+        check_map_conflicts(cmap, given_options(args.argv))
+        scenario = scenario_from_options(args, cmap)
+    return RecordedRun(
+        scenario,
+        cmap,
+        coupling=args.coupling or cmap.coupling or "jacobi",
+        decimation=args.decimation,
+        overrides=checked_sets(args, cmap),
+        allow_unit_mismatch=args.allow_unit_mismatch,
+        ssp=args.ssp,
+        parameter_set=args.parameter_set,
+    )
+
+
 def cmd_record(args: argparse.Namespace) -> int:
     """reference --record NAME: the run of `srm-cosim run` with the same options, recorded as a case."""
     if args.output is None:
         raise UserError(f"--record {args.record}: give --output DIR, the folder of your cases (it is committed)")
     if args.update:
         raise UserError("--record and --update: one at a time (--update regenerates the shipped cases)")
-    if args.ssp is not None:
-        raise MapError(
-            f"--ssp {args.ssp}: a case cannot be recorded from an SSP yet; record it from a connection map "
-            "of the same FMUs (--connections MAP)"
-        )
-    cmap = load_map(args.connections) if args.connections else default_map(args.plant, args.controller)
-    check_map_conflicts(cmap, given_options(args.argv))
-    run = RecordedRun(
-        scenario_from_options(args, cmap),
-        cmap,
-        coupling=args.coupling or cmap.coupling or "jacobi",
-        decimation=args.decimation,
-        overrides=checked_sets(args, cmap),
-        allow_unit_mismatch=args.allow_unit_mismatch,
-    )
+    run = _recorded_run(args)
     try:
         case, written = record_case(args.output, args.record, run, kernel=args.kernel)
     except SimulationError as exc:
         print(f"srm-cosim: {exc}", file=sys.stderr)
         print(f"srm-cosim: the case {args.record} was not recorded", file=sys.stderr)
         return 1
-    fmus = ", ".join(f"{name} {spec.path}" for name, spec in cmap.fmus.items())
+    fmus = ", ".join(f"{name} {spec.path}" for name, spec in run.cmap.fmus.items())
+    if args.ssp is not None:
+        fmus = f"those of {args.ssp}"
     print(f"reference: recorded {case.name} in {args.output} ({len(written)} files; FMUs: {fmus})")
     print(f"  check it with: srm-cosim verify --references {args.output} --case '{case.name}'")
     return 0

@@ -17,7 +17,7 @@ import json
 import math
 import os
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,6 +28,7 @@ from srm_cosim.cosim.connections import ConnectionMap, MapError, load_map
 from srm_cosim.cosim.results import Result, write_csv
 from srm_cosim.drive.run import run_drive
 from srm_cosim.drive.scenario import Scenario
+from srm_cosim.errors import UserError
 from srm_cosim.fmi.fmu import model_description
 from srm_cosim.traces.cases import STRICT_ATOL, STRICT_RTOL, Tolerance, options_for
 from srm_cosim.traces.compare import read_options, write_options
@@ -49,6 +50,7 @@ else:  # Python 3.10
     import tomli as tomllib
 
 FAMILY = "recorded"  # the family of a case named without one (--record NAME)
+OURS = ("SRMPlant", "DPTCController", "drive")  # the shipped families: `reference --update` rewrites them
 # The tube of a user's FMU: we cannot know its spreads across compilers and platforms, so each
 # Real signal gets 1e-6 of its largest magnitude in the reference (rounded up to a power of ten,
 # at least STRICT_ATOL). That is 50 times the largest cross-platform spread we measured on our
@@ -74,6 +76,13 @@ class RecordedRun:
     overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)  # --set, per FMU name
     allow_unit_mismatch: bool = False
     digests: Mapping[str, str] = field(default_factory=dict)  # FMU name -> sha256 of the file recorded
+    ssp: Path | None = None  # the SSP archive the map and scenario come from (--ssp), else a map
+    parameter_set: str | None = None  # with ssp: --parameter-set
+
+    @property
+    def apply_scenario(self) -> bool:
+        """An SSP's map carries every start value itself (as `srm-cosim run --ssp` runs it)."""
+        return self.ssp is None
 
     def with_fmus(self, fmus: Mapping[str, Path]) -> ConnectionMap:
         """The map with some of its FMUs' files replaced (per FMU name)."""
@@ -103,6 +112,7 @@ def run_recorded(run: RecordedRun, fmus: Mapping[str, Path] | None = None, kerne
         progress=False,
         allow_unit_mismatch=run.allow_unit_mismatch,
         kernel=kernel,
+        apply_scenario=run.apply_scenario,
     ).result
 
 
@@ -142,14 +152,25 @@ def map_text(cmap: ConnectionMap, folder: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
-def scenario_file_text(name: str, run: RecordedRun) -> str:
+def scenario_file_text(name: str, run: RecordedRun, folder: Path) -> str:
     """scenario.toml of a recorded case: the scenario's keys, the run options, the FMU files."""
     s = run.scenario
+    sets = "".join(f" --set {fmu}.{k}={v}" for fmu, values in run.overrides.items() for k, v in values.items())
+    if run.ssp is None:
+        same = f"--connections {MAP_FILE} {run_options(s, run.coupling, run.decimation)}"
+        source = [f"map = {json.dumps(MAP_FILE)}  # the connection map, beside this file"]
+    else:
+        ssp = _relative(run.ssp, folder)
+        chosen = f" --parameter-set {run.parameter_set}" if run.parameter_set else ""
+        same = f"--ssp {ssp}{chosen} --stop-time {s.stop_time!r} --coupling {run.coupling}"
+        source = [f"ssp = {json.dumps(ssp)}  # the SSP archive (relative to this folder): its map, start values"]
+        source += [f"parameter_set = {json.dumps(run.parameter_set)}"] if run.parameter_set else []
+        source += [f'ssp_sha256 = "{fmu_digest(run.ssp)}"']
     lines = [
         f"# written by `srm-cosim reference --record {name}`; record it again rather than edit the traces",
-        f"# the same run: srm-cosim run --connections {MAP_FILE} {run_options(s, run.coupling, run.decimation)}"
-        + "".join(f" --set {fmu}.{k}={v}" for fmu, values in run.overrides.items() for k, v in values.items()),
-        f'kind = "recorded"  # a map of any FMUs, {MAP_FILE} beside this file',
+        f"# the same run: srm-cosim run {same}{sets}",
+        'kind = "recorded"  # a case recorded from any map, run as srm-cosim run runs it',
+        *source,
         *scenario_lines(s, run.coupling, run.decimation),
         f"allow_unit_mismatch = {toml_value(run.allow_unit_mismatch)}",
         "",
@@ -157,7 +178,7 @@ def scenario_file_text(name: str, run: RecordedRun) -> str:
         *(f"{json.dumps(fmu)} = {_inline(values)}" for fmu, values in run.overrides.items() if values),
     ]
     for fmu, spec in run.cmap.fmus.items():
-        lines += ["", f"[fmus.{json.dumps(fmu)}]  # the file the case was recorded with ({MAP_FILE} has its path)"]
+        lines += ["", f"[fmus.{json.dumps(fmu)}]  # the file the case was recorded with"]
         lines += [f"model = {json.dumps(model_description(spec.path).modelName)}", f'sha256 = "{run.digests[fmu]}"']
     return "\n".join(lines) + "\n"
 
@@ -208,6 +229,8 @@ def case_folder(out: Path, name: str) -> Path:
         or Path(name).is_absolute()
     ):
         raise ReferenceCaseError(f"--record {name}: expected a case name, NAME or FAMILY/NAME, e.g. my_drive_400rpm")
+    if len(parts) == 2 and parts[0] in OURS:
+        raise ReferenceCaseError(f"--record {name}: {parts[0]} is a family of the shipped cases; choose another")
     return out.joinpath(*parts) if len(parts) == 2 else out / FAMILY / parts[0]
 
 
@@ -225,9 +248,13 @@ def record_case(out: Path, name: str, run: RecordedRun, kernel: str | None = Non
         if stale.name[: -len("_ref.csv")] not in result.signals:
             stale.unlink()
             stale.with_suffix(".opt").unlink(missing_ok=True)
-    written = [folder / SCENARIO_FILE, folder / MAP_FILE]
-    written[0].write_text(scenario_file_text(name, run))
-    written[1].write_text(map_text(run.cmap, folder))
+    written = [folder / SCENARIO_FILE]
+    written[0].write_text(scenario_file_text(name, run, folder))
+    if run.ssp is None:
+        written.append(folder / MAP_FILE)
+        written[1].write_text(map_text(run.cmap, folder))
+    else:  # the SSP is the map: a map.toml beside it would be a second, stale description
+        (folder / MAP_FILE).unlink(missing_ok=True)
     for label in result.signals:
         written += _write_reference(folder, label, result.of(label), run)
     return Case(out, folder), written
@@ -243,15 +270,42 @@ def read_recorded(case: Case) -> RecordedRun:
         overrides = {fmu: dict(values) for fmu, values in data.get("set", {}).items()}
         digests = {fmu: str(entry["sha256"]) for fmu, entry in data.get("fmus", {}).items()}
         allow = bool(data.get("allow_unit_mismatch", False))
+        ssp = case.folder / data["ssp"] if "ssp" in data else None
+        parameter_set = data.get("parameter_set")
     except (tomllib.TOMLDecodeError, KeyError, TypeError, AttributeError) as exc:
         raise ReferenceCaseError(
             f"{path}: not a recorded case this version can run ({type(exc).__name__}: {exc})"
         ) from None
+    scenario = drive.scenario
     try:
-        cmap = load_map(case.folder / MAP_FILE)
-    except MapError as exc:
-        raise ReferenceCaseError(f"{case.name}: {exc}") from None
-    return RecordedRun(drive.scenario, cmap, drive.coupling, drive.decimation, overrides, allow, digests)
+        if ssp is None:
+            cmap = load_map(case.folder / MAP_FILE)
+        else:
+            cmap, scenario = _open_ssp(case, ssp, parameter_set, scenario.stop_time)
+    except UserError as exc:
+        raise ReferenceCaseError(f"{case.name}: {str(exc).splitlines()[0]}") from None
+    fields = (drive.coupling, drive.decimation, overrides, allow, digests, ssp, parameter_set)
+    return RecordedRun(scenario, cmap, *fields)
+
+
+# An SSP is read by interop, a sibling layer that traces does not import: the command that runs
+# the cases (srm_cosim.cli.traces) hands its reader in. Python code that verifies SSP cases does
+# the same: use_ssp_reader(lambda path, name, stop: ...) returning (the map, the scenario).
+SspReader = Callable[[Path, str | None, float], tuple[ConnectionMap, Scenario]]
+_ssp_readers: list[SspReader] = []
+
+
+def use_ssp_reader(reader: SspReader) -> None:
+    """How the cases recorded from an SSP read it: (archive, parameter set, stop time) -> (map, scenario)."""
+    _ssp_readers[:] = [reader]
+
+
+def _open_ssp(case: Case, ssp: Path, parameter_set: str | None, stop_time: float) -> tuple[ConnectionMap, Scenario]:
+    if not ssp.is_file():
+        raise ReferenceCaseError(f"SSP '{os.path.normpath(ssp)}' does not exist (the case was recorded from it)")
+    if not _ssp_readers:
+        raise ReferenceCaseError("a case recorded from an SSP needs its reader: traces.recorded.use_ssp_reader")
+    return _ssp_readers[0](ssp, parameter_set, stop_time)
 
 
 def recorded_fmus(case: Case, run: RecordedRun, given: Mapping[str, Path] | None = None) -> dict[str, Path]:

@@ -5,12 +5,13 @@ checks it against its reference (`srm-cosim verify`). Layout and format: docs/re
     references/SRMPlant/<case>/SRMPlant_in.csv, SRMPlant_ref.csv, SRMPlant_ref.opt
     references/DPTCController/<case>/DPTCController_in.csv, ..._ref.csv, ..._ref.opt
     references/drive/<case>/scenario.toml, plant_ref.csv, plant_ref.opt, controller_ref.csv, controller_ref.opt
-    <family>/<case>/scenario.toml, map.toml, <fmu>_ref.csv, <fmu>_ref.opt   (a case recorded from a map)
+    <family>/<case>/scenario.toml, map.toml, <fmu>_ref.csv, <fmu>_ref.opt   (recorded from a map or an SSP)
 """
 
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import sys
 from dataclasses import dataclass
@@ -36,6 +37,7 @@ REFERENCES = Path(__file__).resolve().parent / "references"
 WRITTEN_BY = "written by `srm-cosim reference --update` from the FMUs of the checkout; never edit by hand"
 SCENARIO_FILE = "scenario.toml"
 MAP_FILE = "map.toml"  # a recorded case's connection map (srm-cosim reference --record)
+RECORDED_KIND = re.compile(r'^kind = "recorded"', re.MULTILINE)  # the line of a recorded case's scenario.toml
 
 
 class ReferenceCaseError(UserError):
@@ -57,8 +59,9 @@ class Case:
 
     @property
     def is_recorded(self) -> bool:
-        """A case recorded from a connection map (scenario.toml and map.toml; traces.recorded)."""
-        return (self.folder / SCENARIO_FILE).is_file() and (self.folder / MAP_FILE).is_file()
+        """A case recorded from any map or SSP (traces.recorded): its scenario.toml says so."""
+        scenario = self.folder / SCENARIO_FILE
+        return scenario.is_file() and RECORDED_KIND.search(scenario.read_text()) is not None
 
     @property
     def is_drive(self) -> bool:
