@@ -6,7 +6,8 @@ srm-cosim sweep SPEC.toml [--output DIR] [--workers N | --scheduler ADDRESS | --
 srm-cosim info FMU
 srm-cosim compare RESULT REFERENCE [--mode strict|tube] [--signals 'i[*]'] [--junit FILE]
 srm-cosim reference [--update] [--output DIR]
-srm-cosim verify [FMU ...] [--mode strict|tube] [--case PATTERN] [--junit FILE]
+srm-cosim reference --record NAME --output DIR [the options of run, or --ssp FILE.ssp]
+srm-cosim verify [FMU ...] [--references DIR] [--mode strict|tube] [--case PATTERN] [--junit FILE]
 srm-cosim export-ssp [--connections MAP] [--method dptc ...] OUT.ssp
 srm-cosim run --ssp FILE.ssp [--parameter-set NAME]
 srm-cosim export-fmu OUT.fmu
@@ -74,13 +75,13 @@ COMMANDS: dict[str, Command] = {
         "srm_cosim.cli.traces",
         "add_reference_parsers",
         "cmd_reference",
-        "list the shipped reference cases, or regenerate them all from the current FMUs (--update)",
+        "list the reference cases, regenerate the shipped ones (--update) or record one from any map (--record)",
     ),
     "verify": Command(
         "srm_cosim.cli.traces",
         "add_reference_parsers",
         "cmd_verify",
-        "run the shipped reference cases on FMUs (default: ours) and compare with the references",
+        "run the reference cases (shipped, or a folder's) on FMUs and compare with the references",
     ),
     "fmus": Command(
         "srm_cosim.cli.info",

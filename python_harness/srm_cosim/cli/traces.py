@@ -85,7 +85,7 @@ NOT_RECORDED = ("--output", "--plot", "--window", "--no-plot", "--quiet", "--iso
 def add_reference_parsers(sub: Any) -> None:
     r = sub.add_parser(
         "reference",
-        help="list the shipped reference cases, or regenerate them all from the current FMUs (--update)",
+        help="list the reference cases, regenerate the shipped ones (--update) or record one from any map (--record)",
         description="--update regenerates the shipped cases (with --plant/--controller: from those FMUs); "
         "--record NAME --output DIR records one case from any map and scenario, with the options of "
         "`srm-cosim run`, into DIR/recorded/NAME/ (or DIR/FAMILY/NAME/), for `srm-cosim verify --references DIR`.",
@@ -106,10 +106,11 @@ def add_reference_parsers(sub: Any) -> None:
     r.set_defaults(window=None)  # the figures' window: the scenario checks of `run` read it
     v = sub.add_parser(
         "verify",
-        help="run the shipped reference cases on FMUs (default: ours) and compare with the references",
+        help="run the reference cases (shipped, or a folder's) on FMUs and compare with the references",
         description="Exit code 0: every case passes; 1: some case fails; 2: unusable input. A given FMU takes "
         "the plant or controller role of a case when it declares that role's inputs and recorded outputs; "
-        "closed-loop cases run ours in the other role.",
+        "closed-loop cases run ours in the other role; a case recorded with `reference --record` runs its own "
+        "FMUs (the files its map names) where no given FMU takes their place.",
     )
     v.add_argument(
         "fmus", nargs="*", type=Path, metavar="FMU", help="FMUs to verify (default: dist/ or SRM_COSIM_FMU_DIR)"
@@ -120,7 +121,12 @@ def add_reference_parsers(sub: Any) -> None:
         default="strict",
         help="strict (default): the same build and platform; tube: another compiler or platform",
     )
-    v.add_argument("--references", type=Path, default=None, help="a folder of cases (default: the shipped ones)")
+    v.add_argument(
+        "--references",
+        type=Path,
+        default=None,
+        help="a folder of cases, shipped ones or recorded (default: the shipped ones)",
+    )
     v.add_argument("--case", metavar="PATTERN", help="only the cases whose name matches, e.g. 'drive/*' or 'dptc_*'")
     v.add_argument("--junit", type=Path, metavar="FILE", help="write a JUnit XML report, a test case per signal")
 
