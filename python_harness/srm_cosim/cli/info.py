@@ -1,4 +1,7 @@
-"""TODO docstring."""
+"""`srm-cosim info FMU`: what an FMU is to the master (FMI version, the interfaces it offers
+and the one the master runs), its variables as the connection map names them (an FMI 3.0
+array as its elements), and which of the drive's signals it offers for the plant and the
+controller role; `srm-cosim fmus`: where our FMUs are."""
 
 from __future__ import annotations
 
@@ -6,29 +9,81 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from fmpy.model_description import ModelDescription
+
 from srm_cosim.cli.common import output_folder
+from srm_cosim.drive.metrics import EXACT_SIGNALS
+from srm_cosim.drive.scenario import Scenario, default_map
+from srm_cosim.fmi.flat import FlatDescription
 from srm_cosim.fmi.fmu import FmuFileError, model_description
+from srm_cosim.fmi.kinds import SUPPORTED, UnsupportedFmu, describe, kind_of
 from srm_cosim.locations import MODELS, fmu_path
+
+
+def role_signals() -> dict[str, tuple[list[str], list[str]]]:
+    """Per role, the inputs and outputs the drive wires or drives (the default map and scenario)."""
+    cmap, scenario = default_map(), Scenario()
+    found = {}
+    for role in ("plant", "controller"):
+        inputs = [c.target for c in cmap.connections if c.target_fmu == role]
+        inputs += [s.variable for s in scenario.inputs() if s.fmu == role and s.variable not in inputs]
+        outputs = list(dict.fromkeys(c.source for c in cmap.connections if c.source_fmu == role))
+        found[role] = (inputs, outputs + (["T_e"] if role == "plant" else []))
+    return found
+
+
+def _interface_lines(path: Path, md: ModelDescription) -> list[str]:
+    lines = [f"{md.modelName}  ({describe(md)}, GUID {md.guid})"]
+    try:
+        lines.append(f"  the master runs it as {kind_of(path, md).label}")
+    except UnsupportedFmu:
+        lines.append(f"  the master cannot run it: it runs {SUPPORTED}")
+    for label, interface in (("Co-Simulation", md.coSimulation), ("Model Exchange", md.modelExchange)):
+        if interface is None:
+            continue
+        extra = ""
+        if label == "Co-Simulation":
+            extra = f", variable step {'yes' if interface.canHandleVariableCommunicationStepSize else 'no'}"
+        else:
+            extra = f", {md.numberOfContinuousStates} states, {md.numberOfEventIndicators} event indicators"
+        lines.append(f"  {label}: modelIdentifier {interface.modelIdentifier}{extra}")
+    if md.defaultExperiment and md.defaultExperiment.stepSize:
+        lines.append(f"  default step {md.defaultExperiment.stepSize} s")
+    return lines
+
+
+def _drive_lines(md: ModelDescription) -> list[str]:
+    """Which of each role's drive signals the FMU has (as Real variables of that causality)."""
+    reals = {(v.name, v.causality) for v in md.modelVariables if v.type == "Real"}
+    lines = ["  drive signals (docs/examples/default_map.toml and the scenario's inputs):"]
+    for role, (inputs, outputs) in role_signals().items():
+        wanted = [(n, "input") for n in inputs] + [(n, "output") for n in outputs]
+        lacking = [f"{c} {n}" for n, c in wanted if (n, c) not in reals]
+        have = len(wanted) - len(lacking)
+        verdict = "all" if not lacking else "none" if not have else f"lacks {', '.join(lacking)}"
+        lines.append(f"    as the {role}: {have} of {len(wanted)}, {verdict}")
+    stats = [n for n in EXACT_SIGNALS if (n, "output") in reals]
+    lines.append(
+        f"    as the plant, the exact per-step statistics of the figures of merit: {', '.join(stats) if stats else 'none'}"
+        + ("" if len(stats) == len(EXACT_SIGNALS) else " (the figures missing them are sampled)")
+    )
+    return lines
 
 
 def cmd_info(args: argparse.Namespace) -> int:
     md = model_description(args.fmu)
-    print(f"{md.modelName}  (FMI {md.fmiVersion}, GUID {md.guid})")
-    if md.coSimulation:
-        cs = md.coSimulation
-        print(
-            f"  Co-Simulation: modelIdentifier {cs.modelIdentifier}, variable step "
-            f"{'yes' if cs.canHandleVariableCommunicationStepSize else 'no'}"
-        )
-    if md.defaultExperiment and md.defaultExperiment.stepSize:
-        print(f"  default step {md.defaultExperiment.stepSize} s")
+    print("\n".join(_interface_lines(args.fmu, md) + _drive_lines(md)))
+    native = md.elements if isinstance(md, FlatDescription) else {}
     rows = []
     for v in md.modelVariables:
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
-        rows.append((v.causality, v.name, v.type, unit, "" if v.start is None else str(v.start), v.description or ""))
+        element = native.get(v.valueReference)
+        kind = v.type if element is None else element.type  # an FMI 3.0 variable: its own type
+        start = "" if v.start is None else str(v.start)
+        rows.append((v.causality, v.name, kind, unit, start, v.description or ""))
     order = {"input": 0, "output": 1, "parameter": 2}
     rows.sort(key=lambda r: order.get(r[0], 3))
-    widths = [max(len(r[k]) for r in rows) for k in range(5)]
+    widths = [max(len(r[k]) for r in rows) for k in range(5)] if rows else [0] * 5
     print("  " + "  ".join(h.ljust(w) for h, w in zip(("causality", "name", "type", "unit", "start"), widths)))
     for r in rows:
         print("  " + "  ".join(c.ljust(w) for c, w in zip(r[:5], widths)) + "  " + r[5])

@@ -102,6 +102,8 @@ def _reason(exc: Exception) -> str:
     if problems:
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
         return f"{problems[0].splitlines()[0]}{more}"
+    if isinstance(exc, KeyError):  # fmpy resolving a reference (ModelStructure, derivative=) to no variable
+        return f"it refers to value reference {exc.args[0]!r}, which no variable has"
     lines = [line for line in str(exc).splitlines() if line.strip()]
     return lines[0] if lines else type(exc).__name__
 

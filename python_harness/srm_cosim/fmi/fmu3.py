@@ -61,7 +61,7 @@ class Fmi3Instance(Instance):
         md = self.model_description
         assert isinstance(md, FlatDescription)
         starts = {v.valueReference: v.start for v in md.modelVariables}
-        self.values = Fmi3Values(self.fmpy._functions, md.elements, starts, self.messages.append)
+        self.values = Fmi3Values(self.fmpy.dll, md.elements, starts, self.messages.append)
         values = self.values
 
         def get_real(component: Any, vrs: Any, count: int, where: Any) -> int:

@@ -5,8 +5,11 @@ Co-Simulation FMU (its c_do_step is the integration).
 - `cvode`: SUNDIALS CVODE (BDF, Newton with a dense linear solver) as fmpy ships it, relative
   tolerance `rtol`, absolute tolerance rtol times each state's nominal value (fmpy's choice),
   internal steps of at most `max_step`. The master's inputs are held over a communication step
-  and jump at its start, so the solver is restarted (CVodeReInit) at every communication point:
-  no step reaches across an input jump.
+  and jump at its start, so the solver is restarted (CVodeReInit) at a communication point where
+  inputs were set: no step reaches across an input jump. Each restart begins again at order 1
+  with a small step, and its local error (within the tolerances) adds up over the restarts: a
+  member whose inputs change at every step has a global error of about the number of steps times
+  the local tolerance, one without inputs is integrated in one piece.
 - `euler`: fmpy's forward Euler at the fixed `step`, which divides the communication step.
 
 Events are handled as fmpy's simulate_fmu does: a time event ends an integration step at the
@@ -61,6 +64,7 @@ class Integrator:
         self._engine: Any = None
         self._failure = FMI2_OK
         self._next_event: float | None = None
+        self._inputs_changed = True  # set since the last step: the solver restarts
         me = self.model_description.modelExchange
         self._completed = (
             me.needsCompletedIntegratorStep if self.kind.version == "2.0" else not me.completedIntegratorStepNotNeeded
@@ -147,7 +151,9 @@ class Integrator:
         """Integrates from t to end: in Euler steps of the grid t + j*step, each ended early by a
         time event or a state event, each event handled before going on."""
         engine, time = self._engine, t
-        engine.reset(time)
+        if self._inputs_changed:  # the right-hand side jumped at t: no step across it
+            engine.reset(time)
+            self._inputs_changed = False
         n = 1 if self.solver.step is None else max(1, round((end - t) / self.solver.step))
         for j in range(1, n + 1):
             target = end if j == n else t + (end - t) * j / n
@@ -184,14 +190,14 @@ class Integrator:
             if v.causality == "input" and v.variability == "discrete"
         }
 
-    def _in_event_mode(self, set_real: Callable[..., int]) -> Callable[..., int]:
-        """set_real for a list with discrete inputs: in Event Mode, then the event iteration."""
+    def _setter(self, set_real: Callable[..., int]) -> Callable[..., int]:
+        """set_real that marks the inputs changed (the solver restarts at the next step) and sets
+        a list with discrete inputs in Event Mode, followed by the event iteration."""
         discrete = self._discrete_inputs()
-        if not discrete:
-            return set_real
 
         def call(component: Any, vrs: Any, count: int, where: Any) -> int:
-            if not discrete.intersection(vrs[:count]):
+            self._inputs_changed = True
+            if not discrete or not discrete.intersection(vrs[:count]):
                 return set_real(component, vrs, count, where)
             try:
                 self._call("EnterEventMode", self.fmpy.enterEventMode)
@@ -214,7 +220,7 @@ class ModelExchange2(Integrator, Fmu):
     def __init__(self, path: Path, instance_name: str, solver: Solver, **options: Any):
         Fmu.__init__(self, path, instance_name, model_exchange=True, **options)
         self._me_setup(solver)
-        self.c_set_real = self._in_event_mode(self.c_set_real)
+        self.c_set_real = self._setter(self.c_set_real)
 
     def initialize(
         self, parameters: Mapping[str, Any] | None = None, start_time: float = 0.0, stop_time: float | None = None
@@ -255,7 +261,7 @@ class ModelExchange3(Integrator, Fmi3Instance):
         self._instantiate(lambda: self.fmpy.instantiate(loggingOn=logging_on, logMessage=self._log3))
         self._bind()
         self._me_setup(solver)
-        self.c_set_real = self._in_event_mode(self.c_set_real)
+        self.c_set_real = self._setter(self.c_set_real)
 
     def initialize(
         self, parameters: Mapping[str, Any] | None = None, start_time: float = 0.0, stop_time: float | None = None

@@ -32,7 +32,7 @@ class Solver:
             text = f"forward Euler (fmpy), step {self.step:g} s"
         else:
             limit = f", max step {self.max_step:g} s" if math.isfinite(self.max_step) else ""
-            text = f"CVODE (SUNDIALS via fmpy: BDF, rtol {self.rtol:g}{limit}, restarted at every communication point)"
+            text = f"CVODE (SUNDIALS via fmpy: BDF, rtol {self.rtol:g}{limit}, restarted where its inputs change)"
         return text if self.given else text + " (the default: the map names no solver)"
 
 

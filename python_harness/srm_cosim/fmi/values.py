@@ -67,18 +67,38 @@ class _Plan:
     staging: np.ndarray  # the caller's count values as doubles
 
 
+# fmi3Get<T> / fmi3Set<T>(instance, vrs, nvr, values, nValues), every pointer untyped: the row's
+# address passes as an int (fmpy's own bindings want typed pointers)
+_ARRAY_CALL = ctypes.CFUNCTYPE(
+    ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p, ctypes.c_size_t
+)
+
+
+class _Functions(dict):  # type: ignore[type-arg]
+    """The FMU's fmi3Get<T> / fmi3Set<T> with untyped pointers, bound on first use."""
+
+    def __init__(self, dll: Any):
+        super().__init__()
+        self.dll = dll
+
+    def __missing__(self, name: str) -> Callable[..., int]:
+        function = self[name] = _ARRAY_CALL(ctypes.cast(getattr(self.dll, name), ctypes.c_void_p).value)
+        return function
+
+
 class Fmi3Values:
     """The typed calls of one FMI 3.0 instance (fmpy's bound functions, by name) for the view's
     value references (`elements`). `starts`: the view's start values by value reference."""
 
     def __init__(
         self,
-        functions: Mapping[str, Callable[..., int]],
+        dll: Any,
         elements: Mapping[int, Element],
         starts: Mapping[int, str | None],
         note: Callable[[str], None],
     ):
-        self.functions, self.elements, self.note = functions, elements, note
+        self.dll, self.elements, self.note = dll, elements, note
+        self.functions = _Functions(dll)
         self.current: dict[int, np.ndarray] = {}  # per array variable: its elements as last set
         for vr, e in elements.items():
             if e.size > 1:
