@@ -341,3 +341,18 @@ def test_a_solver_for_a_co_simulation_only_fmu_is_refused(capsys, tmp_path):
         capsys, "run", "--connections", str(cmap), "--stop-time", "0.01", "--no-plot", "--output", str(tmp_path)
     )
     assert code == 2 and "is FMI 2.0 Co-Simulation: a solver applies to Model Exchange FMUs only" in err, err
+
+
+@pytest.mark.parametrize("command", ["export-ssp", "export-fmu"])
+def test_the_exports_refuse_what_they_cannot_carry_in_one_line(capsys, tmp_path, fmi3, command):
+    """SSP 1.0 components are FMI 2.0 and fmutool's container embeds FMI 2.0 Co-Simulation FMUs:
+    an FMI 3.0 or a Model Exchange plant is refused up front, naming it, its kind and why."""
+    for plant, kind in (
+        (fmi3["plant"], "FMI 3.0 Co-Simulation and Model Exchange"),
+        (locations.test_fmu_path("AveragedPlantME"), "FMI 2.0 Model Exchange"),
+    ):
+        out = tmp_path / ("drive.ssp" if command == "export-ssp" else "drive.fmu")
+        code, _, err = run_cli(capsys, command, "--plant", str(plant), str(out))
+        assert code == 2 and len(err.splitlines()) == 1, err
+        assert f"FMU '{plant}' is {kind}: {command} takes FMI 2.0 Co-Simulation FMUs only" in err
+        assert not out.exists()

@@ -63,8 +63,9 @@ def _drive_lines(md: ModelDescription) -> list[str]:
         verdict = "all" if not lacking else "none" if not have else f"lacks {', '.join(lacking)}"
         lines.append(f"    as the {role}: {have} of {len(wanted)}, {verdict}")
     stats = [n for n in EXACT_SIGNALS if (n, "output") in reals]
+    listed = ", ".join(stats) if stats else "none"
     lines.append(
-        f"    as the plant, the exact per-step statistics of the figures of merit: {', '.join(stats) if stats else 'none'}"
+        f"    as the plant, the exact per-step statistics of the figures of merit: {listed}"
         + ("" if len(stats) == len(EXACT_SIGNALS) else " (the figures missing them are sampled)")
     )
     return lines

@@ -75,3 +75,10 @@ def kind_of(path: str | Path, md: ModelDescription, *, solver: bool = False) -> 
         if interface in kinds:
             return Kind(version, interface, kinds)
     raise UnsupportedFmu(f"FMU '{path}' is {describe(md)}: the master runs {SUPPORTED}")
+
+
+def require_co_simulation_2(path: str | Path, md: ModelDescription, what: str, why: str) -> None:
+    """For what takes FMI 2.0 Co-Simulation FMUs only (export-ssp, export-fmu): UnsupportedFmu in
+    one line naming the FMU, its version and kind, and why."""
+    if str(md.fmiVersion) != "2.0" or md.coSimulation is None:
+        raise UnsupportedFmu(f"FMU '{path}' is {describe(md)}: {what} takes FMI 2.0 Co-Simulation FMUs only ({why})")

@@ -74,7 +74,7 @@ _ARRAY_CALL = ctypes.CFUNCTYPE(
 )
 
 
-class _Functions(dict):  # type: ignore[type-arg]
+class _Functions(dict[str, Callable[..., int]]):
     """The FMU's fmi3Get<T> / fmi3Set<T> with untyped pointers, bound on first use."""
 
     def __init__(self, dll: Any):
@@ -82,12 +82,15 @@ class _Functions(dict):  # type: ignore[type-arg]
         self.dll = dll
 
     def __missing__(self, name: str) -> Callable[..., int]:
-        function = self[name] = _ARRAY_CALL(ctypes.cast(getattr(self.dll, name), ctypes.c_void_p).value)
+        where = ctypes.cast(getattr(self.dll, name), ctypes.c_void_p).value
+        if where is None:
+            raise KeyError(f"the FMU's library has no {name}")
+        function = self[name] = _ARRAY_CALL(where)
         return function
 
 
 class Fmi3Values:
-    """The typed calls of one FMI 3.0 instance (fmpy's bound functions, by name) for the view's
+    """The typed calls of one FMI 3.0 instance (its library's functions, by name) for the view's
     value references (`elements`). `starts`: the view's start values by value reference."""
 
     def __init__(

@@ -12,6 +12,7 @@ from pathlib import Path
 from srm_cosim.cosim.connections import MapError
 from srm_cosim.drive.scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, default_map
 from srm_cosim.fmi.fmu import model_description
+from srm_cosim.fmi.kinds import require_co_simulation_2
 
 IDENTIFIER = "SRMDrive"
 STEP = 1e-4  # the container's internal step: the controller's period
@@ -43,6 +44,8 @@ def build_drive_fmu(output: str | Path, plant: Path = DEFAULT_PLANT, controller:
         if not path.is_file():
             raise MapError(f"--{role}: FMU '{path}' does not exist")
     descriptions = {role: model_description(path) for role, path in files.items()}
+    for path, md in zip(files.values(), descriptions.values()):
+        require_co_simulation_2(path, md, "export-fmu", "fmu_manipulation_toolbox's FMI 2.0 container embeds them")
     # its one warning says the plant is initialized without the duties from the loop: true, and
     # the same in our master (the plant's initial outputs do not depend on its inputs)
     logging.getLogger("fmu_manipulation_toolbox").setLevel(logging.ERROR)

@@ -13,6 +13,7 @@ from lxml import etree
 
 from srm_cosim.cosim.connections import ConnectionMap, validate
 from srm_cosim.fmi.fmu import coerce, model_description
+from srm_cosim.fmi.kinds import require_co_simulation_2
 from srm_cosim.interop.ssp_format import (
     FMU_TYPE,
     OSP,
@@ -28,6 +29,9 @@ from srm_cosim.interop.ssp_format import (
     qualified,
 )
 
+# SSP 1.0 components are FMI 2.0 (and 1.0) FMUs: its connectors have no element of an FMI 3.0
+# array, and a Model Exchange component would lose the map's solver (SSP 1.0 has no place for it)
+SSP_WHY = "SSP 1.0 components are FMI 2.0; a Model Exchange member's solver has no place in SSP 1.0"
 _FIXED_TIME = (1980, 1, 1, 0, 0, 0)  # zip entries: the same bytes from the same inputs
 
 
@@ -180,6 +184,8 @@ def export_ssp(
         if not spec.path.is_file():
             raise SspError(f"fmus.{name}.path: FMU '{spec.path}' does not exist")
     descriptions = {name: model_description(spec.path) for name, spec in cmap.fmus.items()}
+    for name, spec in cmap.fmus.items():
+        require_co_simulation_2(spec.path, descriptions[name], "export-ssp", SSP_WHY)
     checked = {s.name: _checked(s, descriptions) for s in sets}
     for pset in sets:
         given = {(fmu, var.name) for fmu, var, _ in checked[pset.name] if var.causality == "input"}

@@ -18,6 +18,7 @@ from srm_cosim.cosim.master import InputSignal, Master, SimulationError, step_co
 from srm_cosim.drive.run import run_drive
 from srm_cosim.drive.scenario import default_map
 from srm_cosim.fmi.fmu import FmuCallError, model_description
+from srm_cosim.fmi.kinds import UnsupportedFmu, kind_of
 from srm_cosim.locations import fmu_path
 from srm_cosim.traces.cases import (
     CONTROLLER_MODEL,
@@ -143,13 +144,14 @@ def usable_fmu(path: Path) -> ModelDescription:
         raise ReferenceCaseError(
             f"'{path}' is not a readable FMU: {str(exc).splitlines()[0] if str(exc) else exc!r}"
         ) from None
-    if md.fmiVersion != "2.0" or md.coSimulation is None:
-        raise ReferenceCaseError(f"'{path}' is not an FMI 2.0 Co-Simulation FMU")
+    try:
+        kind_of(path, md)
+    except UnsupportedFmu as exc:
+        raise ReferenceCaseError(str(exc)) from None
     return md
 
 
 def our_fmus() -> dict[str, Path]:
-
     return {"plant": fmu_path(PLANT_MODEL), "controller": fmu_path(CONTROLLER_MODEL)}
 
 
