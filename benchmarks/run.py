@@ -72,6 +72,7 @@ def main() -> int:
         "benchmarks.compare",
         "benchmarks.sweep",
         "benchmarks.startup",
+        "benchmarks.members",
     )
     for module in modules:
         rows += optional_rows(module)

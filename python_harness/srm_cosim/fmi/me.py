@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Any
 
 from fmpy.fmi3 import FMU3Model
-from fmpy.simulation import ForwardEuler
 
 from srm_cosim.fmi.flat import FlatDescription
 from srm_cosim.fmi.fmu import Fmu
@@ -120,6 +119,8 @@ class Integrator:
             "input": _Held(),
         }
         if self.solver.name == "euler":
+            from fmpy.simulation import ForwardEuler  # noqa: PLC0415 (fmpy's simulation loop: only here)
+
             self._engine = ForwardEuler(**callbacks)
             return
         from fmpy.sundials import CVodeSolver  # noqa: PLC0415 (loads SUNDIALS: only for a cvode member)
