@@ -356,3 +356,23 @@ def test_the_exports_refuse_what_they_cannot_carry_in_one_line(capsys, tmp_path,
         assert code == 2 and len(err.splitlines()) == 1, err
         assert f"FMU '{plant}' is {kind}: {command} takes FMI 2.0 Co-Simulation FMUs only" in err
         assert not out.exists()
+
+
+def test_an_isolated_run_takes_every_kind(capsys, tmp_path, fmi3):
+    """--isolate notes each member's calls in the child whatever its kind (it wraps what
+    master.open_fmu returns): a run with an FMI 2.0 Model Exchange plant goes through."""
+    cmap = plant_map(tmp_path, locations.test_fmu_path("AveragedPlantME"), '"cvode"')
+    code, out, err = run_cli(
+        capsys,
+        "run",
+        "--connections",
+        str(cmap),
+        "--stop-time",
+        "0.02",
+        "--isolate",
+        "--no-plot",
+        "--output",
+        str(tmp_path / "o"),
+    )
+    assert code == 0 and "internal error" not in err, err
+    assert "integrated by CVODE" in out and (tmp_path / "o" / "plant.csv").is_file()

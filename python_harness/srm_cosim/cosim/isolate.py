@@ -5,7 +5,7 @@ was recorded until then is kept.
 The observer's matrices (observer.py) are allocated in shared memory before the fork, so every
 value an FMU's fmi2GetReal wrote into them is there for the parent whatever becomes of the child.
 The columns the FMUs write at every step start as NaN: after a crash, the recorded points are the
-rows in which every one of them was written. In the child each FMU's stepping calls (Fmu.c_*)
+rows in which every one of them was written. In the child each FMU's stepping calls (its c_*)
 first note in shared memory which FMU and which function they call, which names the FMU that
 crashed (one more Python call per FMU call, its cost not measured). The native stepping kernel
 calls the FMUs' C functions by itself, past the note, so an isolated run steps in the Python loop
@@ -23,11 +23,11 @@ from typing import Any
 
 import numpy as np
 
+from srm_cosim.cosim import master as master_module
 from srm_cosim.cosim.master import Master, SimulationError, step_count
 from srm_cosim.cosim.observer import Observer
 from srm_cosim.cosim.results import Result
 from srm_cosim.errors import SrmCosimError
-from srm_cosim.fmi import fmu as fmu_module
 
 
 class IsolationUnavailable(SrmCosimError, RuntimeError):
@@ -38,24 +38,26 @@ CALLS = ("fmi2Instantiate or the initialization", "fmi2SetReal", "fmi2DoStep", "
 
 
 def _note_calls(names: list[str], note: np.ndarray) -> None:
-    """In the child: every Fmu created from now on notes (FMU index, CALLS index) before each call."""
+    """In the child: every member the master opens from now on (any version and kind, through
+    master.open_fmu) notes (FMU index, CALLS index) before each of its stepping calls."""
 
-    original = fmu_module.Fmu.__init__
+    original = master_module.open_fmu
 
-    def init(self: Any, path: Any, instance_name: str = "instance", **options: Any) -> None:
+    def opened(path: Any, instance_name: str = "instance", **options: Any) -> Any:
         index = names.index(instance_name) if instance_name in names else -1
         note[0], note[1] = index, 0
-        original(self, path, instance_name, **options)
+        fmu = original(path, instance_name, **options)
         for code, attribute in enumerate(("c_set_real", "c_do_step", "c_get_real", "c_get_integer"), start=1):
-            call = getattr(self, attribute)
+            call = getattr(fmu, attribute)
 
             def noted(*args: Any, _call: Any = call, _code: int = code) -> int:
                 note[0], note[1] = index, _code
                 return _call(*args)
 
-            setattr(self, attribute, noted)
+            setattr(fmu, attribute, noted)
+        return fmu
 
-    fmu_module.Fmu.__init__ = init  # type: ignore[method-assign]
+    master_module.open_fmu = opened
 
 
 def _shared(shape: tuple[int, int], dtype: Any, keep: list[mmap.mmap]) -> np.ndarray:
