@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from srm_cosim import locations
 from srm_cosim.cli import main
 from srm_cosim.cosim.connections import load_map, map_from_dict
 from srm_cosim.cosim.master import Master, SimulationError
 from srm_cosim.drive.run import run_drive
 from srm_cosim.drive.scenario import Scenario
-from srm_cosim import locations
 
 ROOT = Path(__file__).resolve().parents[1]
 FOREIGN = ROOT / "tests" / "foreign"

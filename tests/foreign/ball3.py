@@ -3,7 +3,7 @@ master's event handling (tests/test_fmi3_members.py): a state event (the floor, 
 indicator h) and a time event (a kick of dv at t_kick, announced as the next event time), both
 between communication points. States h, v; h' = v, v' = -g; at the floor v := -e v."""
 
-from pythonfmu3 import Fmi3Causality, Fmi3Initial, Fmi3SlaveBase, Fmi3Variability, Float64, ModelExchange
+from pythonfmu3 import Float64, Fmi3Causality, Fmi3Initial, Fmi3SlaveBase, Fmi3Variability, ModelExchange
 from pythonfmu3.modelexchange import Fmi3UpdateDiscreteStatesResult
 
 

@@ -3,7 +3,7 @@ flag chosen by `flag`: 0 terminateSimulation, 1 eventHandlingNeeded, 2 earlyRetu
 runs without Event Mode or early return and must refuse each with a message
 (tests/test_fmi3_members.py). Output `steps`: the steps done."""
 
-from pythonfmu3 import Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32
+from pythonfmu3 import Float64, Fmi3Causality, Fmi3Slave, Fmi3Variability, Int32
 from pythonfmu3.fmi3slave import Fmi3StepResult
 
 FLAGS = ("terminateSimulation", "eventHandlingNeeded", "earlyReturn")
@@ -16,7 +16,9 @@ class Flags3(Fmi3Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.time, self.steps, self.flag, self.t_flag = 0.0, 0.0, 0, 0.01
-        self.register_variable(Float64("time", causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous))
+        self.register_variable(
+            Float64("time", causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous)
+        )
         self.register_variable(Float64("steps", causality=Fmi3Causality.output, variability=Fmi3Variability.continuous))
         fixed = dict(causality=Fmi3Causality.parameter, variability=Fmi3Variability.fixed)
         self.register_variable(Int32("flag", start=0, **fixed))

@@ -12,7 +12,7 @@ step, the command is output at its end."""
 import math
 
 import numpy as np
-from pythonfmu3 import Boolean, Dimension, Fmi3Causality, Fmi3Slave, Fmi3Status, Fmi3Variability, Float64, Int32
+from pythonfmu3 import Boolean, Dimension, Float64, Fmi3Causality, Fmi3Slave, Fmi3Status, Fmi3Variability, Int32
 
 THREE = [Dimension(start="3")]
 DEFAULTS = {
@@ -53,7 +53,13 @@ class HysteresisController3(Fmi3Slave):
         )
         self.register_variable(Float64("rotor_angle", causality=Fmi3Causality.input, start=0.0, **continuous))
         self.register_variable(
-            Float64("gate", causality=Fmi3Causality.output, dimensions=THREE, getter=lambda: self.gate.tolist(), **continuous)
+            Float64(
+                "gate",
+                causality=Fmi3Causality.output,
+                dimensions=THREE,
+                getter=lambda: self.gate.tolist(),
+                **continuous,
+            )
         )
         self.register_variable(
             Boolean(

@@ -10,7 +10,6 @@ Its interface uses FMI 3.0 arrays where srm_plant.py has scalars: inputs `duty` 
 physics (magnetisation, current inversion, torque) is srm_plant.py's, shipped beside this script
 (a project file of the build) and imported from it."""
 
-
 import numpy as np
 from pythonfmu3 import (
     CoSimulation,
