@@ -113,7 +113,7 @@ def test_an_fmi3_plant_runs_with_a_copy_of_the_default_map(capsys, tmp_path, fmi
     )
     assert_clean_run_with_sampled_figures(code, out, err)
     assert "FMUs: plant SRMPlant3" in out
-    assert "note: kernel python: plant (FMI 3.0 Co-Simulation) stepped through Python" in out
+    assert "note: kernel python: plant (FMI 3.0 Co-Simulation) stepped through Python" in out  # its arrays
     assert (out_dir / "drive.png").stat().st_size > 10_000
     header = (out_dir / "plant.csv").read_text().splitlines()[0]
     assert '"i[1]","i[2]","i[3]"' in header  # the array's elements, named as the map names them
@@ -157,12 +157,16 @@ def test_an_fmi3_controller_gives_the_c_controllers_run_bit_for_bit(tmp_path, fm
     assert results["fmi3"].kernel == "python" and results["c"].kernel in ("native", "python")
 
 
-def test_an_fmi3_do_step_that_asks_to_terminate_is_refused_with_a_message(tmp_path, fmi3):
+@pytest.mark.parametrize("kernel", ["native", "python"])
+def test_an_fmi3_do_step_that_asks_to_terminate_is_refused_with_a_message(tmp_path, fmi3, kernel):
+    """The same refusal, the same message and the same points kept whether the native kernel (it
+    steps an FMI 3.0 member of Float64 scalars through fmi3DoStep itself) or Python steps it."""
     cmap = map_from_dict(
         {"fmus": {"f": {"path": str(fmi3["flags"]), "parameters": {"flag": 0, "t_flag": 0.005}}}}, base_dir=tmp_path
     )
     with pytest.raises(SimulationError) as caught:
-        Master(cmap, step_size=1e-3).run(0.02)
+        Master(cmap, step_size=1e-3, kernel=kernel).run(0.02)
+    assert caught.value.result.kernel == kernel
     text = str(caught.value)
     assert "fmi3DoStep returned fmi3Error at t = 0.005 s" in text and "returned terminateSimulation" in text
     assert "without Event Mode or early return" in text
@@ -376,3 +380,13 @@ def test_an_isolated_run_takes_every_kind(capsys, tmp_path, fmi3):
     )
     assert code == 0 and "internal error" not in err, err
     assert "integrated by CVODE" in out and (tmp_path / "o" / "plant.csv").is_file()
+
+
+def test_the_native_kernel_steps_an_fmi3_member_of_float64_scalars_as_python_does(tmp_path, fmi3):
+    cmap = map_from_dict(
+        {"fmus": {"f": {"path": str(fmi3["flags"]), "parameters": {"t_flag": 1.0}}}}, base_dir=tmp_path
+    )
+    runs = {kernel: Master(cmap, step_size=1e-3, kernel=kernel).run(0.02) for kernel in ("native", "python")}
+    assert runs["native"].kernel == "native" and not runs["native"].notes
+    assert np.array_equal(runs["native"].of("f")["steps"], runs["python"].of("f")["steps"])
+    assert list(runs["native"].of("f")["steps"]) == [float(k) for k in range(21)]

@@ -34,10 +34,35 @@ static int fail(SrmOutcome *out, long k, int status, int call, size_t member)
     return status;
 }
 
+/* The member's calls, FMI 2.0 or FMI 3.0 (srm_kernel.h). */
+static inline int set_reals(const SrmMember *f, const fmi2ValueReference *vrs, size_t n, const double *values)
+{
+    if (f->fmi3) return f->set_float64(f->component, vrs, n, values, n);
+    return (int)f->set_real(f->component, vrs, n, values);
+}
+
+static inline int get_reals(const SrmMember *f, const fmi2ValueReference *vrs, size_t n, double *values)
+{
+    if (f->fmi3) return f->get_float64(f->component, vrs, n, values, n);
+    return (int)f->get_real(f->component, vrs, n, values);
+}
+
+static inline int do_step(const SrmMember *f, double t, double h, SrmOutcome *out)
+{
+    if (!f->fmi3) return (int)f->do_step(f->component, t, h, fmi2True);
+    bool event = false, terminate = false, early = false;
+    double last = t;
+    int status = f->do_step3(f->component, t, h, true, &event, &terminate, &early, &last);
+    if (status > fmi2Warning || !(event || terminate || early)) return status;
+    out->flags = (event ? 1 : 0) | (terminate ? 2 : 0) | (early ? 4 : 0);
+    out->last_time = last;
+    return fmi2Error;
+}
+
 /* fmi2GetReal of member m into row, then its unit conversion within the same row. */
 static int get_outputs(const SrmMember *m, double *row)
 {
-    int status = m->get_real(m->component, m->output_vrs, m->output_count, row + m->column);
+    int status = get_reals(m, m->output_vrs, m->output_count, row + m->column);
     if (status > fmi2Warning || m->conv_count == 0) return status;
     const double *x = row + m->conv_source;
     double *y = row + m->conv_column;
@@ -54,7 +79,9 @@ static int get_integers(const SrmSystem *s, fmi2Integer *row, long k, SrmOutcome
     for (size_t m = 0; m < s->member_count; m++) {
         const SrmMember *f = &s->members[m];
         if (f->int_count == 0) continue;
-        int status = f->get_integer(f->component, f->int_vrs, f->int_count, row + f->int_column);
+        int status =
+            f->fmi3 ? f->get_int32(f->component, f->int_vrs, f->int_count, row + f->int_column, f->int_count)
+                    : (int)f->get_integer(f->component, f->int_vrs, f->int_count, row + f->int_column);
         if (status > fmi2Warning) return fail(out, k, status, SRM_CALL_GET_INTEGER, m);
     }
     return 0;
@@ -68,7 +95,7 @@ static inline int set_inputs(const SrmMember *f, size_t m, const double *now, co
     for (size_t j = 0; j < f->feed_count; j++) {
         const SrmFeed *feed = &f->feeds[j];
         const double *row = feed->source < m ? advanced : now;
-        int status = f->set_real(f->component, feed->vrs, feed->count, row + feed->column);
+        int status = set_reals(f, feed->vrs, feed->count, row + feed->column);
         if (status > fmi2Warning) return status;
     }
     return fmi2OK;
@@ -101,7 +128,7 @@ static int jacobi(const SrmSystem *s, long k0, long k1, SrmOutcome *out)
         }
         for (size_t m = 0; m < s->member_count; m++) {
             const SrmMember *f = &s->members[m];
-            int status = f->do_step(f->component, p.t, s->h, fmi2True);
+            int status = do_step(f, p.t, s->h, out);
             if (status > fmi2Warning) return fail(out, k, status, SRM_CALL_DO_STEP, m);
         }
         for (size_t m = 0; m < s->member_count; m++) {
@@ -121,7 +148,7 @@ static int gauss_seidel(const SrmSystem *s, long k0, long k1, SrmOutcome *out)
             const SrmMember *f = &s->members[m];
             int status = set_inputs(f, m, p.now, p.next);
             if (status > fmi2Warning) return fail(out, k, status, SRM_CALL_SET_REAL, m);
-            status = f->do_step(f->component, p.t, s->h, fmi2True);
+            status = do_step(f, p.t, s->h, out);
             if (status > fmi2Warning) return fail(out, k, status, SRM_CALL_DO_STEP, m);
             status = get_outputs(f, p.next);
             if (status > fmi2Warning) return fail(out, k, status, SRM_CALL_GET_REAL, m);
@@ -137,6 +164,8 @@ int srm_kernel_advance(const SrmSystem *system, long k0, long k1, SrmOutcome *ou
     outcome->call = 0;
     outcome->member = -1;
     outcome->step = -1;
+    outcome->flags = 0;
+    outcome->last_time = 0.0;
     int status =
         system->gauss_seidel ? gauss_seidel(system, k0, k1, outcome) : jacobi(system, k0, k1, outcome);
     if (status == 0) outcome->completed = k1;

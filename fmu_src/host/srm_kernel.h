@@ -7,16 +7,32 @@
  *
  * The layouts below are mirrored by ctypes structures in srm_cosim/cosim/kernel.py; SRM_KERNEL_ABI
  * is checked at load. The fmi2 entry points have the types of the standard's fmi2FunctionTypes.h
- * (fmi2Status an int enum, fmi2ValueReference an unsigned int, fmi2Integer an int). No global
- * state: everything a call needs is in its arguments. */
+ * (fmi2Status an int enum, fmi2ValueReference an unsigned int, fmi2Integer an int). An FMI 3.0
+ * Co-Simulation member (`fmi3` set) is called through fmi3SetFloat64 / fmi3GetFloat64 /
+ * fmi3GetInt32 / fmi3DoStep instead, with the types of fmi3FunctionTypes.h spelled out below
+ * (fmi3Status an int enum, fmi3ValueReference a uint32, fmi3Boolean a C99 bool): the master
+ * gives the kernel only FMI 3.0 members whose stepped variables are Float64 and Int32 scalars,
+ * whose value references are the FMU's own. No global state: everything a call needs is in its
+ * arguments. */
 #ifndef SRM_KERNEL_H
 #define SRM_KERNEL_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
 #include "fmi2FunctionTypes.h"
 
-#define SRM_KERNEL_ABI 1
+#define SRM_KERNEL_ABI 2
+
+/* The FMI 3.0 functions the kernel calls (fmi3FunctionTypes.h) */
+typedef int SrmFmi3SetFloat64(void *instance, const unsigned int *vrs, size_t nvr, const double *values,
+                              size_t nvalues);
+typedef int SrmFmi3GetFloat64(void *instance, const unsigned int *vrs, size_t nvr, double *values,
+                              size_t nvalues);
+typedef int SrmFmi3GetInt32(void *instance, const unsigned int *vrs, size_t nvr, int *values, size_t nvalues);
+typedef int SrmFmi3DoStep(void *instance, double t, double h, bool no_set_state_prior,
+                          bool *event_handling_needed, bool *terminate_simulation, bool *early_return,
+                          double *last_successful_time);
 
 /* The inputs of one FMU fed by one source FMU: a contiguous block of a row. */
 typedef struct {
@@ -49,6 +65,12 @@ typedef struct {
     const double *factor;
     const double *offset;
     int has_offset;
+    /* an FMI 3.0 Co-Simulation member: these instead of the fmi2 entry points above */
+    int fmi3;
+    SrmFmi3SetFloat64 *set_float64;
+    SrmFmi3GetFloat64 *get_float64;
+    SrmFmi3GetInt32 *get_int32;
+    SrmFmi3DoStep *do_step3;
 } SrmMember;
 
 /* The system and its recording matrices (row-major, C-contiguous). */
@@ -75,6 +97,11 @@ typedef struct {
     int call;       /* SRM_CALL_* of the failing call */
     long member;    /* the FMU of the failing call, in stepping order */
     long step;      /* k of the failing step: it went from t0 + k*h */
+    /* an FMI 3.0 fmi3DoStep that returned OK with a flag the master does not honour (it runs
+     * without Event Mode or early return): fails as fmi2Error with these bits set, 1
+     * eventHandlingNeeded, 2 terminateSimulation, 4 earlyReturn, and its lastSuccessfulTime */
+    int flags;
+    double last_time;
 } SrmOutcome;
 
 #if defined(_WIN32)

@@ -21,10 +21,11 @@ from srm_cosim.cosim.algorithm import FixedStepAlgorithm
 from srm_cosim.cosim.observer import Observer
 from srm_cosim.cosim.system import SystemStructure
 from srm_cosim.errors import UserError
+from srm_cosim.fmi.fmu3 import FLAGS, Fmu3
 from srm_cosim.fmi.instance import Instance
 from srm_cosim.locations import kernel_path
 
-ABI = 1  # SRM_KERNEL_ABI of srm_kernel.h
+ABI = 2  # SRM_KERNEL_ABI of srm_kernel.h
 KERNELS = ("native", "python")
 CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2GetInteger")  # SRM_CALL_* order
 
@@ -57,6 +58,11 @@ class _Member(ctypes.Structure):
         ("factor", _doubles),
         ("offset", _doubles),
         ("has_offset", ctypes.c_int),
+        ("fmi3", ctypes.c_int),
+        ("set_float64", ctypes.c_void_p),
+        ("get_float64", ctypes.c_void_p),
+        ("get_int32", ctypes.c_void_p),
+        ("do_step3", ctypes.c_void_p),
     ]
 
 
@@ -84,6 +90,8 @@ class _Outcome(ctypes.Structure):
         ("call", ctypes.c_int),
         ("member", ctypes.c_long),
         ("step", ctypes.c_long),
+        ("flags", ctypes.c_int),
+        ("last_time", ctypes.c_double),
     ]
 
 
@@ -171,10 +179,16 @@ class NativeAlgorithm(FixedStepAlgorithm):
             int_vrs = (ctypes.c_uint * max(1, len(m.int_vrs)))(*m.int_vrs)
             slot = members[j]
             slot.component = fmu.component
-            slot.set_real = _address(fmu.c_set_real)
-            slot.get_real = _address(fmu.c_get_real)
-            slot.get_integer = _address(fmu.c_get_integer)
-            slot.do_step = _address(fmu.c_do_step)
+            if isinstance(fmu, Fmu3):  # its own functions, which the kernel calls the FMI 3.0 way
+                slot.fmi3 = 1
+                entry = fmu.entry_points()
+                slot.set_float64, slot.get_float64 = entry["fmi3SetFloat64"], entry["fmi3GetFloat64"]
+                slot.get_int32, slot.do_step3 = entry["fmi3GetInt32"], entry["fmi3DoStep"]
+            else:
+                slot.set_real = _address(fmu.c_set_real)
+                slot.get_real = _address(fmu.c_get_real)
+                slot.get_integer = _address(fmu.c_get_integer)
+                slot.do_step = _address(fmu.c_do_step)
             slot.output_vrs, slot.output_count, slot.column = _as(out_vrs, _vrs), out_count, m.column
             slot.int_vrs, slot.int_count, slot.int_column = _as(int_vrs, _vrs), len(m.int_vrs), m.int_column
             slot.feeds, slot.feed_count = _as(feeds, ctypes.POINTER(_Feed)), len(m.feeds)
@@ -214,7 +228,12 @@ class NativeAlgorithm(FixedStepAlgorithm):
         if status:
             call = CALLS[outcome.call]
             t = self.t0 + outcome.step * self.h  # the Python loops' time of the failing call
-            self.fmus[outcome.member].check(call, status, t + self.h if call in CALLS[2:] else t)
+            fmu = self.fmus[outcome.member]
+            if outcome.flags and isinstance(fmu, Fmu3):
+                fmu.refuse_flags(
+                    t, [name for bit, name in enumerate(FLAGS) if outcome.flags >> bit & 1], outcome.last_time
+                )
+            fmu.check(call, status, t + self.h if call in CALLS[2:] else t)
 
 
 class NativeJacobi(NativeAlgorithm):

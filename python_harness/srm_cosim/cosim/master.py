@@ -23,10 +23,13 @@ from srm_cosim.cosim.connections import COUPLINGS, ConnectionMap, MapError, vali
 from srm_cosim.cosim.kernel import NATIVE, choose
 from srm_cosim.cosim.observer import Observer
 from srm_cosim.cosim.results import Result
-from srm_cosim.cosim.system import SystemStructure, build_structure, recorded_outputs
+from srm_cosim.cosim.system import Member, SystemStructure, build_structure, recorded_outputs
 from srm_cosim.errors import SrmCosimError, UserError
+from srm_cosim.fmi.flat import FlatDescription
 from srm_cosim.fmi.fmu import FmuCallError, RealBuffer, file_key, model_description
+from srm_cosim.fmi.fmu3 import native_steppable
 from srm_cosim.fmi.instance import Instance
+from srm_cosim.fmi.kinds import CO_SIMULATION
 from srm_cosim.fmi.members import member_kind, open_fmu
 from srm_cosim.fmi.solver import Solver, check_step
 
@@ -190,34 +193,44 @@ class Master:
         for name, spec in cmap.fmus.items():
             if spec.solver is not None:
                 check_step(spec.solver, self.step_size, f"fmus.{name}.solver")
-        self.kernel, kernel_note = self._kernel_for(self.kernel, kernel_note)
         self._check_inputs()
         checked = validate(
             cmap, self.descriptions, {(s.fmu, s.variable) for s in self.inputs}, allow_unit_mismatch=allow_unit_mismatch
         )
         self.notes, self.conversions = checked.notes, checked.conversions
-        if kernel_note:
-            self.notes = [*self.notes, kernel_note]
         self.order = list(cmap.fmus) if self.coupling == "jacobi" else list(cmap.order or cmap.fmus)
         self.recorded = recorded_outputs(self.descriptions, record)
         self.structure: SystemStructure = build_structure(
             cmap, self.descriptions, self.order, self.recorded, self.conversions
         )
+        self.kernel, kernel_note = self._kernel_for(self.kernel, kernel_note)
+        if kernel_note:
+            self.notes = [*self.notes, kernel_note]
         # wall times [s] of the last run: "setup" (instantiate or reset, and initialize every FMU)
         # and "stepping" (every step, scenario inputs included), for the benchmarks
         self.timing: dict[str, float] = {}
         self.allocate: Any = np.zeros  # the observer's matrices (isolate.py puts them in shared memory)
 
     def _kernel_for(self, kernel: str, note: str | None) -> tuple[str, str | None]:
-        """The native kernel steps FMI 2.0 Co-Simulation members (their C entry points); a map with
-        another kind steps in Python, with a note (the results are the same)."""
-        others = [f"{n} ({k.label})" for n, k in self.kinds.items() if not k.native_cs2]
+        """The native kernel steps FMI 2.0 Co-Simulation members, and FMI 3.0 ones whose stepped
+        variables are Float64 and Int32 scalars (their own C entry points); a map with any other
+        member steps in Python, with a note (the results are the same)."""
+        others = [f"{m.name} ({self.kinds[m.name].label})" for m in self.structure.members if not self._native(m)]
         if kernel != "native" or not others:
             return kernel, note
         return "python", (
-            f"kernel python: {', '.join(others)} stepped through Python; the native kernel steps "
-            "FMI 2.0 Co-Simulation members only"
+            f"kernel python: {', '.join(others)} stepped through Python; the native kernel steps FMI 2.0 "
+            "Co-Simulation members and FMI 3.0 ones of Float64 and Int32 scalars only"
         )
+
+    def _native(self, member: Member) -> bool:
+        kind, md = self.kinds[member.name], self.descriptions[member.name]
+        if kind.native_cs2:
+            return True
+        if kind.interface != CO_SIMULATION or not isinstance(md, FlatDescription):
+            return False
+        inputs = [vr for feed in member.feeds for vr in feed.input_vrs]
+        return native_steppable(md, [*member.output_vrs, *inputs], member.int_vrs)
 
     def _check_inputs(self) -> None:
         for s in self.inputs:

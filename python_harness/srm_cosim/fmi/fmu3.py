@@ -23,6 +23,8 @@ from srm_cosim.fmi.instance import FMI2_ERROR, FMI2_FATAL, FmuCallError, Instanc
 from srm_cosim.fmi.kinds import Kind
 from srm_cosim.fmi.values import Fmi3Values
 
+# the flags of fmi3DoStep, in the order of its arguments (and of the kernel's bits, srm_kernel.h)
+FLAGS = ("eventHandlingNeeded", "terminateSimulation", "earlyReturn")
 # the FMI 3.0 functions behind the FMI 2.0 names the master's loops report a failure with
 CALLS_3 = {
     "fmi2SetReal": "fmi3SetFloat64",
@@ -165,21 +167,30 @@ class Fmu3(Fmi3Instance):
         flags = [ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool()]
         last = ctypes.c_double()
         pointers = [ctypes.byref(f) for f in flags] + [ctypes.byref(last)]
-        messages = self.messages
 
         def do_step(component: Any, t: float, h: float, _no_set_prior: int) -> int:
             status = step(component, t, h, True, *pointers)
             if status > 1 or not (flags[0].value or flags[1].value or flags[2].value):
                 return status
-            asked = [n for n, f in zip(("eventHandlingNeeded", "terminateSimulation", "earlyReturn"), flags) if f.value]
-            messages.append(
-                f"[Error] master: fmi3DoStep from t = {t:.9g} s returned {' and '.join(asked)} "
-                f"(last successful time {last.value:.9g} s); the master steps a fixed grid without Event Mode "
-                "or early return (eventModeUsed = earlyReturnAllowed = false), so this FMU cannot go on here"
-            )
+            self.refuse_flags(t, [name for name, f in zip(FLAGS, flags) if f.value], last.value)
             return FMI2_ERROR if status < FMI2_FATAL else status
 
         self.c_do_step = do_step
+
+    def refuse_flags(self, t: float, asked: list[str], last: float) -> None:
+        """The message of a step that returned a flag the master does not honour."""
+        self.messages.append(
+            f"[Error] master: fmi3DoStep from t = {t:.9g} s returned {' and '.join(asked)} "
+            f"(last successful time {last:.9g} s); the master steps a fixed grid without Event Mode "
+            "or early return (eventModeUsed = earlyReturnAllowed = false), so this FMU cannot go on here"
+        )
+
+    def entry_points(self) -> dict[str, int]:
+        """The addresses of the FMU's own fmi3SetFloat64, fmi3GetFloat64, fmi3GetInt32 and
+        fmi3DoStep, for the native kernel (it steps FMI 3.0 members whose stepped variables are
+        Float64 and Int32 scalars: see native_steppable)."""
+        names = ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3GetInt32", "fmi3DoStep")
+        return {name: ctypes.cast(getattr(self.fmpy.dll, name), ctypes.c_void_p).value or 0 for name in names}
 
     def initialize(
         self, parameters: Mapping[str, Any] | None = None, start_time: float = 0.0, stop_time: float | None = None
@@ -189,3 +200,13 @@ class Fmu3(Fmi3Instance):
         self.set(parameters or {})
         self._call("fmi3ExitInitializationMode", self.fmpy.exitInitializationMode)
         return self
+
+
+def native_steppable(md: FlatDescription, real_vrs: Iterable[int], int_vrs: Iterable[int]) -> bool:
+    """Whether the native kernel can step an FMI 3.0 member whose stepped Real variables are
+    real_vrs and Integer ones int_vrs: Float64 and Int32 scalars (their value references are the
+    FMU's own), which the kernel passes to fmi3Set/GetFloat64 and fmi3GetInt32 as they are."""
+    elements = md.elements
+    return all(elements[vr].type == "Float64" and elements[vr].size == 1 for vr in real_vrs) and all(
+        elements[vr].type == "Int32" and elements[vr].size == 1 for vr in int_vrs
+    )
