@@ -21,7 +21,7 @@ import sys
 import warnings
 from typing import Any, NamedTuple
 
-from srm_cosim.cli.common import Parser
+from srm_cosim.cli.common import Parser, Subcommands
 from srm_cosim.errors import UserError
 from srm_cosim.fmi.fmu import FmuCallError
 
@@ -115,6 +115,7 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     parser, declared by its module; the others a line of help, which is all `srm-cosim --help` shows."""
     parser = Parser(prog="srm-cosim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    parser.register("action", "parsers", Subcommands)
     sub = parser.add_subparsers(dest="command", required=True)
     given = set(COMMANDS) if argv is None else {_command_in(argv)}
     # a module's declare function may declare a sibling too (reference and verify, the two exports)

@@ -24,6 +24,32 @@ def output_folder(folder: Path, option: str = "--output") -> Path:
     return folder
 
 
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Every command's help: an option's default said once, where there is one to say: not after a
+    help text that names its default itself, and not for None, False or an empty list (an option
+    that is off or empty unless given)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if "default" in text.lower() or not action.option_strings or default is argparse.SUPPRESS:
+            return text
+        if default is None or default is False or (isinstance(default, (list, tuple)) and not default):
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+class Subcommands(argparse._SubParsersAction):
+    """The subcommands' action: each command's parser gets HelpFormatter, and its one-line help as
+    its description when it declares none (so `srm-cosim X --help` says what X does)."""
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        kwargs["formatter_class"] = HelpFormatter
+        if kwargs.get("description") is None and kwargs.get("help"):
+            kwargs["description"] = kwargs["help"]
+        return super().add_parser(name, **kwargs)
+
+
 class Parser(argparse.ArgumentParser):
     """argparse with one-line errors: `srm-cosim run: argument --step: expected ...` and exit 2."""
 

@@ -25,7 +25,7 @@ def add_export_parsers(sub: Any) -> None:
         help="write the drive (default map, or a connection map) as an SSP 1.0 archive with a parameter set "
         "per method and operating point of the paper's table",
     )
-    e.add_argument("output", type=Path, metavar="OUT.ssp")
+    e.add_argument("output", type=Path, metavar="OUT.ssp", help="the archive to write (its folder must exist)")
     e.add_argument("--connections", type=Path, help="a TOML/JSON connection map instead of the default wiring")
     e.add_argument("--plant", type=Path, default=DEFAULT_PLANT, help="the plant FMU (without --connections)")
     e.add_argument(
@@ -37,13 +37,13 @@ def add_export_parsers(sub: Any) -> None:
         type=method_number,
         nargs="+",
         default=[4, 1, 2, 3],
-        help="the methods to offer sets for (default: all four); the SSD binds the first at 400 rpm",
+        help="the methods to offer sets for (default: all four, 4 1 2 3); the SSD binds the first at 400 rpm",
     )
     f = sub.add_parser(
         "export-fmu",
         help="build one FMI 2.0 Co-Simulation FMU of plant plus controller (fmu_manipulation_toolbox container)",
     )
-    f.add_argument("output", type=Path, metavar="OUT.fmu")
+    f.add_argument("output", type=Path, metavar="OUT.fmu", help="the FMU to write (its folder must exist)")
     f.add_argument("--plant", type=Path, default=DEFAULT_PLANT, help="the plant FMU")
     f.add_argument("--controller", type=Path, default=DEFAULT_CONTROLLER, help="the controller FMU")
 

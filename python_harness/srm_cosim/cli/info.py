@@ -6,6 +6,7 @@ controller role; `srm-cosim fmus`: where our FMUs are."""
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -71,6 +72,16 @@ def _drive_lines(md: ModelDescription) -> list[str]:
     return lines
 
 
+HEADER = ("causality", "name", "type", "unit", "start", "description")
+
+
+def variable_table(rows: Sequence[Sequence[str]]) -> list[str]:
+    """The variables as a table whose columns stay aligned for any values: each column as wide as
+    its widest entry, the header's included; the description last, unpadded."""
+    widths = [max(len(r[k]) for r in [HEADER, *rows]) for k in range(len(HEADER) - 1)]
+    return ["  " + "  ".join([*(c.ljust(w) for c, w in zip(r[:-1], widths)), r[-1]]).rstrip() for r in [HEADER, *rows]]
+
+
 def cmd_info(args: argparse.Namespace) -> int:
     md = model_description(args.fmu)
     print("\n".join(_interface_lines(args.fmu, md) + _drive_lines(md)))
@@ -84,16 +95,15 @@ def cmd_info(args: argparse.Namespace) -> int:
         rows.append((v.causality, v.name, kind, unit, start, v.description or ""))
     order = {"input": 0, "output": 1, "parameter": 2}
     rows.sort(key=lambda r: order.get(r[0], 3))
-    widths = [max(len(r[k]) for r in rows) for k in range(5)] if rows else [0] * 5
-    print("  " + "  ".join(h.ljust(w) for h, w in zip(("causality", "name", "type", "unit", "start"), widths)))
-    for r in rows:
-        print("  " + "  ".join(c.ljust(w) for c, w in zip(r[:5], widths)) + "  " + r[5])
+    print("\n".join(variable_table(rows)))
     return 0
 
 
 def add_info_parser(sub: Any) -> None:
     i = sub.add_parser("info", help="show an FMU's variables as the connection map sees them")
-    i.add_argument("fmu", type=Path)
+    i.add_argument(
+        "fmu", type=Path, help="the .fmu file (FMI 1.0, 2.0 or 3.0: an FMU the master cannot run is still described)"
+    )
 
 
 def add_fmus_parser(sub: Any) -> None:

@@ -215,7 +215,7 @@ SSP_SUPPLIES = (
 
 def add_run_parser(sub: Any) -> argparse.ArgumentParser:
     help = "co-simulate one scenario and print its figures of merit"
-    parser = sub.add_parser("run", help=help, formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser = sub.add_parser("run", help=help)
     return declare(parser, RUN_OPTIONS)
 
 

@@ -25,7 +25,6 @@ def add_study_parser(
     s = sub.add_parser(
         "study",
         help="the paper study: protocol, best angles, copper-loss bound, sweeps, mismatch (docs/study.md)",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     s.add_argument("--output", type=Path, default=Path("results") / "study", help="folder for the CSVs")
     s.add_argument("--report", type=Path, default=Path("docs") / "study.md", help="the report to (re)write")

@@ -89,7 +89,6 @@ def add_table_parser(sub: Any) -> None:
     t = sub.add_parser(
         "table",
         help="reproduce the paper's comparison: 4 methods x 200/400/800 rpm at 5 N.m",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     t.add_argument("--output", type=Path, default=Path("results") / "table", help="folder for the table and figures")
     t.add_argument("--plant", type=Path, default=DEFAULT_PLANT, help="the plant FMU")
