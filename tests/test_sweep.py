@@ -701,3 +701,23 @@ def test_the_0_1_names_of_sweep_and_engine_are_forwarded_with_a_warning() -> Non
         assert all(getattr(old, name) is not None for name in names)
     with pytest.raises(AttributeError):
         srm_cosim.sweep.method_label  # noqa: B018 (referenced nowhere: removed)
+
+
+def test_a_missing_sweep_extra_is_one_line_and_the_cache_is_kept(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 22, item 1: without distributed, `sweep --fresh` printed an internal error after
+    --fresh had emptied the cache. Now the extra is named in one line (exit 2) before anything
+    on disk changes; --serial still runs."""
+    spec = write_spec(tmp_path)
+    out = ["--output", str(tmp_path / "out"), "--quiet", "--no-plot"]
+    assert main(["sweep", str(spec), "--serial", *out]) == 1  # its R = -1 points fail
+    cache = tmp_path / "out" / "cache"
+    before = sorted(p.name for p in cache.rglob("*") if p.is_file())
+    assert before
+    capsys.readouterr()
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if the extra were not installed
+    assert main(["sweep", str(spec), "--fresh", *out]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pip install 'srm-cosim[sweep]'" in err and "distributed is not installed" in err
+    assert sorted(p.name for p in cache.rglob("*") if p.is_file()) == before

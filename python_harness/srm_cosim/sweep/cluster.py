@@ -24,6 +24,28 @@ class SchedulerError(UserError):
     """A Dask scheduler address that cannot be reached or read (a user error)."""
 
 
+class MissingExtra(UserError):
+    """An optional dependency a command needs is not installed (a user error, exit 2)."""
+
+
+def require_dask() -> None:
+    """A cluster run needs dask and distributed (the `sweep` extra): MissingExtra in one line
+    naming the extra, said before the sweep changes anything on disk."""
+    missing = []
+    for module in ("dask", "distributed"):
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except ValueError:  # a module entry set to None: as good as not installed
+            found = False
+        if not found:
+            missing.append(module)
+    if missing:
+        raise MissingExtra(
+            f"srm-cosim sweep runs its points on Dask, and {' and '.join(missing)} is not installed: "
+            "pip install 'srm-cosim[sweep]', or run the points here, one by one, with --serial"
+        )
+
+
 def dashboard_available() -> bool:
     """The Dask dashboard needs bokeh (the `dashboard` extra)."""
     return importlib.util.find_spec("bokeh") is not None

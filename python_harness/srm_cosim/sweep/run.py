@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from srm_cosim.sweep.cache import PointCache
+from srm_cosim.sweep.cluster import require_dask
 from srm_cosim.sweep.engine import Engine, Stats, SweepInterrupted
 from srm_cosim.sweep.points import Row
 from srm_cosim.sweep.spec import SpecError, SweepSpec, load_spec
@@ -69,6 +70,8 @@ def run_sweep(
         spec = load_spec(spec, output)
     elif output is not None:
         spec = replace(spec, output=output)
+    if not serial and client is None:
+        require_dask()  # before the output folder is made or the cache cleared
     out = spec.output
     if out.exists() and not out.is_dir():
         raise SpecError(f"output {out}: is a file, expected a folder for the results")
