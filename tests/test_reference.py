@@ -1,7 +1,7 @@
 """The reference cases (srm_cosim.traces.store, reference_cases) and `srm-cosim verify`: every shipped
-case passes on the FMUs under test, an independent importer (fmpy.simulate_fmu) reproduces the
-single-FMU cases, physically different models and wrong couplings are caught at the right signal
-and time, the references regenerate byte for byte, and unusable input exits 2 without a traceback."""
+case passes on the FMUs under test (independent importers reproduce the single-FMU cases:
+tests/test_reference_importers.py), physically different models and wrong couplings are caught at
+the right signal and time, the references regenerate byte for byte, and unusable input exits 2 without a traceback."""
 
 from __future__ import annotations
 
@@ -128,36 +128,7 @@ def test_every_file_says_what_wrote_it():
 
 
 # ---------------------------------------------------------------------------------- independent importers
-def fmpy_run(fmu: Path, case: Case) -> dict[str, np.ndarray]:
-    """The case through plain fmpy.simulate_fmu: the _in.csv as its structured input array."""
-    from fmpy import simulate_fmu
-    from fmpy.util import read_csv
-
-    model = case.model
-    options = read_options(case.folder / f"{model}_ref.opt")
-    result = simulate_fmu(
-        str(fmu),
-        start_time=options.start_time,
-        stop_time=options.stop_time,
-        output_interval=options.step_size,
-        start_values=options.start_values,
-        input=read_csv(case.folder / f"{model}_in.csv"),
-    )
-    return {name: np.asarray(result[name], dtype=float) for name in result.dtype.names}
-
-
-@pytest.mark.parametrize("case", SINGLE, ids=lambda c: c.name)
-def test_fmpy_simulate_fmu_reproduces_the_single_fmu_case(case, ours, open_fmu):
-    from srm_cosim.traces.compare import compare_traces
-
-    fmu = ours["plant" if case.model == "SRMPlant" else "controller"]
-    result = fmpy_run(fmu, case)
-    reference = read_trace(case.folder / f"{case.model}_ref.csv")
-    assert list(result) == list(reference)  # fmpy records every output, in model-description order
-    report = compare_traces(result, reference, read_options(case.folder / f"{case.model}_ref.opt"))
-    assert report.passed, [(s.name, s.first_violation, s.max_abs) for s in report.failed]
-    worst = max(s.max_abs for s in report.signals)
-    print(f"{case.name}: fmpy.simulate_fmu within {worst:.1e} of the reference")
+# fmpy.simulate_fmu, libcosim and fmusim on every single-FMU case: tests/test_reference_importers.py
 
 
 @pytest.mark.parametrize("case", CONTROLLER_CASES, ids=lambda c: c.name)

@@ -104,9 +104,22 @@ def options_for(
     )
 
 
-def grid_stop(duration: float, step: float = STEP) -> float:
-    """A duration rounded to the step grid (k*h, so the master's and fmpy's clocks hit it)."""
-    return round(duration / step) * step
+def steps_are_exact(start: float, stop: float, step: float) -> bool:
+    """Whether (stop - start) / step, in binary floating point, is a whole number: the check
+    importers make before they run a case (fmusim: the output interval must divide the duration;
+    0.0375 / 1e-4 is 374.99999999999994, refused), and the count every importer then steps."""
+    quotient = (stop - start) / step
+    return quotient == round(quotient)
+
+
+def grid_stop(duration: float, step: float = STEP, multiple: int = 1) -> float:
+    """A duration on the step grid: k*h for the first k at or after round(duration / h), a
+    multiple of `multiple` (a decimated case keeps its last point), whose k*h / h is exactly k in
+    binary floating point (steps_are_exact), so that every importer runs the same k steps."""
+    k = int(round(duration / step))
+    while k % multiple or not steps_are_exact(0.0, k * step, step):
+        k += 1
+    return k * step
 
 
 # ---------------------------------------------------------------------------------- the plant alone
@@ -262,7 +275,7 @@ DYNAMIC_CASE = DriveCase(
         method=4,
         speed=Profile.parse("0:300,0.05:500", "--speed"),
         load=Profile.parse("0:2,0.1:5", "--load"),
-        stop_time=0.15,
+        stop_time=grid_stop(0.15, multiple=DYNAMIC_DECIMATION),  # 0.152 s: 0.15 / 1e-4 is not exact
         step_size=STEP,
     ),
     decimation=DYNAMIC_DECIMATION,
@@ -277,7 +290,9 @@ def drive_cases(geometry: Geometry) -> list[DriveCase]:
 
 
 # ---------------------------------------------------------------------------------- the controller alone
-CONTROLLER_DURATION = 0.0375  # s: two electrical periods at 400 rpm (6 commutations), four at 800
+# Two electrical periods at 400 rpm (37.5 ms: 6 commutations), four at 800, and one step more:
+# 0.0375 / 1e-4 is 374.99999999999994 in binary floating point, which fmusim refuses.
+CONTROLLER_DURATION = grid_stop(0.0375)  # 0.0376 s
 
 
 @dataclass(frozen=True)
