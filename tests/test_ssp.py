@@ -1,5 +1,6 @@
 """SSP both ways: the exported .ssp of the drive validates against the SSP 1.0.1 schemas, holds
-what the scenarios set, runs in fmpy.ssp and libcosim as `srm-cosim run` does (strict tolerance),
+what the scenarios set and the annotations libcosim and OMSimulator read their step from, runs in
+fmpy.ssp and libcosim as `srm-cosim run` does (strict tolerance; OMSimulator: test_omsimulator.py),
 comes back through `srm-cosim run --ssp` bit for bit, and a broken one is one clear error."""
 
 from __future__ import annotations
@@ -100,6 +101,83 @@ def test_the_archive_holds_the_fmus_the_wiring_and_a_set_per_table_point(drive_s
     ditc = read_ssp(drive_ssp, "ditc_800rpm").values
     assert ditc["controller"]["method"] == 1
     assert ditc["plant"]["omega_0"] == ditc["controller"]["omega_ref"] == pytest.approx(800 * 2 * math.pi / 60)
+
+
+def as_written(element) -> str:
+    """An element's name as a prefix-literal XML reader (pugixml, OMSimulator's) sees it."""
+    return f"{element.prefix}:{etree.QName(element).localname}" if element.prefix else etree.QName(element).localname
+
+
+def first_child(element, name: str):
+    """The first child of that written name, as pugixml's child(name) finds it (None when absent)."""
+    return next((c for c in element if isinstance(c.tag, str) and as_written(c) == name), None)
+
+
+def test_the_ssd_carries_omsimulators_system_annotation_as_its_importer_reads_it(drive_ssp):
+    # What OMSimulator's SSD import (src/OMSimulatorLib: Model::importFromSnapshot, getSystemType,
+    # SystemWC::importFromSSD_SimulationInformation) reads, by written names and first children:
+    # version 1.0; the System's first ssd:Annotations, its first ssc:Annotation of type
+    # org.openmodelica, oms:Annotations, oms:SimulationInformation, oms:FixedStepMaster with the
+    # solver "oms-ma" as description (a weakly coupled system) and stepSize.
+    with zipfile.ZipFile(drive_ssp) as archive:
+        root = etree.parse(io.BytesIO(archive.read("SystemStructure.ssd"))).getroot()
+    assert as_written(root) == "ssd:SystemStructureDescription" and root.get("version") == "1.0"
+    system = first_child(root, "ssd:System")
+    annotation = first_child(first_child(system, "ssd:Annotations"), "ssc:Annotation")
+    assert annotation.get("type") == "org.openmodelica"
+    information = first_child(first_child(annotation, "oms:Annotations"), "oms:SimulationInformation")
+    master = first_child(information, "oms:FixedStepMaster")
+    assert master.get("description") == "oms-ma"
+    osp = root.find(".//{http://opensimulationplatform.com/SSP/OSPAnnotations}FixedStepAlgorithm")
+    assert float(master.get("stepSize")) == float(osp.get("baseStepSize")) == 1e-4
+    assert float(master.get("relativeTolerance")) > 0.0  # handed to fmi2SetupExperiment
+    # its fixed-step master adds the step to its time and steps to stopTime when the sum falls
+    # short: the stopTime written ends that clock on a full step, 12 periods of 18.75 ms
+    experiment = first_child(root, "ssd:DefaultExperiment")
+    stop, time, steps = float(experiment.get("stopTime")), 0.0, []
+    while time < stop:
+        step_end = min(time + 1e-4, stop)
+        steps.append(step_end - time)
+        time = step_end
+    assert len(steps) == 2250 and min(steps) > 1e-4 * (1 - 1e-9)
+    assert read_ssp(drive_ssp).stop_time == stop  # and ours runs the same 2250 steps (round(stop / h))
+
+
+def with_steps(source: Path, target: Path, osp: str | None, oms: str | None) -> Path:
+    """A copy of the archive whose libcosim and OMSimulator steps are changed (None: left out)."""
+
+    def change(name: str, data: bytes) -> bytes:
+        if name != "SystemStructure.ssd":
+            return data
+        root = etree.parse(io.BytesIO(data)).getroot()
+        for tag, attribute, value in (
+            ("{http://opensimulationplatform.com/SSP/OSPAnnotations}FixedStepAlgorithm", "baseStepSize", osp),
+            ("{https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd}FixedStepMaster",
+             "stepSize", oms),
+        ):  # fmt: skip
+            element = root.find(f".//{tag}")
+            if value is None:
+                annotations = element.getparent()
+                while annotations.tag != f"{{{SSD}}}Annotations":
+                    annotations = annotations.getparent()
+                annotations.getparent().remove(annotations)
+            else:
+                element.set(attribute, value)
+        return etree.tostring(root, xml_declaration=True, encoding="UTF-8")
+
+    return rewritten(source, target, change)
+
+
+def test_our_reader_takes_the_step_from_either_annotation(drive_ssp, tmp_path):
+    only_oms = with_steps(drive_ssp, tmp_path / "oms.ssp", None, "0.0001")
+    assert read_ssp(only_oms).step_size == 1e-4
+    only_osp = with_steps(drive_ssp, tmp_path / "osp.ssp", "0.0001", None)
+    assert read_ssp(only_osp).step_size == 1e-4
+    proc = cli("run", "--ssp", str(with_steps(drive_ssp, tmp_path / "both.ssp", "0.0001", "0.001")), "--quiet")
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "the libcosim step (osp:FixedStepAlgorithm baseStepSize 0.0001) differs from the OMSimulator step" in (
+        proc.stderr
+    )
 
 
 # ---------------------------------------------------------------------------------- importers

@@ -23,6 +23,19 @@ OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 OSP_TYPE = "com.opensimulationplatform"  # libcosim reads its fixed step from this annotation
 
 
+# OMSimulator takes the root system's kind and its step from its own annotation on the System
+# (docs/interop.md). Its importer (pugixml) matches qualified names as written, so the prefixes
+# ssd, ssc and oms are part of what it reads, and only the first ssc:Annotation of the System's
+# ssd:Annotations is looked at: ours is the only one there.
+OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+
+
+OMS_TYPE = "org.openmodelica"
+
+
+OMS_FIXED_STEP = "oms-ma"  # OMSimulator's fixed-step master of a weakly coupled (co-simulation) system
+
+
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 
 

@@ -17,7 +17,7 @@ from lxml import etree
 
 from srm_cosim.cosim.connections import Connection, ConnectionMap, FmuSpec
 from srm_cosim.fmi.fmu import coerce, model_description
-from srm_cosim.interop.ssp_format import FMU_TYPE, OSP, SSD, SSD_NAME, SspError, SspSystem, qualified
+from srm_cosim.interop.ssp_format import FMU_TYPE, OMS, OSP, SSD, SSD_NAME, SspError, SspSystem, qualified
 
 # ---------------------------------------------------------------------------------- reading
 _EXTRACTED: dict[tuple[str, int, int], Path] = {}
@@ -37,19 +37,31 @@ def _extracted(path: Path, archive: zipfile.ZipFile, members: Iterable[str]) -> 
     return folder
 
 
-def _ssd_experiment(data: bytes) -> tuple[float, float | None, float | None]:
-    """startTime, stopTime and libcosim's fixed step of the DefaultExperiment (None when absent)."""
+def _step_attribute(root: Any, path: str, attribute: str) -> float | None:
+    element = root.find(path)
+    text = element.get(attribute) if element is not None else None
+    return float(text) if text else None
+
+
+def _ssd_experiment(origin: str, data: bytes) -> tuple[float, float | None, float | None]:
+    """startTime, stopTime and the fixed step of the DefaultExperiment (None when absent). The
+    step is libcosim's (osp:FixedStepAlgorithm baseStepSize) or OMSimulator's (the root system's
+    oms:FixedStepMaster stepSize); an archive that gives both must give the same one."""
     root = etree.parse(io.BytesIO(data)).getroot()
+    osp = _step_attribute(root, f".//{qualified(OSP, 'FixedStepAlgorithm')}", "baseStepSize")
+    system = f"{qualified(SSD, 'System')}/{qualified(SSD, 'Annotations')}"
+    oms = _step_attribute(root, f"{system}//{qualified(OMS, 'FixedStepMaster')}", "stepSize")
+    if osp is not None and oms is not None and osp != oms:
+        raise SspError(
+            f"{origin}: {SSD_NAME}: the libcosim step (osp:FixedStepAlgorithm baseStepSize {osp!r}) differs "
+            f"from the OMSimulator step (oms:FixedStepMaster stepSize {oms!r})"
+        )
+    step = osp if osp is not None else oms
     experiment = root.find(qualified(SSD, "DefaultExperiment"))
     if experiment is None:
-        return 0.0, None, None
+        return 0.0, None, step
     stop = experiment.get("stopTime")
-    step = experiment.find(f".//{qualified(OSP, 'FixedStepAlgorithm')}")
-    return (
-        float(experiment.get("startTime", 0.0)),
-        float(stop) if stop is not None else None,
-        float(step.get("baseStepSize")) if step is not None and step.get("baseStepSize") else None,
-    )
+    return float(experiment.get("startTime", 0.0)), float(stop) if stop is not None else None, step
 
 
 def _first_line(exc: BaseException) -> str:
@@ -122,7 +134,7 @@ def _open(path: Path) -> _Archive:
             raise SspError(f"{origin}: {SSD_NAME}: {_first_line(exc)}") from None
         components = _components(origin, ssd.system, members)
         folder = _extracted(path, archive, sorted({c.source for c in components.values()}))
-        experiment = _ssd_experiment(archive.read(SSD_NAME))
+        experiment = _ssd_experiment(origin, archive.read(SSD_NAME))
         offered = {}
         for member in sorted(m for m in members if m.endswith(".ssv")):
             try:

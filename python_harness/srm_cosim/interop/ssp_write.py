@@ -16,6 +16,9 @@ from srm_cosim.fmi.fmu import coerce, model_description
 from srm_cosim.fmi.kinds import require_co_simulation_2
 from srm_cosim.interop.ssp_format import (
     FMU_TYPE,
+    OMS,
+    OMS_FIXED_STEP,
+    OMS_TYPE,
     OSP,
     OSP_TYPE,
     SET_FOLDER,
@@ -33,6 +36,9 @@ from srm_cosim.interop.ssp_format import (
 # array, and a Model Exchange component would lose the map's solver (SSP 1.0 has no place for it)
 SSP_WHY = "SSP 1.0 components are FMI 2.0; a Model Exchange member's solver has no place in SSP 1.0"
 _FIXED_TIME = (1980, 1, 1, 0, 0, 0)  # zip entries: the same bytes from the same inputs
+# OMSimulator hands its relativeTolerance to fmi2SetupExperiment; ours are fixed-step FMUs that
+# ignore it. Its own default, written so that no FMU is told a tolerance of 0.
+_OMS_RELATIVE_TOLERANCE = 1e-4
 
 
 def _text(value: Any) -> str:
@@ -102,6 +108,50 @@ def _connectors(component: Any, fmu: str, md: ModelDescription, connected: set[t
             etree.SubElement(connector, qualified(SSC, "Integer" if var.type == "Enumeration" else var.type))
 
 
+def accumulated_stop(start_time: float, stop_time: float, step_size: float) -> float:
+    """The stop time on a clock that adds the step to its time: start + h + h + ... over the
+    round((stop - start) / h) steps. OMSimulator's fixed-step master keeps such a clock and, when
+    the sum falls short of stopTime, takes one more step to it: for 0.225 s at 1e-4 s a step of
+    8.5e-15 s, which a sampled controller (h = Ts) refuses. A stopTime written as that sum ends its
+    run on the last full step; a master that counts round((stop - start) / h) steps (ours) runs
+    the same steps."""
+    time = start_time
+    for _ in range(int(round((stop_time - start_time) / step_size))):
+        time += step_size
+    return time
+
+
+def _annotation(parent: Any, kind: str) -> Any:
+    """An ssc:Annotation of `kind` in the element's ssd:Annotations (made when it has none)."""
+    annotations = parent.find(qualified(SSD, "Annotations"))
+    if annotations is None:
+        annotations = etree.SubElement(parent, qualified(SSD, "Annotations"))
+    annotation = etree.SubElement(annotations, qualified(SSC, "Annotation"))
+    annotation.set("type", kind)
+    return annotation
+
+
+def _libcosim_annotation(experiment: Any, step_size: float) -> None:
+    """libcosim's fixed step, in the DefaultExperiment: osp:Algorithm/osp:FixedStepAlgorithm."""
+    algorithm = etree.SubElement(_annotation(experiment, OSP_TYPE), qualified(OSP, "Algorithm"))
+    etree.SubElement(algorithm, qualified(OSP, "FixedStepAlgorithm"), baseStepSize=_text(float(step_size)))
+
+
+def _omsimulator_annotation(system: Any, step_size: float) -> None:
+    """OMSimulator's kind and step of the root system, in the System's own annotations:
+    oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster. Without it OMSimulator cannot
+    tell which kind of system to make ("[NewSystem] internal error"); the step it reads is stepSize."""
+    wrapper = etree.SubElement(_annotation(system, OMS_TYPE), qualified(OMS, "Annotations"))
+    information = etree.SubElement(wrapper, qualified(OMS, "SimulationInformation"))
+    etree.SubElement(
+        information,
+        qualified(OMS, "FixedStepMaster"),
+        description=OMS_FIXED_STEP,
+        stepSize=_text(float(step_size)),
+        relativeTolerance=_text(_OMS_RELATIVE_TOLERANCE),
+    )
+
+
 def system_description(
     cmap: ConnectionMap,
     descriptions: Mapping[str, ModelDescription],
@@ -114,13 +164,14 @@ def system_description(
 ) -> bytes:
     """SystemStructure.ssd: one Component per FMU with its connected inputs and every output as
     connectors, the bound set inline at each component, the connections, and the default
-    experiment (its fixed step in libcosim's annotation: SSP 1.0 has no step size)."""
+    experiment. SSP 1.0 has no step size: the fixed step is written in libcosim's annotation (on
+    the DefaultExperiment) and in OMSimulator's (on the System), the same value in both."""
     resources = _resource_names(cmap)
     connected = {(c.target_fmu, c.target) for c in cmap.connections}
     bound_values = _checked(bound, descriptions)
     root = etree.Element(
         qualified(SSD, "SystemStructureDescription"),
-        nsmap={"ssd": SSD, "ssc": SSC, "ssv": SSV, "osp": OSP},
+        nsmap={"ssd": SSD, "ssc": SSC, "ssv": SSV, "osp": OSP, "oms": OMS},
         version="1.0",
         name=name,
     )
@@ -148,15 +199,14 @@ def system_description(
             endElement=c.target_fmu,
             endConnector=c.target,
         )
+    _omsimulator_annotation(system, step_size)
     experiment = etree.SubElement(
-        root, qualified(SSD, "DefaultExperiment"), startTime=_text(float(start_time)), stopTime=_text(float(stop_time))
+        root,
+        qualified(SSD, "DefaultExperiment"),
+        startTime=_text(float(start_time)),
+        stopTime=_text(accumulated_stop(float(start_time), float(stop_time), float(step_size))),
     )
-    annotation = etree.SubElement(
-        etree.SubElement(experiment, qualified(SSD, "Annotations")), qualified(SSC, "Annotation")
-    )
-    annotation.set("type", OSP_TYPE)
-    algorithm = etree.SubElement(annotation, qualified(OSP, "Algorithm"))
-    etree.SubElement(algorithm, qualified(OSP, "FixedStepAlgorithm"), baseStepSize=_text(float(step_size)))
+    _libcosim_annotation(experiment, step_size)
     return _xml(root)
 
 
