@@ -23,8 +23,9 @@ from srm_cosim.traces.store import REFERENCES, Case, find_cases, read_scenario
 CASES = find_cases(REFERENCES)
 SINGLE = [c for c in CASES if not c.is_drive]
 HERE = Path(__file__).resolve().parent
-# fmusim (fmi-sim) when on PATH or where .ci/run installs it (cargo install --root)
-FMUSIM = shutil.which("fmi-sim") or shutil.which("fmusim")
+# the Rust fmusim (crate fmi-sim) when on PATH; the C fmusim of the Reference FMUs has another
+# command line
+FMUSIM = shutil.which("fmi-sim")
 
 
 def grid(case: Case) -> list[tuple[str, float, float, float]]:
@@ -136,25 +137,15 @@ def test_libcosim_reproduces_the_single_fmu_case(case, plant_fmu, controller_fmu
 
 # ---------------------------------------------------------------------------------- fmusim (Rust)
 def fmusim_run(fmu: Path, case: Case, out: Path) -> dict[str, np.ndarray]:
+    """The case in fmi-sim 0.7 (crates.io): its command line as its options.rs declares it (the
+    common options after the co-simulation subcommand; one --init-values per start value)."""
     options = options_of(case)
-    args = [
-        FMUSIM or "fmi-sim",
-        "--model",
-        str(fmu),
-        "--output-interval",
-        repr(options.step_size),
-        "--start-time",
-        repr(options.start_time),
-        "--stop-time",
-        repr(options.stop_time),
-        "--input-file",
-        str(case.folder / f"{case.model}_in.csv"),
-        "--output-file",
-        str(out),
-    ]
+    args = [FMUSIM or "fmi-sim", "--model", str(fmu), "--input-file", str(case.folder / f"{case.model}_in.csv")]
+    args += ["--output-file", str(out), "co-simulation", "--output-interval", repr(options.step_size)]
+    args += ["-s", repr(options.start_time), "-f", repr(options.stop_time)]
     for name, value in options.start_values.items():
-        args += ["--initial-values", f"{name}={value}"]
-    proc = subprocess.run([*args, "co-simulation"], capture_output=True, text=True, timeout=300)
+        args += ["--init-values", f"{name}={value}"]
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     with out.open(newline="") as f:
         rows = list(csv.reader(f))
@@ -166,7 +157,7 @@ def fmusim_run(fmu: Path, case: Case, out: Path) -> dict[str, np.ndarray]:
 @pytest.mark.parametrize("case", SINGLE, ids=lambda c: c.name)
 def test_fmusim_reproduces_the_single_fmu_case(case, plant_fmu, controller_fmu, tmp_path):
     if FMUSIM is None:
-        pytest.skip("fmusim (Rust fmi-sim) is not on PATH: `cargo install fmi-sim` (.ci/run installs it)")
+        pytest.skip("the Rust fmusim (fmi-sim) is not on PATH: `cargo install fmi-sim` (needs libclang)")
     result = fmusim_run(fmu_of(case, plant_fmu, controller_fmu), case, tmp_path / "fmusim.csv")
     reference = read_trace(case.folder / f"{case.model}_ref.csv")
     assert len(result["time"]) == len(reference["time"])
