@@ -337,3 +337,46 @@ def test_export_ssp_command_writes_the_archive(tmp_path, plant_fmu, controller_f
     system = read_ssp(out)
     assert system.parameter_sets == ["ditc_200rpm", "ditc_400rpm", "ditc_800rpm"]
     assert system.values["controller"]["method"] == 1  # the SSD binds the first method at 400 rpm
+
+
+@pytest.mark.parametrize("cache", ["on", "off"])
+def test_run_ssp_leaves_no_temporary_folder_and_names_the_archive(drive_ssp, tmp_path, cache):
+    """Issue 22, item 2: every `run --ssp` left a 3.2 MB srm_cosim_ssp_* folder in the temporary
+    folder and named it as the FMUs' location. Now the SSP's FMUs are an entry of the extraction
+    cache (bounded with the FMUs'; with the cache off, a folder removed at exit): the temporary
+    folder holds as many folders after the runs as before, and the header names the archive."""
+    temporary = tmp_path / "tmp"
+    temporary.mkdir()
+    env = {
+        **os.environ,
+        "TMPDIR": str(temporary),
+        "SRM_COSIM_CACHE": str(tmp_path / "cache") if cache == "on" else "off",
+    }
+    for _ in range(2):
+        done = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "srm_cosim.cli",
+                "run",
+                "--ssp",
+                str(drive_ssp),
+                "--stop-time",
+                "0.01",
+                "--no-plot",
+                "--quiet",
+                "--output",
+                str(tmp_path / "out"),
+            ],
+            capture_output=True,
+            text=True,
+            env=env,
+            cwd=tmp_path,
+        )
+        assert done.returncode == 0, done.stderr
+        assert f"plant SRMPlant ({drive_ssp}:resources/SRMPlant.fmu)" in done.stdout, done.stdout
+        assert str(temporary) not in done.stdout + done.stderr
+    assert list(temporary.iterdir()) == []
+    if cache == "on":
+        entries = [p.name for p in (tmp_path / "cache" / "fmu").iterdir() if p.name.endswith("-ssp")]
+        assert len(entries) == 1  # one entry for the archive, reused by the second run

@@ -57,6 +57,7 @@ class FmuSpec:
     parameters: dict[str, Any] = field(default_factory=dict)
     inputs: dict[str, float] = field(default_factory=dict)
     solver: Solver | None = None  # how the master integrates a Model Exchange FMU (fmi/solver.py)
+    origin: str | None = None  # where the FMU comes from when `path` is an extraction (an SSP's member)
 
 
 @dataclass(frozen=True)

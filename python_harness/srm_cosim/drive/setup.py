@@ -38,6 +38,7 @@ class FmuInfo:
     parameters: Mapping[str, Any]  # at the start of the run: start value, then the map's, the scenario's, --set
     inputs: Mapping[str, InputSource]
     outputs: frozenset[str]
+    origin: str | None = None  # where it comes from, when `path` is an extraction (an SSP's member)
 
     def parameter(self, name: str) -> Any | None:
         return self.parameters.get(name)
@@ -118,6 +119,7 @@ def describe_setup(
             parameters={**_start_values(md), **spec.parameters, **overrides.get(name, {})},
             inputs=feeds,
             outputs=frozenset(v.name for v in md.modelVariables if v.causality == "output"),
+            origin=spec.origin,
         )
     return DriveSetup(roles, fmus)
 

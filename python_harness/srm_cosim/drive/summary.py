@@ -48,7 +48,7 @@ def display_path(path: Path) -> str:
 
 def _entry(info: FmuInfo, role: str | None) -> str:
     alias = "" if info.name == role else f" as {info.name}"
-    where = display_path(info.path) + ("" if role else ", no role")
+    where = (info.origin or display_path(info.path)) + ("" if role else ", no role")
     return f"{role + ' ' if role else ''}{info.model}{alias} ({where})"
 
 

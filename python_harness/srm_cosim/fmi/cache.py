@@ -29,7 +29,7 @@ import shutil
 import tempfile
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from pathlib import Path
 
 from fmpy import extract
@@ -71,15 +71,15 @@ def _files_of(folder: Path) -> dict[str, int]:
     }
 
 
-def _valid(entry: Path, digest: str) -> bool:
-    """Whether an entry is whole: its manifest names this content, and each file is there with
-    its size."""
+def _valid(entry: Path, digest: str, required: str = "modelDescription.xml") -> bool:
+    """Whether an entry is whole: its manifest names this content, it holds `required`, and each
+    file is there with its size."""
     try:
         manifest = json.loads((entry / MANIFEST).read_text())
         files = manifest["files"]
         return (
             manifest.get("sha256") == digest
-            and "modelDescription.xml" in files
+            and required in files
             and all((entry / name).stat().st_size == size for name, size in files.items())
         )
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
@@ -96,12 +96,14 @@ def _discard(folder: Path) -> None:
     shutil.rmtree(trash, ignore_errors=True)
 
 
-def _extract_into(fmu: Path, root: Path, entry: Path, digest: str, platform: str) -> None:
-    """Extracts to a temporary folder in the cache, then renames it into place; a process that
-    lost the race discards its copy."""
+def _extract_into(
+    fmu: Path, root: Path, entry: Path, digest: str, platform: str, include: Callable[[str], bool] | None = None
+) -> None:
+    """Extracts (what runs on `platform`, or what `include` takes) to a temporary folder in the
+    cache, then renames it into place; a process that lost the race discards its copy."""
     temporary = Path(tempfile.mkdtemp(prefix=".tmp-", dir=root))
     try:
-        extract(fmu, temporary, include=members_for(platform))
+        extract(fmu, temporary, include=include or members_for(platform))
         manifest = {"sha256": digest, "platform": platform, "source": str(fmu), "files": _files_of(temporary)}
         (temporary / MANIFEST).write_text(json.dumps(manifest, indent=1))
         try:
@@ -158,30 +160,45 @@ def evict(root: Path, limit: int, keep: Path | None = None) -> list[Path]:
 def cached_extraction(fmu: Path, platform: str = HOST_PLATFORM) -> Path | None:
     """The cache's entry for `fmu` on `platform`, extracted now if it is not there or damaged;
     None when the cache is off (SRM_COSIM_CACHE=off)."""
+    return _entry_for(fmu, platform, members_for(platform), "modelDescription.xml")
+
+
+def cached_members(archive: Path, members: Collection[str], tag: str) -> Path | None:
+    """The cache's entry holding `members` of a zip archive (an SSP's FMUs: tag "ssp"), keyed by
+    the archive's content and bounded with the FMU entries; None when the cache is off."""
+    wanted = frozenset(members)
+    if not wanted:
+        raise ValueError("cached_members: no member to extract")
+    return _entry_for(archive, tag, wanted.__contains__, min(wanted))
+
+
+def _entry_for(archive: Path, tag: str, include: Callable[[str], bool], required: str) -> Path | None:
     top = cache_dir()
     if top is None:
         return None
     root = top / "fmu"
     root.mkdir(parents=True, exist_ok=True)
-    digest = content_hash(fmu)
-    entry = root / f"{digest}-{platform}"
+    digest = content_hash(archive)
+    entry = root / f"{digest}-{tag}"
     for _ in range(3):  # a damaged entry is moved aside and extracted again; a race lost is retried
-        if _valid(entry, digest):
+        if _valid(entry, digest, required):
             with contextlib.suppress(OSError):  # a cache shared read-only is still used
                 os.utime(entry / MANIFEST)  # recently used, for the eviction
             return entry
         if entry.exists():
             _discard(entry)
-        _extract_into(fmu, root, entry, digest, platform)
-        if _valid(entry, digest):
+        _extract_into(archive, root, entry, digest, tag, include)
+        if _valid(entry, digest, required):
             evict(root, cache_limit_bytes(), keep=entry)
             return entry
     raise OSError(f"the cache entry {entry} keeps coming out damaged")
 
 
-def temporary_extraction(fmu: Path, platform: str = HOST_PLATFORM) -> Path:
-    """A process's own extraction (the cache off, or not writable): what runs on `platform`, in a
-    temporary folder removed when the process exits."""
+def temporary_extraction(
+    fmu: Path, platform: str = HOST_PLATFORM, include: Callable[[str], bool] | None = None
+) -> Path:
+    """A process's own extraction (the cache off, or not writable): what runs on `platform` (or
+    what `include` takes), in a temporary folder removed when the process exits."""
     folder = Path(tempfile.mkdtemp(prefix="srm-cosim-fmu-"))
     atexit.register(shutil.rmtree, folder, ignore_errors=True)
-    return Path(extract(fmu, folder, include=members_for(platform)))
+    return Path(extract(fmu, folder, include=include or members_for(platform)))

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import hashlib
 import io
-import tempfile
 import zipfile
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -16,6 +14,7 @@ from fmpy.ssp.ssd import Component, read_ssd, read_ssv
 from lxml import etree
 
 from srm_cosim.cosim.connections import Connection, ConnectionMap, FmuSpec
+from srm_cosim.fmi.cache import cached_members, temporary_extraction
 from srm_cosim.fmi.fmu import coerce, model_description
 from srm_cosim.interop.ssp_format import FMU_TYPE, OMS, OSP, SSD, SSD_NAME, SspError, SspSystem, qualified
 
@@ -23,17 +22,21 @@ from srm_cosim.interop.ssp_format import FMU_TYPE, OMS, OSP, SSD, SSD_NAME, SspE
 _EXTRACTED: dict[tuple[str, int, int], Path] = {}
 
 
-def _extracted(path: Path, archive: zipfile.ZipFile, members: Iterable[str]) -> Path:
-    """The folder the archive's FMUs are extracted to, once per process and file version."""
+def _extracted(path: Path, members: Iterable[str]) -> Path:
+    """The folder the archive's FMUs are extracted to: an entry of the extraction cache keyed by
+    the archive's content (fmi/cache.py: bounded, shared between processes), else (the cache off
+    or not writable) a temporary folder removed when the process exits; once per process and
+    file version."""
     stat = path.stat()
     key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns)
     folder = _EXTRACTED.get(key)
-    if folder is None:
-        digest = hashlib.sha1(repr(key).encode()).hexdigest()[:12]
-        folder = _EXTRACTED[key] = Path(tempfile.mkdtemp(prefix=f"srm_cosim_ssp_{digest}_"))
-    for member in members:
-        if not (folder / member).is_file():
-            archive.extract(member, folder)
+    wanted = sorted(set(members))
+    if folder is None or not all((folder / m).is_file() for m in wanted):
+        try:
+            entry = cached_members(path, wanted, "ssp")
+        except OSError:
+            entry = None
+        folder = _EXTRACTED[key] = entry or temporary_extraction(path, include=set(wanted).__contains__)
     return folder
 
 
@@ -103,6 +106,7 @@ class _Archive:
     folder: Path  # where the FMUs are extracted
     experiment: tuple[float, float | None, float | None]
     offered: dict[str, str]  # parameter set name -> its .ssv member
+    path: Path  # the archive, for where an FMU comes from in the output ("drive.ssp:resources/X.fmu")
 
 
 def _components(origin: str, system: Any, members: set[str]) -> dict[str, Any]:
@@ -133,7 +137,7 @@ def _open(path: Path) -> _Archive:
         except Exception as exc:  # fmpy raises plain Exceptions, lxml its own, zipfile KeyError
             raise SspError(f"{origin}: {SSD_NAME}: {_first_line(exc)}") from None
         components = _components(origin, ssd.system, members)
-        folder = _extracted(path, archive, sorted({c.source for c in components.values()}))
+        folder = _extracted(path, sorted({c.source for c in components.values()}))
         experiment = _ssd_experiment(origin, archive.read(SSD_NAME))
         offered = {}
         for member in sorted(m for m in members if m.endswith(".ssv")):
@@ -141,7 +145,7 @@ def _open(path: Path) -> _Archive:
                 offered[read_ssv(str(path), resource=member, validate=True).name] = member
             except Exception as exc:
                 raise SspError(f"{origin}: {member}: {_first_line(exc)}") from None
-    return _Archive(ssd.system, components, folder, experiment, offered)
+    return _Archive(ssd.system, components, folder, experiment, offered, path)
 
 
 def _connections(origin: str, ssp: _Archive) -> list[Connection]:
@@ -206,7 +210,8 @@ def _fmu_specs(
                     values[name][var.name] = coerce(var, var.start, name)
         parameters = {k: v for k, v in values[name].items() if causality[k] == "parameter"}
         inputs = {k: v for k, v in values[name].items() if causality[k] != "parameter"}
-        fmus[name] = FmuSpec(name, ssp.folder / component.source, parameters, inputs)
+        origin = f"{ssp.path}:{component.source}"  # the extraction's folder is not where it comes from
+        fmus[name] = FmuSpec(name, ssp.folder / component.source, parameters, inputs, origin=origin)
     return fmus
 
 
