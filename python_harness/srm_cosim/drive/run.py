@@ -4,7 +4,7 @@ the function behind `srm-cosim run`, importable for scripted sweeps."""
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -104,6 +104,19 @@ def run_length(speed_rpm: float, geometry: Geometry, step: float = 1e-4) -> floa
     return default_stop_time(geometry.period_time(max(abs(speed_rpm), SLOWEST_RPM_FOR_RUN_LENGTH)), step=step)
 
 
+def with_run_length(scenario: Scenario, cmap: ConnectionMap) -> Scenario:
+    """The scenario with its stop time: as given, else `srm-cosim run`'s rule (run_length) from the
+    machine data the map's FMUs ship; a UserError when none ships any."""
+    if scenario.stop_time is not None:
+        return scenario
+    geometry = machine_geometry(cmap)
+    if geometry is None:
+        raise UserError(
+            "stop_time: none of the FMUs ships machine data to derive the run length from; give Scenario(stop_time=...)"
+        )
+    return replace(scenario, stop_time=run_length(scenario.speed.initial(), geometry, scenario.step_size))
+
+
 def run_drive(
     scenario: Scenario,
     *,
@@ -139,6 +152,7 @@ def run_drive(
     if cmap is None:
         kwargs = {k: v for k, v in (("plant", plant), ("controller", controller)) if v is not None}
         cmap = default_map(**kwargs)
+    scenario = with_run_length(scenario, cmap)
     inputs, params = _run_settings(cmap, scenario, coupling, apply_scenario, overrides or {})
     master = Master(
         cmap,
@@ -156,9 +170,9 @@ def run_drive(
     if isolate:  # the FMU calls in a child process: a crash keeps what was recorded (isolate.py)
         if session is not None:
             raise UserError("isolate: the FMUs run in a child process, so instances cannot be kept in a session")
-        result = run_isolated(master, scenario.stop_time)
+        result = run_isolated(master, scenario.length)
     else:
-        result = master.run(scenario.stop_time, session=session)
+        result = master.run(scenario.length, session=session)
     return summarize(scenario, result, machine_geometry(cmap), decimation, setup=setup, window=window)
 
 
@@ -316,11 +330,11 @@ def _figures(run: DriveRun, decimation: int) -> tuple[slice, Figures, float | No
             window = (
                 steady_window(angle, period)
                 if angle is not None
-                else time_span(plant["time"], SETTLE_FRACTION * run.scenario.stop_time, run.scenario.stop_time)
+                else time_span(plant["time"], SETTLE_FRACTION * run.scenario.length, run.scenario.length)
             )
         except ValueError as exc:
             raise NoFigures(f"figures of merit: {exc}") from None
-        t_reference = run.scenario.stop_time
+        t_reference = run.scenario.length
     else:
         t0, t1 = asked
         try:

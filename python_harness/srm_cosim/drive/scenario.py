@@ -156,13 +156,25 @@ class Scenario:
     method: int = 4
     speed: Profile = field(default_factory=lambda: Profile.constant(400.0))
     load: Profile = field(default_factory=lambda: Profile.constant(5.0))
-    stop_time: float = 0.2
+    # None: the run length of `srm-cosim run`, set by run_drive from the machine data the FMUs ship:
+    # 12 electrical periods at the initial speed, at least 0.2 s (drive.run.run_length)
+    stop_time: float | None = None
     step_size: float = 1e-4
     speed_mode: str = "free"  # "free": speed loop on the mechanics; "held": dynamometer
     control_mode: str = "speed"  # "speed": PI speed loop; "torque": T_ref_in = load
     pwm: str = "carrier"
     start_at_operating_point: bool = True
     friction: float = 0.005  # the plant's B, for the integrator preload
+
+    @property
+    def length(self) -> float:
+        """The stop time once it is set (run_drive sets a None one by the run-length rule)."""
+        if self.stop_time is None:
+            raise UserError(
+                "Scenario.stop_time is not set: run_drive sets it (12 electrical periods at the initial speed, "
+                "at least 0.2 s), or give Scenario(stop_time=...)"
+            )
+        return self.stop_time
 
     def controller_parameters(self) -> dict[str, Any]:
         params: dict[str, Any] = {"method": self.method, "control_mode": 0 if self.control_mode == "speed" else 1}
@@ -182,12 +194,14 @@ class Scenario:
 
     def inputs(self, plant: str | None = "plant", controller: str | None = "controller") -> list[InputSignal]:
         """The scenario-driven inputs, one value per step sampled at the step's start; plant and
-        controller: the FMUs of those roles (None: the map has no such role, nothing for it)."""
-        n = int(round(self.stop_time / self.step_size))
-        t = np.arange(n) * self.step_size
+        controller: the FMUs of those roles (None: the map has no such role, nothing for it). A
+        profile that changes needs the stop time (`length`); constant ones do not."""
 
         def signal(profile: Profile, scale: float = 1.0) -> float | np.ndarray:
-            return profile.initial() * scale if profile.is_constant else profile.sample(t) * scale
+            if profile.is_constant:
+                return profile.initial() * scale
+            t = np.arange(int(round(self.length / self.step_size))) * self.step_size
+            return profile.sample(t) * scale
 
         omega_ref = signal(self.speed, RAD_PER_S_PER_RPM)
         load = signal(self.load)

@@ -258,9 +258,7 @@ def _last_change(run: DriveRun) -> float | None:
     ):
         if applied and not profile.interpolate:
             times += [
-                t
-                for t, a, b in zip(profile.times[1:], profile.values, profile.values[1:])
-                if a != b and t < s.stop_time
+                t for t, a, b in zip(profile.times[1:], profile.values, profile.values[1:]) if a != b and t < s.length
             ]
     return max(times) if times else None
 

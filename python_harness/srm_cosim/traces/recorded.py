@@ -209,7 +209,7 @@ def _write_reference(folder: Path, label: str, trace: dict[str, np.ndarray], run
         v.name for v in model_description(fmu).modelVariables if v.type in ("Integer", "Boolean", "Enumeration")
     }
     s = run.scenario
-    options = options_for(default_tolerances(trace, integers), 0.0, s.stop_time, s.step_size)
+    options = options_for(default_tolerances(trace, integers), 0.0, s.length, s.step_size)
     existing = folder / f"{label}_ref.opt"
     if existing.is_file():  # the user's tolerances outlive a new recording
         kept = read_options(existing)
@@ -281,7 +281,7 @@ def read_recorded(case: Case) -> RecordedRun:
         if ssp is None:
             cmap = load_map(case.folder / MAP_FILE)
         else:
-            cmap, scenario = _open_ssp(case, ssp, parameter_set, scenario.stop_time)
+            cmap, scenario = _open_ssp(case, ssp, parameter_set, scenario.length)
     except UserError as exc:
         raise ReferenceCaseError(f"{case.name}: {str(exc).splitlines()[0]}") from None
     fields = (drive.coupling, drive.decimation, overrides, allow, digests, ssp, parameter_set)

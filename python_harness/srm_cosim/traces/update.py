@@ -81,7 +81,7 @@ def write_controller_case(out: Path, case: ControllerCase, plant: Path, controll
         if signal.fmu == "controller":
             values = np.broadcast_to(np.asarray(signal.values, dtype=float), (len(inputs["time"]) - 1,))
             inputs[signal.variable] = np.append(values, values[-1])  # held at t_N
-    options = options_for(case.tolerances, 0.0, scenario.stop_time, scenario.step_size, case.start_values())
+    options = options_for(case.tolerances, 0.0, scenario.length, scenario.step_size, case.start_values())
     folder = out / case.folder
     return [
         write_csv(folder / f"{case.model}_in.csv", inputs),
@@ -108,7 +108,7 @@ def write_drive_case(out: Path, case: DriveCase, plant: Path, controller: Path) 
     tolerances = {"plant": DRIVE_PLANT_TOLERANCES, "controller": DRIVE_CONTROLLER_TOLERANCES}
     for role in ("plant", "controller"):
         # StepSize is the coupling step; the rows are every decimation-th point of it
-        options = options_for(tolerances[role], 0.0, s.stop_time, s.step_size)
+        options = options_for(tolerances[role], 0.0, s.length, s.step_size)
         written.append(write_csv(folder / f"{role}_ref.csv", run.of(role)))
         described = f"{case.describe()}; the scenario: {SCENARIO_FILE}"
         written.append(write_options(folder / f"{role}_ref.opt", options, described))
