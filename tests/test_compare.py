@@ -4,6 +4,7 @@ exit codes and messages."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -196,7 +197,8 @@ def test_cli_exit_codes_pass_and_fail(files, tmp_path):
     assert ok.returncode == 0 and "2 of 2 signals pass" in ok.stdout, ok.stderr
     bad = cli(str(files["bad"]), str(files["ref"]), "--junit", str(tmp_path / "j.xml"))
     assert bad.returncode == 1
-    assert "bad.csv: y: first out of tolerance at t = 0.0051 s" in bad.stderr
+    assert re.search(r"bad\.csv +y +FAIL \(50/101\) .* 0\.0051 +atol 1e-09, rtol 0$", bad.stdout, re.MULTILINE)
+    assert bad.stderr == ""  # the table says it, once
     assert (tmp_path / "j.xml").is_file() and (tmp_path / "compare-failures" / "bad_y.png").is_file()
 
 

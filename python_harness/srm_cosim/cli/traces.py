@@ -19,7 +19,7 @@ from srm_cosim.errors import UserError
 from srm_cosim.interop.ssp import read_ssp, scenario_of
 from srm_cosim.report.traces import plot_failures
 from srm_cosim.traces.compare import compare_paths
-from srm_cosim.traces.formats import failure_lines, format_table, write_junit
+from srm_cosim.traces.formats import format_table, notes_line, write_junit
 from srm_cosim.traces.recorded import RecordedRun, record_case, use_ssp_reader
 from srm_cosim.traces.store import REFERENCES, find_cases
 from srm_cosim.traces.update import update
@@ -62,14 +62,15 @@ def add_compare_parser(sub: Any) -> None:
 def cmd_compare(args: argparse.Namespace) -> int:
 
     reports = compare_paths(args.result, args.reference, args.mode, args.signals)
+    # each failing signal is said once, in the table (its row has when it first fails and its
+    # worst error); nothing is repeated on stderr
     print(format_table(reports, failed_only=args.failed_only))
-    for note in (n for r in reports for n in r.notes):
-        print(f"note: {note}")
+    note = notes_line(reports)
+    if note:
+        print(note)
     if args.junit:
         print(f"wrote {write_junit(reports, args.junit)}")
     failed = [r for r in reports if not r.passed]
-    for line in failure_lines(reports):
-        print(f"srm-cosim: {line}", file=sys.stderr)
     if failed and not args.no_plots:
         folder = args.plots or (args.result if args.result.is_dir() else args.result.parent) / "compare-failures"
         figures = plot_failures(failed, folder)

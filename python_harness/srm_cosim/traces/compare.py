@@ -188,7 +188,13 @@ class FileReport:
     reference: dict[str, np.ndarray] = field(repr=False)
     options: Options = field(repr=False)
     mode: str = "strict"
-    notes: list[str] = field(default_factory=list)  # signals only one side has
+    only_in_result: list[str] = field(default_factory=list)  # signals the reference lacks: not compared
+    units: dict[str, str] = field(default_factory=dict)  # per signal, from the case's FMU; none: unit unknown
+
+    @property
+    def notes(self) -> list[str]:
+        """A line per signal only in the result (formats.notes_line says them all in one)."""
+        return [f"{self.label or 'result'}: {n} is only in the result" for n in self.only_in_result]
 
     @property
     def passed(self) -> bool:
@@ -381,8 +387,7 @@ def compare_traces(
             )
         )
     only = sorted(set(result) - set(reference) - {"time"})
-    notes = [f"{label or 'result'}: {n} is only in the result" for n in only]
-    return FileReport(label, reports, result, reference, options, mode, notes)
+    return FileReport(label, reports, result, reference, options, mode, only)
 
 
 # ---------------------------------------------------------------------------------- files and folders

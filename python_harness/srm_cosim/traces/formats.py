@@ -87,6 +87,12 @@ def _message(s: SignalReport) -> str:
     )
 
 
-def failure_lines(reports: Sequence[FileReport]) -> list[str]:
-    """One line per failing signal, naming the file, the signal and the time."""
-    return [f"{r.label}: {_message(s)}" for r in reports for s in r.failed]
+def notes_line(reports: Sequence[FileReport]) -> str | None:
+    """The signals only in the results (not compared), all in one line: a run folder holds every
+    output, a reference case only those it checks. None when there are none."""
+    files = [(r.label or "result", r.only_in_result) for r in reports if r.only_in_result]
+    if not files:
+        return None
+    count = sum(len(names) for _, names in files)
+    listed = "; ".join(f"{label}: {', '.join(names)}" for label, names in files)
+    return f"note: {count} signal{'s' if count != 1 else ''} only in the result, not compared: {listed}"
