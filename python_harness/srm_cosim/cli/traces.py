@@ -22,6 +22,7 @@ from srm_cosim.traces.compare import compare_paths
 from srm_cosim.traces.formats import format_table, notes_line, write_junit
 from srm_cosim.traces.recorded import RecordedRun, record_case, use_ssp_reader
 from srm_cosim.traces.store import REFERENCES, find_cases
+from srm_cosim.traces.units import attach_units
 from srm_cosim.traces.update import update
 from srm_cosim.traces.verify import junit_reports, outcome_line, summary, verify
 
@@ -61,7 +62,7 @@ def add_compare_parser(sub: Any) -> None:
 
 def cmd_compare(args: argparse.Namespace) -> int:
 
-    reports = compare_paths(args.result, args.reference, args.mode, args.signals)
+    reports = attach_units(compare_paths(args.result, args.reference, args.mode, args.signals))
     # each failing signal is said once, in the table (its row has when it first fails and its
     # worst error); nothing is repeated on stderr
     print(format_table(reports, failed_only=args.failed_only))

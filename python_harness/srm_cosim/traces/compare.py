@@ -190,6 +190,7 @@ class FileReport:
     mode: str = "strict"
     only_in_result: list[str] = field(default_factory=list)  # signals the reference lacks: not compared
     units: dict[str, str] = field(default_factory=dict)  # per signal, from the case's FMU; none: unit unknown
+    reference_path: Path | None = None  # the reference file (compare_paths): traces.units finds its FMU
 
     @property
     def notes(self) -> list[str]:
@@ -437,10 +438,11 @@ def compare_paths(
     result: str | Path, reference: str | Path, mode: str = "strict", signals: Sequence[str] | None = None
 ) -> list[FileReport]:
     """Compares result and reference files, or folders of them; options from each `X_ref.opt`."""
-    reports = [
-        compare_traces(read_trace(res), read_trace(ref), options_of(ref), mode, signals, label=str(res))
-        for res, ref in pairs(Path(result), Path(reference))
-    ]
+    reports = []
+    for res, ref in pairs(Path(result), Path(reference)):
+        report = compare_traces(read_trace(res), read_trace(ref), options_of(ref), mode, signals, label=str(res))
+        report.reference_path = ref
+        reports.append(report)
     if not any(r.signals for r in reports):
         chosen = " ".join(signals or [])
         raise CompareInputError(f"--signals {chosen}: no signal that result and reference share matches")
