@@ -3,6 +3,9 @@ band, the signal's unit from the reference case's FMU (or "unit unknown"), legen
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -116,3 +119,18 @@ def test_a_failure_figure_of_a_case_has_the_unit_of_its_fmu(tmp_path):
     assert isinstance(reports[0], FileReport) and reports[0].units["i[1]"] == "A"
     figures = dict(failure_figures(reports))
     _check_layout(figures["plant_i_1.png"], "A")
+
+
+@needs_fmus
+def test_units_of_a_recorded_case_come_from_the_fmu_its_map_names(tmp_path):
+    recorded = subprocess.run(
+        [sys.executable, "-m", "srm_cosim.cli", "reference", "--record", "short", "--output", str(tmp_path)]
+        + ["--stop-time", "0.002"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert recorded.returncode == 0, recorded.stderr
+    units = reference_units(tmp_path / "recorded" / "short" / "plant_ref.csv")
+    assert units is not None and units["i[2]"] == "A" and units["T_e"] == "N.m"
+    assert reference_units(tmp_path / "recorded" / "short" / "nobody_ref.csv") is None
