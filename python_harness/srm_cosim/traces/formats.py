@@ -96,3 +96,9 @@ def notes_line(reports: Sequence[FileReport]) -> str | None:
     count = sum(len(names) for _, names in files)
     listed = "; ".join(f"{label}: {', '.join(names)}" for label, names in files)
     return f"note: {count} signal{'s' if count != 1 else ''} only in the result, not compared: {listed}"
+
+
+def failure_lines(reports: Sequence[FileReport]) -> list[str]:
+    """One line per failing signal, naming the file, the signal and the time: for a log of your
+    own (the command says each failure once, in its table)."""
+    return [f"{r.label}: {_message(s)}" for r in reports for s in r.failed]
