@@ -8,11 +8,15 @@ tree gives byte-identical FMUs, whatever the build directory or checkout path.
     python build_scripts/build_fmu.py SRMPlant --targets linux64,win64
     python build_scripts/build_fmu.py --list-data-writers      (the files machine data depends on)
     python build_scripts/build_fmu.py --kernel                 -> build/kernel/linux64/libsrm_kernel.so
+    python build_scripts/build_fmu.py SRMPlant --fmi 3         -> dist/fmi3/SRMPlant.fmu
 
 Shipped FMUs get a binary for every platform of TARGETS whose compiler is present: linux64 with
 $CC (default gcc), win64 and darwin64 (a universal x86_64 + arm64 dylib) cross-compiled with zig
 ($ZIG, else the `ziglang` package of the build extra); a platform without its compiler is skipped
-and said so. The sanitizer build, --extra-cflags variants and the test FMUs are linux64 only
+and said so. `--fmi 3` builds the FMU's FMI 3.0 Co-Simulation twin from the same cores and the
+same XML source (fmu_src/common/fmi3_cs.c, build_scripts/gen_fmi3_description.py), with FMI 3.0's
+platform folders: x86_64-linux, x86_64-windows, and x86_64-darwin and aarch64-darwin (one thin dylib
+each). The sanitizer build, --extra-cflags variants and the test FMUs are linux64 only
 unless --targets names more. SOURCE_DATE_EPOCH, if set, dates the archive entries.
 """
 
@@ -37,6 +41,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import gen_fmi3_description  # noqa: E402
 import gen_model_vars  # noqa: E402
 
 # The project's strict warnings, for the FMUs and the host programs alike (compile_program).
@@ -156,6 +161,18 @@ TARGETS = {
     ),
 }
 NATIVE = "linux64"
+
+# FMI 3.0 names a folder per architecture and OS: the platforms above (what --targets names) as
+# FMI 3.0 folders, macOS as two thin dylibs instead of one universal file
+FMI3_TARGETS = {
+    "linux64": (dataclasses.replace(TARGETS["linux64"], platform="x86_64-linux"),),
+    "win64": (dataclasses.replace(TARGETS["win64"], platform="x86_64-windows"),),
+    "darwin64": (
+        dataclasses.replace(TARGETS["darwin64"], platform="x86_64-darwin", zig_targets=("x86_64-macos.11.0",)),
+        dataclasses.replace(TARGETS["darwin64"], platform="aarch64-darwin", zig_targets=("aarch64-macos.11.0",)),
+    ),
+}
+FMI3_PLATFORMS = [t.platform for targets in FMI3_TARGETS.values() for t in targets]
 
 
 def c_compiler() -> list[str]:
@@ -453,16 +470,25 @@ def build(
     extra_cflags: Sequence[str] = (),
     targets: Sequence[str] | None = None,
     report: list[str] | None = None,
+    fmi: int = 2,
 ) -> Path:
     """Builds out_dir/<model_id>.fmu with a binary for each of `targets` (default_targets if
-    None) whose compiler is present; each platform skipped and why is appended to `report`."""
+    None) whose compiler is present; each platform skipped and why is appended to `report`.
+    fmi=3: the FMI 3.0 Co-Simulation build (its model description and build description
+    generated from the same XML, fmi3_cs.c in place of fmi2_cs.c, FMI3_TARGETS' folders)."""
     recipe = RECIPES[model_id]
     xml_path = recipe.xml
-    work = build_dir / ("sanitize" if sanitize else "release") / model_id
+    work = build_dir / ("sanitize" if sanitize else "release") / (model_id if fmi == 2 else f"fmi3/{model_id}")
     gen_dir = work / "gen"
     gen_model_vars.generate(xml_path, gen_dir)
     src_dirs = [ROOT / "fmu_src" / d for d in recipe.shared] + [recipe.model_dir, gen_dir]
-    sources = [locate(name, src_dirs) for name in source_files(xml_path)]
+    entries = {"modelDescription.xml": xml_path}
+    names = source_files(xml_path)
+    if fmi == 3:
+        description, build_description = gen_fmi3_description.generate(xml_path, work / "fmi3")
+        entries = {"modelDescription.xml": description, "sources/buildDescription.xml": build_description}
+        names = gen_fmi3_description.source_files(ET.parse(xml_path).getroot())
+    sources = [locate(name, src_dirs) for name in names]
     headers = sorted({h for d in src_dirs for h in d.glob("*.h")})
     staged = work / "src"
     stage(sources + headers, staged)
@@ -470,20 +496,19 @@ def build(
     chosen = list(targets) if targets is not None else default_targets(model_id, sanitize, extra_cflags)
     if sanitize and chosen != [NATIVE]:
         raise SystemExit(f"build_fmu: the sanitizer build is {NATIVE} only")
-    entries = {"modelDescription.xml": xml_path}
     for platform in chosen:
-        target = TARGETS[platform]
-        compiler = target_compiler(target)
-        if compiler is None:
-            if report is not None:
-                report.append(f"skipped {platform}: {missing_compiler(target)}")
-            continue
-        # the sanitizer build leaves the runtime's symbols to the process that preloads it, so it
-        # cannot link with -z defs
-        linked = dataclasses.replace(target, link=("-shared", "-lm")) if sanitize else target
-        binary = build_binary(model_id, linked, compiler, staged, [s.name for s in sources], work, flags)
-        entries[f"binaries/{platform}/{model_id}{target.suffix}"] = binary
-    if len(entries) == 1:
+        for target in FMI3_TARGETS[platform] if fmi == 3 else (TARGETS[platform],):
+            compiler = target_compiler(target)
+            if compiler is None:
+                if report is not None:
+                    report.append(f"skipped {target.platform}: {missing_compiler(target)}")
+                continue
+            # the sanitizer build leaves the runtime's symbols to the process that preloads it, so
+            # it cannot link with -z defs
+            linked = dataclasses.replace(target, link=("-shared", "-lm")) if sanitize else target
+            binary = build_binary(model_id, linked, compiler, staged, [s.name for s in sources], work, flags)
+            entries[f"binaries/{target.platform}/{model_id}{target.suffix}"] = binary
+    if not any(name.startswith("binaries/") for name in entries):
         raise SystemExit(f"build_fmu: {model_id}: no compiler for any of {', '.join(chosen)}")
     entries.update({f"sources/{path.name}": staged / path.name for path in sources + headers})
     if recipe.grid:
@@ -524,10 +549,10 @@ def build_kernel(build_dir: Path) -> Path:
 
 
 def platforms_of(fmu: Path) -> list[str]:
-    """The platform folders of binaries/ in an FMU, in TARGETS order."""
+    """The platform folders of binaries/ in an FMU, in TARGETS (or FMI3_PLATFORMS) order."""
     with zipfile.ZipFile(fmu) as archive:
         folders = {name.split("/")[1] for name in archive.namelist() if name.startswith("binaries/")}
-    return [p for p in TARGETS if p in folders]
+    return [p for p in [*TARGETS, *FMI3_PLATFORMS] if p in folders]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -535,6 +560,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("model", nargs="?", choices=sorted(RECIPES))
     parser.add_argument("--sanitize", action="store_true", help="AddressSanitizer + UBSan build")
     parser.add_argument("--out-dir", type=Path, default=None)
+    parser.add_argument(
+        "--fmi",
+        type=int,
+        choices=(2, 3),
+        default=2,
+        help="the FMI version: 2 (default, dist/) or 3 (the FMI 3.0 Co-Simulation build, dist/fmi3/)",
+    )
     parser.add_argument("--build-dir", type=Path, default=ROOT / "build")
     parser.add_argument(
         "--extra-cflags",
@@ -571,6 +603,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("the model to build is required")
     default_dir = ROOT / "dist" if not RECIPES[args.model].test_only else args.build_dir / "test_fmus"
     out_dir = args.out_dir or (args.build_dir / "sanitize" if args.sanitize else default_dir)
+    if args.fmi == 3 and args.out_dir is None:
+        out_dir = out_dir / "fmi3"
     targets = None
     if args.targets:
         targets = list(TARGETS) if args.targets == "all" else args.targets.split(",")
@@ -580,7 +614,14 @@ def main(argv: list[str] | None = None) -> int:
     report: list[str] = []
     try:
         fmu = build(
-            args.model, out_dir, args.build_dir.resolve(), args.sanitize, args.extra_cflags.split(), targets, report
+            args.model,
+            out_dir,
+            args.build_dir.resolve(),
+            args.sanitize,
+            args.extra_cflags.split(),
+            targets,
+            report,
+            fmi=args.fmi,
         )
     except gen_model_vars.ModelDescriptionError as exc:
         print(f"build_fmu: {exc}", file=sys.stderr)
