@@ -1,7 +1,8 @@
 # srm-cosim: every target creates the virtual environment and builds what it needs.
 #   make run    build the FMUs, simulate the default scenario, print figures, write results/
 #   make fmus   the FMUs with binaries for linux64 ($CC), win64 and darwin64 (zig, the build extra),
-#               and the master's native stepping kernel (linux64, $CC)
+#               their FMI 3.0 builds (dist/fmi3/: x86_64-linux, x86_64-windows, x86_64-darwin,
+#               aarch64-darwin) and the master's native stepping kernel (linux64, $CC)
 #   make test   the whole test suite, then the physics and bad-input tests on the ASan+UBSan build
 #   make test-fast  the quick tier for the inner loop (under a minute): every test not marked slow
 #   make lint   text hygiene, ruff (lint and format), mypy on the harness, the import layers (import-linter),
@@ -29,7 +30,9 @@ endif
 export CC
 MODELS := SRMPlant DPTCController
 FMUS   := $(MODELS:%=dist/%.fmu)
-SANITIZED := $(MODELS:%=build/sanitize/%.fmu)
+# the FMI 3.0 Co-Simulation builds of the same models (build_fmu.py --fmi 3)
+FMUS3  := $(MODELS:%=dist/fmi3/%.fmu)
+SANITIZED := $(MODELS:%=build/sanitize/%.fmu) $(MODELS:%=build/sanitize/fmi3/%.fmu)
 # the master's native stepping kernel (fmu_src/host/srm_kernel.c): host-native, built with the FMUs
 # (every target that runs the master depends on `fmus`)
 KERNEL := build/kernel/linux64/libsrm_kernel.so
@@ -47,7 +50,11 @@ ASAN_RUNTIME = $(shell $(CC) -print-file-name=libasan.so) $(shell $(CC) -print-f
 # finds them; build_fmu.py also keeps a content hash of them next to the data), and the
 # single-FMU reference cases it ships in documentation/references/.
 BUILD_SCRIPTS := $(wildcard build_scripts/*.py)
-COMMON_C      := $(wildcard fmu_src/common/*)
+# the shared FMI layer: an FMI 2.0 build compiles fmi2_cs.c, an FMI 3.0 build fmi3_cs.c (and fmi2_cs.h,
+# the instance and hooks both are written on); each FMU's list below is its FMI 2.0 build's
+FMI2_LAYER    := fmu_src/common/fmi2_cs.c
+FMI3_LAYER    := fmu_src/common/fmi3_cs.c
+COMMON_C      := $(filter-out $(FMI3_LAYER),$(wildcard fmu_src/common/*))
 MACHINE_C     := $(wildcard fmu_src/machine/*) build_scripts/md_pack.c  # and the tool that packs the data
 DATA_WRITERS  := $(shell $(PYTHON) build_scripts/build_fmu.py --list-data-writers)
 MACHINE_DOCS  := docs/machine-data-format.md
@@ -83,6 +90,12 @@ dist/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 	$(PY) build_scripts/build_fmu.py $*
 build/sanitize/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 	$(PY) build_scripts/build_fmu.py $* --sanitize
+# the FMI 3.0 builds: the FMI 2.0 build's inputs with the FMI 3.0 layer in place of the FMI 2.0 one
+# (these patterns win over the ones above: make takes the shortest stem)
+dist/fmi3/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$(filter-out $(FMI2_LAYER),$$($$*_INPUTS)) $(FMI3_LAYER)
+	$(PY) build_scripts/build_fmu.py $* --fmi 3
+build/sanitize/fmi3/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$(filter-out $(FMI2_LAYER),$$($$*_INPUTS)) $(FMI3_LAYER)
+	$(PY) build_scripts/build_fmu.py $* --fmi 3 --sanitize
 build/test_fmus/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 	$(PY) build_scripts/build_fmu.py $*
 build/tsan/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
@@ -91,7 +104,7 @@ build/tsan/%.fmu: $(STAMP) $(BUILD_SCRIPTS) $$($$*_INPUTS)
 $(KERNEL): $(STAMP) $(BUILD_SCRIPTS) fmu_src/host/srm_kernel.c fmu_src/host/srm_kernel.h
 	$(PY) build_scripts/build_fmu.py --kernel
 
-fmus: $(FMUS) $(KERNEL)
+fmus: $(FMUS) $(FMUS3) $(KERNEL)
 sanitize: $(SANITIZED)
 tsan: $(TSAN_FMUS)
 
@@ -131,6 +144,7 @@ bench: fmus $(TEST_FMUS)
 wheel: fmus
 	rm -rf python_harness/srm_cosim/fmus && mkdir -p python_harness/srm_cosim/fmus
 	cp $(FMUS) python_harness/srm_cosim/fmus/
+	mkdir -p python_harness/srm_cosim/fmus/fmi3 && cp $(FMUS3) python_harness/srm_cosim/fmus/fmi3/
 	rm -rf python_harness/srm_cosim/native && mkdir -p python_harness/srm_cosim/native
 	cp $(KERNEL) python_harness/srm_cosim/native/
 	rm -rf build/lib build/bdist.*  # setuptools' staging: a module deleted since must not ship

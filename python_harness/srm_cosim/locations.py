@@ -37,6 +37,12 @@ def fmu_path(model: str) -> Path:
     return fmu_dir() / f"{model}.fmu"
 
 
+def fmu3_path(model: str) -> Path:
+    """The FMI 3.0 Co-Simulation build of one of our FMUs (`make fmus`: dist/fmi3/), in the fmi3/
+    folder of fmu_dir(), whether it exists or not."""
+    return fmu_dir() / "fmi3" / f"{model}.fmu"
+
+
 def test_fmu_path(model: str) -> Path:
     """A test FMU of tests/fmus/ (Probe, HysteresisController, AngleProbe), built into build/test_fmus/."""
     return TEST_FMU_DIR / f"{model}.fmu"
