@@ -23,7 +23,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from srm_cosim.fmi.fmu import model_description
 from srm_cosim.locations import fmu3_path, fmu_path
 from srm_cosim.traces.run import assign_roles, run_case
 from srm_cosim.traces.store import REFERENCES, find_cases
@@ -407,8 +406,12 @@ def test_instantiation_with_event_mode_or_a_wrong_token_is_refused_with_a_messag
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName="refused",
         )
+
+        def log(env, status, category, message, messages=messages):
+            messages.append(message.decode())
+
         with pytest.raises(Exception, match="Failed to instantiate"):
-            slave.instantiate(logMessage=lambda env, s, c, m: messages.append(m.decode()), **options)
+            slave.instantiate(logMessage=log, **options)
         assert any(expected in m for m in messages), messages
         slave.freeLibrary()
 
