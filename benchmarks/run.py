@@ -73,6 +73,7 @@ def main() -> int:
         "benchmarks.sweep",
         "benchmarks.startup",
         "benchmarks.members",
+        "benchmarks.fmi3",
     )
     for module in modules:
         rows += optional_rows(module)
