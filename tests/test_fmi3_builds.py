@@ -151,6 +151,30 @@ def test_sources_carry_a_build_description_of_the_fmi3_layer(fmu3, model):
     assert "sources/fmi2_cs.c" not in names
 
 
+@pytest.mark.slow
+def test_fmpy_compile_rebuilds_the_controller_from_its_build_description(tmp_path):
+    from fmpy import simulate_fmu
+
+    shipped = built(fmu3_path("DPTCController"))
+    rebuilt = tmp_path / shipped.name
+    with zipfile.ZipFile(shipped) as source, zipfile.ZipFile(rebuilt, "w") as target:
+        for info in source.infolist():
+            if not info.filename.startswith("binaries/"):
+                target.writestr(info, source.read(info))
+    result = subprocess.run(
+        [sys.executable, "-m", "fmpy", "compile", str(rebuilt)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    start = {"omega": 41.9, "i[1]": 3.0, "theta": 0.1, "method": 4}
+    runs = [simulate_fmu(str(f), start_values=start, stop_time=0.01, output_interval=1e-4) for f in (shipped, rebuilt)]
+    for name in runs[0].dtype.names:
+        np.testing.assert_allclose(runs[1][name], runs[0][name], rtol=1e-12, atol=1e-12, err_msg=name)
+
+
 # ---------------------------------------------------------------------------------- binaries
 
 
