@@ -476,3 +476,75 @@ def test_a_second_fmi3_importer_runs_the_plant_as_fmpy_does(tmp_path):
     for name in ("i[1]", "omega", "T_e_mean"):
         column = next(c for c in theirs.dtype.names if c.strip('"') == name)
         assert np.array_equal(theirs[column][-1], ours[name][-1]), name
+
+
+# ---------------------------------------------------------------------------------- under wine
+
+WINE_RUNS = {
+    "SRMPlant": (
+        {"pwm_mode": 0, "speed_mode": 1, "omega_set": 41.9, "duty[1]": 0.8, "duty[2]": -0.4},
+        ["i[1]", "i[2]", "psi[1]", "T_e_mean", "theta", "E_in", "W_field"],
+    ),
+    "DPTCController": (
+        {"control_mode": 0, "omega_ref": 41.9, "omega": 41.0, "i[1]": 3.0, "i[2]": 0.5, "theta": 0.1},
+        ["duty[1]", "duty[2]", "duty[3]", "T_ref", "T_ref_phase[1]", "T_est"],
+    ),
+}
+WINE_STEPS = 100
+
+
+@pytest.fixture(scope="module")
+def drivers(tmp_path_factory) -> dict[str, list[str]]:
+    """tests/c/fmu3_steps.c built for this machine with $CC and for Windows with zig, as commands."""
+    zig = build_fmu.zig_compiler()
+    runner = shutil.which("wine") or shutil.which("wine64")
+    if zig is None or runner is None:
+        pytest.skip("zig and wine are needed to run the x86_64-windows DLLs (apt-get install wine64)")
+    out = tmp_path_factory.mktemp("fmu3_steps")
+    source = [ROOT / "tests" / "c" / "fmu3_steps.c"]
+    native = build_fmu.compile_program(source, out / "fmu3_steps", libs=["-ldl"])
+    windows = [*zig, "-target", "x86_64-windows-gnu"]
+    exe = build_fmu.compile_program(source, out / "fmu3_steps.exe", flags=["-s"], libs=[], compiler=windows)
+    return {"x86_64-linux": [str(native)], "x86_64-windows": [runner, str(exe)]}
+
+
+def _run_steps(command: list[str], platform: str, fmu: Path, model: str, wineprefix: Path) -> np.ndarray:
+    md = read_md(fmu)
+    variables = {v.name: v for v in md.modelVariables}
+    settings, outputs = WINE_RUNS[model]
+    arguments = [
+        f"{'r' if variables[name].type == 'Float64' else 'i'}{variables[name].valueReference}={value!r}"
+        for name, value in settings.items()
+    ] + [f"o{variables[name].valueReference}" for name in outputs]
+    unzipdir = Path(unpacked(fmu))
+    library = unzipdir / "binaries" / platform / f"{model}{'.dll' if 'windows' in platform else '.so'}"
+    resources = unzipdir.resolve() / "resources"
+    if "windows" in platform:  # the path under wine's drive Z:, which maps the Unix root
+        location, resource_path = "Z:" + str(library).replace("/", "\\"), "Z:" + str(resources).replace("/", "\\")
+        resource_path += "\\"
+    else:
+        location, resource_path = str(library), f"{resources}/"
+    env = {**os.environ, "WINEPREFIX": str(wineprefix), "WINEDEBUG": "-all", "WINEDLLOVERRIDES": "mscoree,mshtml="}
+    result = subprocess.run(
+        [*command, location, resource_path, md.guid, str(WINE_STEPS), "1e-4", *arguments],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+    )
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
+    rows = np.array([[float(x) for x in line.split()] for line in result.stdout.splitlines()])
+    assert rows.shape == (WINE_STEPS, 1 + len(outputs))
+    return rows
+
+
+@pytest.mark.slow
+def test_the_windows_dll_under_wine_reproduces_the_linux_outputs(fmu3, model, drivers, tmp_path_factory):
+    _binary(fmu3, model, "x86_64-windows")  # skips if the FMU has none
+    prefix = tmp_path_factory.getbasetemp() / "wineprefix3"
+    linux = _run_steps(drivers["x86_64-linux"], "x86_64-linux", fmu3, model, prefix)
+    windows = _run_steps(drivers["x86_64-windows"], "x86_64-windows", fmu3, model, prefix)
+    assert np.ptp(linux[:, 1:], axis=0).max() > 0.0, "the run did nothing to compare"
+    identical = int(np.sum(windows == linux))
+    print(f"{model}: x86_64-windows under wine vs x86_64-linux: {identical}/{linux.size} values bit-identical")
+    np.testing.assert_array_equal(windows, linux)
