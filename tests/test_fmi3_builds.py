@@ -231,6 +231,7 @@ def test_binary_exports_the_fmi3_functions_and_nothing_else(fmu3, model, platfor
     assert names - FMI3_FUNCTIONS - TOOLCHAIN_EXPORTS.get(platform, set()) == set()
 
 
+@pytest.mark.slow
 def test_the_build_is_reproducible_from_the_same_tree(tmp_path):
     """Two builds in two build folders give the same bytes (the linux64 binary, the archive)."""
     if SANITIZED:
