@@ -444,39 +444,53 @@ def test_instantiation_with_event_mode_or_a_wrong_token_is_refused_with_a_messag
 # ---------------------------------------------------------------------------------- a second importer
 
 
+FMI_SIM = ROOT / "build" / "fmi-sim" / "bin" / "fmi-sim"
+# what fmi-sim 0.7's description parser (the fmi-schema crate 0.8) cannot read of a valid FMI 3.0
+# description: it knows no `unit`, `displayUnit`, `quantity` or `nominal` on a Float64 and spells
+# BaseUnit's `A` and `K` in lower case, so it refuses every description with units; the copy it
+# runs has them removed (our binaries and variables as they are)
+FMI_SIM_UNREADABLE = re.compile(rb' (unit|displayUnit|quantity|nominal|relativeQuantity|unbounded)="[^"]*"')
+
+
 def _fmi_sim() -> str:
-    """The Rust fmi-sim (crates.io; `make fmi-sim` installs it into build/fmi-sim/), or skip."""
-    found = shutil.which("fmi-sim") or next(
-        (str(p) for p in [ROOT / "build" / "fmi-sim" / "bin" / "fmi-sim"] if p.is_file()), None
-    )
+    """The Rust fmi-sim (crates.io), installed by `make fmi-sim` into build/fmi-sim/, or skip."""
+    found = shutil.which("fmi-sim") or (str(FMI_SIM) if FMI_SIM.is_file() else None)
     if not found:
-        pytest.skip("fmi-sim (the Rust FMI 3.0 importer, `make fmi-sim`) is not installed")
+        pytest.skip("fmi-sim (the Rust FMI 3.0 importer) is not installed: `make fmi-sim` builds it (a few minutes)")
     return found
 
 
-def test_a_second_fmi3_importer_runs_the_plant_as_fmpy_does(tmp_path):
+def _readable_by_fmi_sim(fmu: Path, out: Path) -> Path:
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(out, "w") as target:
+        for info in source.infolist():
+            data = source.read(info)
+            if info.filename == "modelDescription.xml":
+                data = re.sub(rb"<UnitDefinitions>.*?</UnitDefinitions>", b"", data, flags=re.S)
+                data = FMI_SIM_UNREADABLE.sub(b"", data)
+            target.writestr(info, data)
+    return out
+
+
+def test_a_second_fmi3_importer_runs_each_build_as_fmpy_does(fmu3, model, tmp_path):
     from fmpy import simulate_fmu
 
     tool = _fmi_sim()
-    fmu = built(fmu3_path("SRMPlant"))
-    out = tmp_path / "plant.csv"
-    result = subprocess.run(
-        [tool, "--model", str(fmu), "--output-file", str(out), "cs", "--help"], capture_output=True, text=True
-    )
-    assert result.returncode in (0, 1, 2), result.stderr
-    start = {"speed_mode": "1", "omega_set": "41.9", "duty[1]": "0.3"}
-    command = [tool, "--model", str(fmu), "--output-file", str(out), "--stop-time", "0.01", "--output-interval", "1e-4"]
+    start = PLANT_START if model == "SRMPlant" else {"omega": 41.9, "i[1]": 3.0, "theta": 0.1, "method": 4}
+    copy = _readable_by_fmi_sim(fmu3, tmp_path / fmu3.name)
+    out = tmp_path / "out.csv"
+    command = [tool, "--model", str(copy), "-o", str(out), "co-simulation", "--step", "1e-4", "-f", "0.02", "-n", "0"]
     for name, value in start.items():
-        command += ["--initial-values", f"{name}={value}"]
-    result = subprocess.run([*command, "cs"], capture_output=True, text=True, timeout=120)
+        command += ["--init-values", f"{name}={value}"]
+    result = subprocess.run(
+        command, capture_output=True, text=True, timeout=300, env={**os.environ, "RUST_BACKTRACE": "0"}
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     theirs = np.genfromtxt(out, delimiter=",", names=True, deletechars="")
-    ours = simulate_fmu(
-        str(fmu), start_values={k: float(v) for k, v in start.items()}, stop_time=0.01, output_interval=1e-4
-    )
-    for name in ("i[1]", "omega", "T_e_mean"):
-        column = next(c for c in theirs.dtype.names if c.strip('"') == name)
-        assert np.array_equal(theirs[column][-1], ours[name][-1]), name
+    ours = simulate_fmu(str(fmu3), start_values=start, stop_time=0.02, output_interval=1e-4)
+    assert len(theirs) == len(ours) == 201
+    outputs = [v.name for v in read_md(fmu3).modelVariables if v.causality == "output"]
+    for name in ["time", *outputs]:
+        assert np.array_equal(theirs[name], ours[name]), name
 
 
 # ---------------------------------------------------------------------------------- under wine
