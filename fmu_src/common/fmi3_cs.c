@@ -18,6 +18,7 @@
 #pragma GCC diagnostic pop
 #endif
 
+#include <ctype.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -76,7 +77,7 @@ static const char *fmi3_text(const char *text, char *buffer, size_t size)
 {
     for (size_t k = 0; k < sizeof RENAMED / sizeof RENAMED[0]; k++) {
         size_t n = strlen(RENAMED[k][0]);
-        if (strncmp(text, RENAMED[k][0], n) == 0 && !(text[n] >= 'A' && text[n] <= 'z')) {
+        if (strncmp(text, RENAMED[k][0], n) == 0 && !isalnum((unsigned char)text[n])) {
             snprintf(buffer, size, "%s%s", RENAMED[k][1], text + n);
             return buffer;
         }
