@@ -2,9 +2,9 @@
 same C cores behind another FMI layer, so the difference is the layer and its importer's path.
 
 - the master's stepping time per communication step of the default DPTC scenario
-  (`Master.timing["stepping"]`, set-up excluded) with both FMUs of either build: the FMI 2.0
-  builds on the native kernel and on the Python loop, the FMI 3.0 builds on the Python loop (the
-  native kernel is FMI 2.0 only);
+  (`Master.timing["stepping"]`, set-up excluded) with both FMUs of either build, each on the
+  native kernel (it steps FMI 3.0 members of Float64 and Int32 scalars, as ours are) and on the
+  Python loop;
 - fmpy's simulate_fmu of the plant alone, wall time per step;
 - the plant's doStep called from ctypes in a tight loop (fmi2DoStep / fmi3DoStep), per call.
 
@@ -102,6 +102,11 @@ def run() -> list[BenchRow]:
         (
             "fmi3: drive step, our FMUs FMI 2.0 builds, Python loop",
             master_per_step(plant2, controller2, "python"),
+            "us",
+        ),
+        (
+            "fmi3: drive step, our FMUs FMI 3.0 builds, native kernel",
+            master_per_step(plant3, controller3, "native"),
             "us",
         ),
         (

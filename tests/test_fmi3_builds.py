@@ -23,6 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from srm_cosim.drive.run import run_drive
+from srm_cosim.drive.scenario import Scenario
 from srm_cosim.locations import fmu3_path, fmu_path
 from srm_cosim.traces.run import assign_roles, run_case
 from srm_cosim.traces.store import REFERENCES, find_cases
@@ -265,6 +267,28 @@ def test_every_reference_case_runs_bit_for_bit_as_on_the_fmi2_builds():
                 assert np.array_equal(values, second[label][signal]), f"{case.name}/{label}: {signal} differs"
                 compared += 1
     print(f"{len(cases)} cases, {compared} signals equal bit for bit on the FMI 2.0 and FMI 3.0 builds")
+
+
+@pytest.mark.parametrize("coupling", ["jacobi", "gauss-seidel"])
+def test_the_native_kernel_steps_the_fmi3_builds_as_python_does_and_as_the_fmi2_builds(coupling):
+    """Our FMI 3.0 builds are Float64 and Int32 scalars: the native kernel steps them (through
+    fmi3SetFloat64 / fmi3DoStep / fmi3GetFloat64 / fmi3GetInt32) with the Python loop's bits and
+    the FMI 2.0 builds' bits."""
+    three = {"plant": built(fmu3_path("SRMPlant")), "controller": built(fmu3_path("DPTCController"))}
+    two = {"plant": built(fmu_path("SRMPlant")), "controller": built(fmu_path("DPTCController"))}
+    scenario = Scenario(stop_time=0.05)
+    runs = {
+        (name, kernel): run_drive(scenario, **fmus, coupling=coupling, kernel=kernel, progress=False).result
+        for name, fmus in (("fmi3", three), ("fmi2", two))
+        for kernel in ("native", "python")
+    }
+    assert runs[("fmi3", "native")].kernel == "native" and not any(
+        "kernel" in n for n in runs[("fmi3", "native")].notes
+    )
+    for key, result in runs.items():
+        for fmu in ("plant", "controller"):
+            for signal, values in result.of(fmu).items():
+                assert np.array_equal(values, runs[("fmi2", "native")].of(fmu)[signal]), (key, fmu, signal)
 
 
 def test_verify_passes_strict_on_the_fmi3_builds():

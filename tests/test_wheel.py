@@ -21,6 +21,7 @@ def test_a_wheel_installed_elsewhere_finds_runs_and_verifies_its_fmus(tmp_path):
     wheel = max((ROOT / "dist").glob("srm_cosim-*.whl"), key=lambda p: p.stat().st_mtime)
     names = zipfile.ZipFile(wheel).namelist()
     assert {"srm_cosim/fmus/SRMPlant.fmu", "srm_cosim/fmus/DPTCController.fmu"} <= set(names)
+    assert {"srm_cosim/fmus/fmi3/SRMPlant.fmu", "srm_cosim/fmus/fmi3/DPTCController.fmu"} <= set(names)  # FMI 3.0
     assert "srm_cosim/native/libsrm_kernel.so" in names  # the master's native stepping kernel
     assert sum(n.startswith("srm_cosim/traces/references/") for n in names) >= 90
     machines = {f"srm_cosim/machine/fea/fea_12_8{s}" for s in (".txt", "_coarse.txt", ".toml", "_fe.csv")}
