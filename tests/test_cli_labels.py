@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -238,8 +239,21 @@ def test_a_step_inside_the_window_is_not_steady_and_a_window_after_it_is(capsys,
     assert warning.startswith("  not steady over the window 0.")
     assert "the speed reference changes inside it (300 -> 500 rpm at 0.15 s)" in warning
     assert "the mean speed error" in warning and "T_ref drifts" in warning
-    assert lines[lines.index(warning) + 1].startswith("  for figures of a steady part: --window T0:T1")
-    assert "after the last change at 0.15 s" in lines[lines.index(warning) + 1]
+    hint = lines[lines.index(warning) + 1]
+    suggested = re.match(
+        r"  for figures of a steady part: --window (\S+) \(the first window after the last change", hint
+    )
+    assert suggested, hint
+    # issue 22, item 9: the hint used to say "after the last change at 0.15 s", whose window
+    # 0.15:0.3 is not steady (the speed drifts 366..500 rpm): the window it names now is steady
+    t0, t1 = map(float, suggested.group(1).split(":"))
+    assert 0.15 < t0 < 0.3 and t1 == 0.3
+    code, out, err = run_cli(capsys, *RUN, *STEP, "--window", suggested.group(1), "--output", str(tmp_path / "hinted"))
+    assert code == 0 and "not steady" not in out, out
+    code, out, err = run_cli(capsys, *RUN, *STEP, "--window", "0.15:0.3", "--output", str(tmp_path / "early"))
+    assert "not steady" in out and f"--window {suggested.group(1)} " in out  # it names the steady one, not 0.15
+    code, out, err = run_cli(capsys, *RUN, "--speed", "0:300,0.15:500", "--stop-time", "0.2", "--output", str(tmp_path))
+    assert "no steady window of 4 electrical periods after the last change at 0.15 s" in out  # too short a run
 
     code, out, err = run_cli(capsys, *RUN, *STEP, "--window", "0.22:0.3", "--output", str(tmp_path / "after"))
     assert code == 0, err

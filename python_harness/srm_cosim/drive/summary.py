@@ -8,17 +8,14 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from srm_cosim.drive.metrics import Figures, rotor_angle
+from srm_cosim.drive.run import DriveRun, WindowError, summarize
 from srm_cosim.drive.scenario import Profile
 from srm_cosim.drive.setup import FmuInfo
 from srm_cosim.machine.speed import rad_per_s_array_to_rpm, rad_per_s_to_rpm
-
-if TYPE_CHECKING:
-    from srm_cosim.drive.run import DriveRun
 
 # The steady rule (docs/master.md, "Steady or not"), measured over the default window of 60 steady
 # runs (the four methods at 50..800 rpm, 1, 5 and 10 N.m): the mean speed error stays within
@@ -307,10 +304,48 @@ def format_figures(run: DriveRun) -> str:
     reasons = steadiness(run)
     if reasons:
         lines.append(f"  not steady over the window {starts[0]:.4f}..{ends[-1]:.4f} s: " + "; ".join(reasons))
-        after = _last_change(run)
-        hint = f", e.g. after the last change at {after:g} s" if after is not None else ""
-        lines.append(
-            f"  for figures of a steady part: --window T0:T1, the whole electrical periods inside [T0, T1] s "
-            f"(the run: 0..{run.scenario.stop_time:g} s{hint})"
-        )
+        lines.append(_steady_hint(run))
     return "\n".join(lines)
+
+
+HINT_GRID_S = 0.01  # the steady hint's T0 is looked for on this grid (what a user types)
+HINT_PERIODS = 4  # and its window holds at least this many electrical periods
+
+
+def steady_part(run: DriveRun) -> tuple[float, float] | None:
+    """The earliest window [T0, stop] after the last change of speed or load (T0 on a 10 ms grid)
+    whose figures are steady by the rule of `steadiness`, with at least HINT_PERIODS electrical
+    periods at the final speed reference; None when the run has none (it is too short)."""
+    if run.geometry is None:
+        return None
+    s = run.scenario
+    stop, last = s.length, _last_change(run) or 0.0
+    final_rpm = abs(float(s.speed.sample(np.array([stop]))[0])) or abs(s.speed.initial())
+    shortest = HINT_PERIODS * run.geometry.period_time(max(final_rpm, 1.0))
+    k = math.ceil(last / HINT_GRID_S - 1e-9)
+    while (t0 := round(k * HINT_GRID_S, 6)) + shortest <= stop + 1e-12:
+        if t0 > 0.0:
+            try:
+                candidate = summarize(s, run.result, run.geometry, setup=run.setup, window=(t0, stop))
+            except WindowError:  # too few whole periods in it: so are the later ones
+                return None
+            if candidate.figures is not None and not steadiness(candidate):
+                return t0, stop
+        k += 1
+    return None
+
+
+def _steady_hint(run: DriveRun) -> str:
+    """The --window that is steady by the same rule (computed, not guessed), or why there is none."""
+    found = steady_part(run)
+    if found is not None:
+        return (
+            f"  for figures of a steady part: --window {found[0]:g}:{found[1]:g} (the first window after the last "
+            "change that is steady by the same rule: its whole electrical periods)"
+        )
+    after = _last_change(run)
+    since = f" after the last change at {after:g} s" if after is not None else ""
+    return (
+        f"  no steady window of {HINT_PERIODS} electrical periods{since} in this run "
+        f"(0..{run.scenario.length:g} s): run longer (--stop-time)"
+    )
