@@ -12,7 +12,7 @@ from srm_cosim.drive.scenario import Profile, Scenario
 from srm_cosim.machine.geometry import Geometry
 from srm_cosim.machine.speed import rad_per_s_array_to_rpm
 from srm_cosim.report.drive import overview_figure, steady_figure
-from srm_cosim.report.run import default_plot, plot_run
+from srm_cosim.report.run import _figures_span, _steady_plot_window, default_plot, plot_run
 
 
 @pytest.fixture(scope="module")
@@ -77,3 +77,52 @@ def test_both_figures_for_a_profile(step_run, tmp_path):
     assert sorted(p.name for p in written) == ["drive.png", "drive_overview.png"]
     with pytest.raises(ValueError, match="--plot: expected one of overview, steady, both, got 'all'"):
         plot_run(step_run, tmp_path, "all")
+
+
+def _drawn(fig):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()
+    return fig.canvas.get_renderer()
+
+
+def _legends_clear_of_the_data(fig) -> None:
+    """Issue 22, item 5: every legend box lies outside every panel's plotting area (it covered the
+    current peaks, the duties at 1.0 and T_phase near its peak), and inside the figure."""
+    renderer = _drawn(fig)
+    panels = [ax.get_window_extent(renderer) for ax in fig.axes]
+    page = fig.bbox
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    assert legends
+    for legend in legends:
+        box = legend.get_window_extent(renderer)
+        assert not any(box.overlaps(panel) for panel in panels), (box, panels)
+        assert page.x0 <= box.x0 and box.x1 <= page.x1 + 0.5 and page.y0 <= box.y0 and box.y1 <= page.y1 + 0.5
+
+
+def test_the_steady_detail_keeps_its_legends_off_the_data_and_labels_its_units(plant_fmu, controller_fmu):
+    run = run_drive(Scenario(stop_time=0.3), plant=plant_fmu, controller=controller_fmu, progress=False)
+    fig = steady_figure(
+        run.signals_of("plant"), run.signals_of("controller"), title="t", window=_steady_plot_window(run)
+    )
+    _legends_clear_of_the_data(fig)
+    for ax in fig.axes:
+        label = ax.get_ylabel()
+        assert label == "duty command" or ("[" in label and label.endswith("]")), label
+    assert fig.axes[-1].get_xlabel() == "time [ms]"
+
+
+def test_the_overview_shades_the_figures_window_and_keeps_its_legends_off_the_data(step_run, tmp_path):
+    written = plot_run(step_run, tmp_path, "overview")
+    assert written
+    span = _figures_span(step_run)
+    assert span is not None and 0.0 < span[0] < span[1] <= step_run.scenario.length
+    fig = overview_figure(step_run.signals_of("plant"), step_run.signals_of("controller"), title="t", window_s=span)
+    _legends_clear_of_the_data(fig)
+    shaded = [p for ax in fig.axes for p in ax.patches if p.get_label() == "figures-of-merit window"]
+    assert len(shaded) == 1  # on every panel, labelled once
+    for ax in fig.axes:
+        spans = [p for p in ax.patches if abs(p.get_alpha() or 1) < 0.2]
+        assert spans, ax.get_ylabel()
+        x0, x1 = spans[0].get_x(), spans[0].get_x() + spans[0].get_width()  # axvspan: a Rectangle
+        assert x0 == pytest.approx(span[0] * 1e3) and x1 == pytest.approx(span[1] * 1e3)

@@ -48,11 +48,18 @@ def _finish(fig: Figure, path: str | Path) -> Path:
     return path
 
 
+# every panel's legend outside its axes, on the right, where it covers no data whatever the
+# signals do (peaks at the top, duties at +-1, a torque dip at the bottom: there is no free corner
+# that stays free); the figures are widened by the legends' column
+OUTSIDE = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0}
+WIDTH_IN = 9.6
+
+
 def _legend(ax: Axes, missing: str, **options: Any) -> None:
-    """The panel's legend; a panel with nothing to draw says what the FMUs did not give instead
-    (no empty legend, no warning)."""
+    """The panel's legend, outside the axes on the right; a panel with nothing to draw says what
+    the FMUs did not give instead (no empty legend, no warning)."""
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(**options)
+        ax.legend(**{**OUTSIDE, **options})
     else:
         ax.text(0.5, 0.5, missing, transform=ax.transAxes, ha="center", va="center", color="0.4")
 
@@ -61,7 +68,7 @@ def _panel_currents(ax: Axes, plant: Signals, w: slice, t: np.ndarray) -> None:
     for k, name in enumerate(_phases(plant, "i")):
         ax.plot(t, np.asarray(plant[name])[w], color=PHASE_COLORS[k % 3], lw=0.8, label=name)
     ax.set_ylabel("phase current [A]")
-    _legend(ax, "the plant has no phase currents i[1..3]", loc="upper right", ncols=3)
+    _legend(ax, "the plant has no phase currents i[1..3]")
 
 
 def _panel_torque(ax: Axes, plant: Signals, controller: Signals | None, w: slice, t: np.ndarray) -> None:
@@ -92,7 +99,7 @@ def _panel_torque(ax: Axes, plant: Signals, controller: Signals | None, w: slice
             label="T_ref",
         )
     ax.set_ylabel("torque [N.m]")
-    _legend(ax, "no torque: the plant has no T_e", loc="lower right", ncols=3)
+    _legend(ax, "no torque: the plant has no T_e")
     if ax.get_legend_handles_labels()[0] and not any(name in plant for name in ("T_e", "T_e_mean")):
         ax.text(0.5, 0.9, "the plant has no T_e", transform=ax.transAxes, ha="center", va="top", color="0.4")
 
@@ -104,16 +111,18 @@ def overview_figure(
     title: str,
     speed_ref_rpm: np.ndarray | None = None,
     load: np.ndarray | None = None,
+    window_s: tuple[float, float] | None = None,
 ) -> Figure:
     """The whole run: speed (with its reference), torque (with T_ref and the load), currents.
-    speed_ref_rpm and load: per recorded point, when the scenario knows them."""
+    speed_ref_rpm and load: per recorded point, when the scenario knows them; window_s: the span
+    [s] the figures of merit were taken over, shaded on every panel."""
     # matplotlib (about half a second to import) only when a figure is drawn: a run with --no-plot,
     # or a command that draws nothing, does not pay for it
     import matplotlib
     from matplotlib.figure import Figure
 
     with matplotlib.rc_context(STYLE):
-        fig = Figure(figsize=(8, 7), constrained_layout=True)
+        fig = Figure(figsize=(WIDTH_IN, 7), constrained_layout=True)
         axes = fig.subplots(3, 1, sharex=True)
         w = slice(None)
         t = _time_ms(plant, w)
@@ -124,12 +133,17 @@ def overview_figure(
                 t, speed_ref_rpm, color="tab:red", ls="--", lw=0.8, drawstyle="steps-post", label="speed reference"
             )
         axes[0].set_ylabel("speed [rpm]")
-        _legend(axes[0], "the plant has no omega", loc="lower right")
+        _legend(axes[0], "the plant has no omega")
         _panel_torque(axes[1], plant, controller, w, t)
         if load is not None:
             axes[1].plot(t, load, color="tab:purple", ls=":", lw=1.0, drawstyle="steps-post", label="load")
-            axes[1].legend(loc="lower right", ncols=4)
+            axes[1].legend(**OUTSIDE)
         _panel_currents(axes[2], plant, w, t)
+        if window_s is not None:
+            for k, ax in enumerate(axes):
+                label = "figures-of-merit window" if k == 0 else None
+                ax.axvspan(window_s[0] * 1e3, window_s[1] * 1e3, color="tab:blue", alpha=0.08, lw=0, label=label)
+            _legend(axes[0], "the plant has no omega")
         axes[2].set_xlabel("time [ms]")
         fig.suptitle(title, fontsize=9)
     return fig
@@ -150,7 +164,7 @@ def _panel_phase_torques(ax: Axes, plant: Signals, controller: Signals | None, w
             label=name,
         )
     ax.set_ylabel("phase torque [N.m]")
-    _legend(ax, "no phase torques", loc="upper right", ncols=3)
+    _legend(ax, "no phase torques")
 
 
 def _panel_duties(ax: Axes, plant: Signals, controller: Signals | None, w: slice, t: np.ndarray) -> None:
@@ -161,14 +175,14 @@ def _panel_duties(ax: Axes, plant: Signals, controller: Signals | None, w: slice
         )
     ax.set_ylabel("duty command")
     ax.set_ylim(-1.1, 1.1)
-    _legend(ax, "no duties", loc="upper right", ncols=3)
+    _legend(ax, "no duties")
 
 
 def _panel_fluxes(ax: Axes, plant: Signals, controller: Signals | None, w: slice, t: np.ndarray) -> None:
     for k, name in enumerate(_phases(plant, "psi")):
         ax.plot(t, np.asarray(plant[name])[w], color=PHASE_COLORS[k % 3], lw=0.8, label=name)
     ax.set_ylabel("flux linkage [Wb]")
-    _legend(ax, "no flux linkages", loc="upper right", ncols=3)
+    _legend(ax, "no flux linkages")
 
 
 def steady_figure(plant: Signals, controller: Signals | None, *, title: str, window: slice) -> Figure:
@@ -189,7 +203,7 @@ def steady_figure(plant: Signals, controller: Signals | None, *, title: str, win
         *([_curry(_panel_fluxes, plant, controller)] if _phases(plant, "psi") else []),
     ]
     with matplotlib.rc_context(STYLE):
-        fig = Figure(figsize=(8, 2.0 * len(panels) + 0.6), constrained_layout=True)
+        fig = Figure(figsize=(WIDTH_IN, 2.0 * len(panels) + 0.6), constrained_layout=True)
         axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
         t = _time_ms(plant, window)
         for ax, panel in zip(axes, panels):
@@ -211,8 +225,10 @@ def plot_overview(
     title: str,
     speed_ref_rpm: np.ndarray | None = None,
     load: np.ndarray | None = None,
+    window_s: tuple[float, float] | None = None,
 ) -> Path:
-    return _finish(overview_figure(plant, controller, title=title, speed_ref_rpm=speed_ref_rpm, load=load), path)
+    figure = overview_figure(plant, controller, title=title, speed_ref_rpm=speed_ref_rpm, load=load, window_s=window_s)
+    return _finish(figure, path)
 
 
 def plot_steady(path: str | Path, plant: Signals, controller: Signals | None, *, title: str, window: slice) -> Path:

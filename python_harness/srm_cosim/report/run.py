@@ -32,6 +32,16 @@ def _steady_plot_window(run: DriveRun) -> slice:
         return slice(None)  # too short for a steady window: the whole run
 
 
+def _figures_span(run: DriveRun) -> tuple[float, float] | None:
+    """[s] the figures of merit cover: from the start of the window's first step to its last point."""
+    plant = run.signals_of("plant")
+    if run.window is None or run.figures is None or plant is None:
+        return None
+    time = plant["time"]
+    first, last = run.window.start or 0, (run.window.stop or len(time)) - 1
+    return float(time[max(first - 1, 0)]), float(time[last])
+
+
 PLOT_FILES = {"overview": "drive_overview.png", "steady": "drive.png"}
 
 
@@ -52,7 +62,7 @@ def plot_run(run: DriveRun, folder: Path, kind: str | None = None) -> list[Path]
     if kind not in PLOT_KINDS:
         raise UserError(f"--plot: expected one of {', '.join(PLOT_KINDS)}, got '{kind}'")
     controller = run.signals_of("controller")
-    title = textwrap.fill(run_title(run), 100)  # the figures are 8 in wide: a long header in lines
+    title = textwrap.fill(run_title(run), 110)  # the figures are 9.6 in wide: a long header in lines
     written = []
     if kind in ("overview", "both"):
         s = run.scenario
@@ -65,6 +75,7 @@ def plot_run(run: DriveRun, folder: Path, kind: str | None = None) -> list[Path]
                 title=title,
                 speed_ref_rpm=s.speed.sample(plant["time"]) if speed_profile_applied(run) else None,
                 load=load,
+                window_s=_figures_span(run),
             )
         )
     if kind in ("steady", "both"):
