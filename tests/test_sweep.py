@@ -721,3 +721,42 @@ def test_a_missing_sweep_extra_is_one_line_and_the_cache_is_kept(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "pip install 'srm-cosim[sweep]'" in err and "distributed is not installed" in err
     assert sorted(p.name for p in cache.rglob("*") if p.is_file()) == before
+
+
+def _contrast(a: Any, b: Any) -> float:
+    from matplotlib.colors import to_rgba
+
+    from srm_cosim.report.sweep import _luminance
+
+    la, lb = sorted((_luminance(to_rgba(a)), _luminance(to_rgba(b))), reverse=True)
+    return (la + 0.05) / (lb + 0.05)
+
+
+def test_sweep_plots_label_their_units_and_write_readable_values(tmp_path: Path) -> None:
+    """Issue 22, item 6: axes read `speed` and `load` without units, titles `load = 4`, the cell
+    values were ~6 pt black on dark viridis cells. Now every axis has its unit (scenario fields,
+    and an FMU parameter's from its model description), the title's fixed values theirs, and each
+    cell's value contrasts with the cell by at least WCAG's 4.5:1."""
+    from srm_cosim.report.sweep import sweep_figure
+    from srm_cosim.sweep.run import run_sweep
+    from srm_cosim.sweep.spec import load_spec
+
+    text = SPEC.replace(
+        '"plant.R" = [0.5, -1.0]     # -1 Ohm: the plant refuses it at initialization', '"plant.R" = [0.5, 0.9]'
+    )
+    text += '[[plot]]\nx = "speed"\ny = "plant.R"\nfigure = "K_pk"\nkind = "heatmap"\nwhere = { method = "dptc" }\n'
+    text += '[[plot]]\nx = "speed"\ny = "method"\nfigure = "I_cu"\nkind = "lines"\nwhere = { "plant.R" = 0.5 }\n'
+    spec = load_spec(write_spec(tmp_path, text), tmp_path / "out")
+    result = run_sweep(spec, serial=True, progress=False)
+    heat = sweep_figure(spec, result.table(), spec.plots[0])
+    ax = heat.axes[0]
+    assert ax.get_xlabel() == "speed [rpm]" and ax.get_ylabel() == "plant.R [Ohm]"
+    assert "method = dptc" in ax.get_title()
+    image = ax.get_images()[0]
+    cells = image.get_cmap()(image.norm(image.get_array()))
+    for label in ax.texts:
+        i, j = (round(c) for c in label.get_position())
+        assert label.get_fontsize() >= 8 and _contrast(label.get_color(), cells[j, i]) >= 4.5, label.get_text()
+    lines = sweep_figure(spec, result.table(), spec.plots[1]).axes[0]
+    assert lines.get_xlabel() == "speed [rpm]" and lines.get_ylabel() == "I_cu [A]"
+    assert "(plant.R = 0.5 Ohm)" in lines.get_title()

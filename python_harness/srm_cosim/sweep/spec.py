@@ -28,6 +28,7 @@ from srm_cosim.machine.geometry import Geometry
 from srm_cosim.sweep.points import FIGURES, Base, Point
 from srm_cosim.sweep.values import (
     FIELD_OPTIONS,
+    FIELD_UNITS,
     SCENARIO_FIELDS,
     SpecError,
     axis_values,
@@ -101,6 +102,31 @@ class SweepSpec:
                 k = axis.names.index(name)
                 return [v[k] for v in axis.values]
         raise KeyError(name)
+
+    def axis_unit(self, name: str) -> str | None:
+        """The unit of an axis: a scenario field's (FIELD_UNITS), an FMU parameter's as its model
+        description declares it ("plant.R": Ohm); None when it has none (a method, a choice)."""
+        if name in FIELD_UNITS:
+            return FIELD_UNITS[name]
+        fmu, _, variable = name.partition(".")
+        spec = self.base.cmap.fmus.get(fmu)
+        if not variable or spec is None or not spec.path.is_file():
+            return None
+        var = next((v for v in model_description(spec.path).modelVariables if v.name == variable), None)
+        if var is None:
+            return None
+        return var.unit or (var.declaredType.unit if var.declaredType is not None else None)
+
+    def axis_label(self, name: str) -> str:
+        """'speed [rpm]', 'plant.R [Ohm]', 'method'."""
+        unit = self.axis_unit(name)
+        return f"{name} [{unit}]" if unit else name
+
+    def value_label(self, name: str, value: Any) -> str:
+        """'load = 4 N.m', 'method = dptc'."""
+        unit = self.axis_unit(name)
+        text = f"{value:.4g}" if isinstance(value, float) else str(value)
+        return f"{name} = {text}" + (f" {unit}" if unit and unit != "1" else "")
 
     def points(self) -> list[Point]:
         """Every point of the sweep: the product of the axes, the first one slowest."""

@@ -82,6 +82,8 @@ SCENARIO_FIELDS: dict[str, Callable[[Any, str], Any]] = {
     "start_at_operating_point": flag,
     "friction": _number(0, False, "N.m.s/rad"),
 }
+# the unit of each numeric field, for the axes of the sweep's plots
+FIELD_UNITS = {"speed": "rpm", "load": "N.m", "stop_time": "s", "step_size": "s", "friction": "N.m.s/rad"}
 # what each field sets on the map's FMUs (drive.options' names)
 FIELD_OPTIONS = {"method", "speed", "load", "pwm", "speed_mode", "control_mode"}
 
