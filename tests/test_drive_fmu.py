@@ -18,7 +18,7 @@ from fmpy.validation import validate_fmu
 
 from srm_cosim.drive.operating_point import table_scenario
 from srm_cosim.drive.run import run_drive
-from srm_cosim.interop.drive_fmu import build_drive_fmu
+from srm_cosim.interop.drive_fmu import INPUTS, build_drive_fmu
 from srm_cosim.machine.speed import rpm_to_rad_per_s
 
 STOP = 0.0282  # 1.5 electrical periods at 400 rpm
@@ -111,3 +111,34 @@ def test_libcosim_runs_the_drive_fmu_as_our_master_does(drive_fmu, tmp_path):
     for name, values in signals.items():
         if name != "time_ns":
             assert np.array_equal(np.array(values, dtype=float), ours[name][1:]), name
+
+
+def test_the_drive_fmu_carries_the_units_of_the_fmus_it_wraps(drive_fmu, plant_fmu, controller_fmu):
+    """Issue 22, item 10: the container declared no UnitDefinitions and no unit (omega_ref: rad/s
+    or rpm?). Every Real variable now has its embedded variable's unit and display unit, and the
+    unit definitions are the embedded FMUs' (fmpy validates the references)."""
+    md = read_model_description(str(drive_fmu))
+    embedded = {
+        "plant": read_model_description(str(plant_fmu)),
+        "controller": read_model_description(str(controller_fmu)),
+    }
+    own = {role: {v.name: v for v in m.modelVariables} for role, m in embedded.items()}
+    assert {u.name for u in md.unitDefinitions} == {u.name for m in embedded.values() for u in m.unitDefinitions}
+    checked = 0
+    for var in md.modelVariables:
+        if var.type != "Real" or var.causality == "independent":
+            continue
+        role, _, rest = var.name.partition(".")
+        if rest and role in own:
+            source = own[role][rest]
+        elif var.causality == "input":
+            source = own[INPUTS[var.name][0][0]][INPUTS[var.name][0][1]]
+        else:
+            source = next(
+                own[r][var.name] for r in own if var.name in own[r] and own[r][var.name].causality == "output"
+            )
+        assert (var.unit, var.displayUnit) == (source.unit, source.displayUnit), var.name
+        checked += 1
+    assert checked > 60
+    by_name = {v.name: v for v in md.modelVariables}
+    assert (by_name["omega_ref"].unit, by_name["omega_ref"].displayUnit) == ("rad/s", "rpm")

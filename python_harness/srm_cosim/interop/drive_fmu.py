@@ -13,6 +13,7 @@ from srm_cosim.cosim.connections import MapError
 from srm_cosim.drive.scenario import DEFAULT_CONTROLLER, DEFAULT_PLANT, default_map
 from srm_cosim.fmi.fmu import model_description
 from srm_cosim.fmi.kinds import require_co_simulation_2
+from srm_cosim.interop.drive_fmu_units import with_units
 
 IDENTIFIER = "SRMDrive"
 STEP = 1e-4  # the container's internal step: the controller's period
@@ -73,6 +74,8 @@ def build_drive_fmu(output: str | Path, plant: Path = DEFAULT_PLANT, controller:
             container.make_fmu(f"{IDENTIFIER}.fmu", step_size=STEP)
         except FMUContainerError as exc:
             raise MapError(f"export-fmu: {exc}") from None
+        built = Path(folder) / f"{IDENTIFIER}.fmu"
+        with_units(built, files, INPUTS)  # the container declares none: the embedded FMUs' own
         output.parent.mkdir(parents=True, exist_ok=True)
-        shutil.move(str(Path(folder) / f"{IDENTIFIER}.fmu"), output)
+        shutil.move(str(built), output)
     return output
