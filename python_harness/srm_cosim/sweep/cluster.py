@@ -41,7 +41,8 @@ def require_dask() -> None:
             missing.append(module)
     if missing:
         raise MissingExtra(
-            f"srm-cosim sweep runs its points on Dask, and {' and '.join(missing)} is not installed: "
+            f"srm-cosim sweep runs its points on Dask, and {' and '.join(missing)} "
+            f"{'is' if len(missing) == 1 else 'are'} not installed: "
             "pip install 'srm-cosim[sweep]', or run the points here, one by one, with --serial"
         )
 
