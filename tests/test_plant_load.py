@@ -48,9 +48,13 @@ def test_coasting_against_the_brake_stops_exactly_and_sticks(plant_fmu, open_fmu
             worst = max(worst, abs(theta - theta_stop) / theta_stop)
     assert plant.get("theta") == theta  # and stuck: not a single bit of motion afterwards
     brake_work = T_b * (plant.get("theta") - 0.1)  # the brake's work: its torque times the path
-    print(f"\nbrake coast-down: omega/theta error {worst:.1e}; brake work {brake_work:.9f} J vs 1/2 J w0^2")
-    assert worst < 1e-9
-    assert brake_work == pytest.approx(0.5 * J * omega_0**2, rel=1e-9)
+    print(
+        f"\nbrake coast-down: omega/theta error {worst:.1e}; brake work {brake_work:.9f} J vs 1/2 J w0^2 "
+        f"({abs(brake_work / (0.5 * J * omega_0**2) - 1):.1e})"
+    )
+    # measured 2.1e-14 and 2.1e-14 (rounding: constant deceleration, RK4 is exact); bound 2e-13
+    assert worst < 2e-13
+    assert brake_work == pytest.approx(0.5 * J * omega_0**2, rel=2e-13)
 
 
 def test_the_brake_stops_the_rotor_inside_a_step(plant_fmu, open_fmu):
@@ -61,7 +65,9 @@ def test_the_brake_stops_the_rotor_inside_a_step(plant_fmu, open_fmu):
     for _ in range(40):
         plant.do_step(1e-3)
     assert plant.get("omega") == 0.0
-    assert plant.get("theta") == pytest.approx(0.5 * omega_0**2 * J / T_b, rel=1e-9)  # T_b*theta = 1/2 J w0^2
+    print(f"\nstop inside a step: theta {abs(plant.get('theta') / (0.5 * omega_0**2 * J / T_b) - 1):.1e} relative")
+    # T_b*theta = 1/2 J w0^2: measured 3.0e-14; bound 3e-13
+    assert plant.get("theta") == pytest.approx(0.5 * omega_0**2 * J / T_b, rel=3e-13)
 
 
 @pytest.mark.parametrize("x_deg", [11.25, 33.75], ids=["motoring", "generating"])
@@ -130,7 +136,7 @@ def test_the_brake_never_does_positive_work_and_the_balances_close(plant_fmu, op
     plant = open_fmu(plant_fmu, {**BRAKE, "pwm_mode": 1, "theta_0": 4 * DEG})
     plant.set({"T_load": 1.5})
     T_b = 1.5
-    E_prev, stuck_steps, signs, path = 0.0, 0, set(), 0.0
+    E_prev, stuck_steps, signs, path, worst_work = 0.0, 0, set(), 0.0, 0.0
     theta_prev = plant.get("theta")
     for k in range(4000):
         segment = k // 1000
@@ -150,15 +156,18 @@ def test_the_brake_never_does_positive_work_and_the_balances_close(plant_fmu, op
         theta_prev = theta
         stuck_steps += omega == 0.0
         signs.add(float(np.sign(omega)))
-        assert W == pytest.approx(T_b * path, abs=1e-9, rel=1e-6), k
+        worst_work = max(worst_work, abs(W - T_b * path))
+        assert abs(W - T_b * path) < 3e-8, k  # measured 2.8e-9 J of 26 J; bound 3e-8 J
     E_in, E_cu, E_mech, W = (plant.get(n) for n in ("E_in", "E_cu", "E_mech", "W_field"))
     residual = E_in - E_cu - E_mech - W
     print(
         f"\nbrake run: brake work {E_prev:.4f} J, {stuck_steps} steps at rest, directions {sorted(signs)}, "
-        f"residual {residual / E_in:.1e} of E_in"
+        f"residual {residual / E_in:.1e} of E_in, |W - T_b path| <= {worst_work:.1e} J, E_cu {E_cu / E_in:.2f} of E_in"
     )
     assert stuck_steps >= 5 and {-1.0, 1.0} <= signs  # the run did stick, and moved both ways
-    assert abs(residual) < 0.005 * E_in
+    # measured 2.7e-5 of E_in (the W_field table's interpolation error); bound 3e-4. E_cu is 40 % of
+    # E_in here: E_cu integrated 0.1 % high shows as 4e-4.
+    assert abs(residual) < 3e-4 * E_in
 
 
 def test_the_constant_load_turns_a_rotor_at_rest_backwards(plant_fmu, open_fmu):

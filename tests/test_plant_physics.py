@@ -40,13 +40,25 @@ def test_locked_unaligned_voltage_step_follows_the_analytic_rl_current(plant_fmu
             t.append(plant.time)
             i.append(plant.get("i[1]"))
         t, i = np.array(t), np.array(i)
-        analytic = duty * U_DC / R * (1.0 - np.exp(-R * t / Lq))
+        R_declared = plant.get("R")  # the FMU's own R: a plant that uses another R in its dynamics fails
+        analytic = duty * U_DC / R_declared * (1.0 - np.exp(-R_declared * t / Lq))
         error = np.max(np.abs(i - analytic)) / np.max(analytic)
-        print(f"pwm_mode {pwm_mode}: max |i - i_RL| = {error * 100:.4f} % of the final current")
-        # carrier mode samples at the carrier valley: the ripple's mean, 0.5 % as required
-        assert error < 0.005
-        if pwm_mode == 0:
-            assert error < 1e-6  # average mode solves the same linear ODE: RK4 error only
+        # locked rotor: no mechanical work, so E_in = E_cu + W_field with E_cu the bigger part
+        # the field energy of the linear unaligned inductance, psi^2 / (2 Lq), not the W_field table
+        # (whose interpolation error here, 2.8e-4 of E_in, would hide a 0.1 % error of E_cu)
+        E_in, E_cu, psi = (plant.get(n) for n in ("E_in", "E_cu", "psi[1]"))
+        balance = (E_in - E_cu - psi**2 / (2.0 * Lq)) / E_in
+        print(
+            f"pwm_mode {pwm_mode}: max |i - i_RL| = {error:.2e} of the final current; "
+            f"E_cu {E_cu / E_in:.3f} of E_in, residual {balance:.2e} of E_in"
+        )
+        # carrier mode samples at the carrier valley, the ripple's mean: measured 6.4e-7; bound 5e-6.
+        # Average mode solves the same linear ODE, RK4 error only: measured 2.1e-12; bound 2e-11.
+        # A 0.1 % higher R in the plant's dynamics moves the current by 7.6e-4 of it.
+        assert error < (2e-11 if pwm_mode == 0 else 5e-6)
+        # measured 2.1e-13 of E_in in both modes (rounding); bound 2e-12. E_cu is 72 % of E_in here, so
+        # E_cu integrated 0.1 % high shows as 7.2e-4 of E_in.
+        assert abs(balance) < 2e-12
 
 
 def test_demagnetisation_reaches_zero_flux_at_the_analytic_time_and_stays(plant_fmu, plant_machine_data, open_fmu):
@@ -70,8 +82,8 @@ def test_demagnetisation_reaches_zero_flux_at_the_analytic_time_and_stays(plant_
             # the step's mean voltage tells how long the phase was under -U_dc within the step
             t_zero = t_before - t_start - plant.get("v_mean[1]") * h / U_DC
     assert t_zero is not None
-    print(f"zero flux after {t_zero * 1e6:.6f} us, analytic {t_star * 1e6:.6f} us")
-    assert abs(t_zero - t_star) < 1e-9
+    print(f"zero flux after {t_zero * 1e6:.6f} us, analytic {t_star * 1e6:.6f} us, {abs(t_zero - t_star):.1e} s apart")
+    assert abs(t_zero - t_star) < 1e-16  # measured 8e-18 s (rounding of t near 1 ms); bound 1e-16 s
     set_duties(plant, (0.0, 0.0, 0.0))
     for _ in range(20):
         plant.do_step(h)
@@ -91,7 +103,8 @@ def test_coast_down_follows_the_exponential(plant_fmu, open_fmu):
         worst_theta = max(worst_theta, abs(plant.get("theta") - theta_exact) / theta_exact)
         assert plant.get("T_e") == 0.0 and plant.get("i[1]") == 0.0
     print(f"coast-down over 2 s: omega error {worst_omega:.2e}, theta error {worst_theta:.2e} (relative)")
-    assert worst_omega < 1e-9 and worst_theta < 1e-9
+    # measured 8.7e-15 and 1.2e-14 (rounding; no current flows, the mechanics are linear); bound 1e-13
+    assert worst_omega < 1e-13 and worst_theta < 1e-13
 
 
 def test_carrier_mean_current_agrees_with_average_mode_within_the_ripple(plant_fmu, plant_geometry, open_fmu):
@@ -120,6 +133,7 @@ def test_carrier_mean_current_agrees_with_average_mode_within_the_ripple(plant_f
     )
     assert ripple > 0.0
     assert difference < ripple
+    assert difference < 2e-4  # measured 0.021 mA (ripple 7.6 mA); bound 0.2 mA
 
 
 def angle_duty_pattern(geometry: Geometry, theta: float) -> tuple[float, float, float]:
@@ -148,10 +162,13 @@ def test_energy_balance_closes(plant_fmu, plant_geometry, open_fmu, speed_mode):
     residual = E_in - E_cu - E_mech - W
     print(
         f"speed_mode {speed_mode}: E_in {E_in:.4f} J, E_cu {E_cu:.4f} J, E_mech {E_mech:.4f} J, "
-        f"W_field {W:.5f} J, residual {residual / E_in * 100:.4f} % of E_in"
+        f"W_field {W:.5f} J, residual {residual / E_in:.2e} of E_in"
     )
     assert E_in > 1.0 and E_mech > 0.1
-    assert abs(residual) < 0.005 * E_in
+    # measured 2.2e-5 (held) and 5.0e-5 (free) of E_in: the W_field table's interpolation error
+    # against the torque table's; bound 2e-4 and 5e-4. (E_cu is 13 % and 9 % of E_in here: a 0.1 %
+    # error of E_cu shows as 1.3e-4; the locked R-L and brake balances catch that.)
+    assert abs(residual) < (2e-4 if speed_mode == 1 else 5e-4) * E_in
 
 
 def varying_duties(n: int) -> np.ndarray:
@@ -194,9 +211,9 @@ def test_carrier_run_matches_an_independent_reference_at_a_100x_finer_step(plant
     ref_i = np.asarray(ref["i"])
     peak = np.max(ref_i)
     error = np.max(np.abs(currents - ref_i)) / peak
-    print(f"peak current {peak:.3f} A, largest deviation from the reference {error * 100:.5f} % of it")
+    print(f"peak current {peak:.3f} A, largest deviation from the reference {error:.2e} of it")
     assert 3.0 < peak < 15.0  # the drive's range, with the clamp hit on every phase
-    assert error < 0.002
+    assert error < 4e-7  # measured 3.7e-8 of the peak; bound 4e-7 (the plant's bar: 0.2 %)
 
 
 def test_step_statistics_are_exact_integrals_not_samples(plant_fmu, plant_geometry, open_fmu):
@@ -223,10 +240,11 @@ def test_step_statistics_are_exact_integrals_not_samples(plant_fmu, plant_geomet
         for name, value in zip(names, coarse.get_reals(names)):
             worst[name] = max(worst[name], abs(value - combine[name](columns[name])))
         assert coarse.get("T_e_sq_mean") >= coarse.get("T_e_mean") ** 2 - 1e-12
-    print("largest differences coarse vs fine:", {name: round(float(w), 9) for name, w in worst.items()})
-    # means are integrals: equal to the integration error; extremes fall on PWM edges
-    assert worst["T_e_mean"] < 1e-3 and worst["T_e_sq_mean"] < 1e-2 and worst["i_sq_mean"] < 1e-2
-    assert worst["T_e_min"] < 1e-3 and worst["T_e_max"] < 1e-3
+    print("largest differences coarse vs fine:", {name: f"{w:.2e}" for name, w in worst.items()})
+    # means are integrals: equal to the integration error (measured 1.2e-4 N.m, 1.1e-3 N2.m2,
+    # 6.2e-4 A2; bounds 1e-3, 1e-2, 6e-3); extremes fall on PWM edges (measured 1.1e-7 N.m; bound 1e-6)
+    assert worst["T_e_mean"] < 1e-3 and worst["T_e_sq_mean"] < 1e-2 and worst["i_sq_mean"] < 6e-3
+    assert worst["T_e_min"] < 1e-6 and worst["T_e_max"] < 1e-6
 
 
 def test_two_phases_reaching_zero_flux_in_one_substep_are_each_clamped_at_their_own_time(plant_fmu, open_fmu):
@@ -252,6 +270,10 @@ def test_two_phases_reaching_zero_flux_in_one_substep_are_each_clamped_at_their_
         runs[substep] = dict(zip(names, plant.get_reals(names)))
         assert plant.get("psi[1]") == 0.0 and plant.get("psi[2]") == 0.0
     coarse, fine = runs[2.5e-5], runs[1e-7]
-    print(f"E_in {coarse['E_in']:.6f} J vs {fine['E_in']:.6f} J, E_cu {coarse['E_cu']:.6f} J vs {fine['E_cu']:.6f} J")
+    print(
+        f"E_in {coarse['E_in']:.6f} J vs {fine['E_in']:.6f} J "
+        f"({abs(coarse['E_in'] / fine['E_in'] - 1):.1e}), "
+        f"E_cu {coarse['E_cu']:.6f} J vs {fine['E_cu']:.6f} J ({abs(coarse['E_cu'] / fine['E_cu'] - 1):.1e})"
+    )
     assert abs(coarse["E_in"] - fine["E_in"]) < 1e-3 * abs(fine["E_in"])
-    assert abs(coarse["E_cu"] - fine["E_cu"]) < 1e-3 * abs(fine["E_cu"])
+    assert abs(coarse["E_cu"] - fine["E_cu"]) < 3e-6 * abs(fine["E_cu"])  # measured 2.7e-7; bound 3e-6
