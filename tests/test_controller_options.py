@@ -23,7 +23,7 @@ from srm_cosim.fmi.fmu import read_model_description
 from test_controller_oracle import commutation_inputs, compare, random_duty, random_inputs, random_params
 
 TRIALS = 300  # per option pair; each trial is two control periods
-TOLERANCE = 1e-9
+TOLERANCE = 4e-11  # FMU vs oracle, rounding: measured up to 3.9e-12 (DPTC duty, seeded trials); bound 4e-11
 
 
 @pytest.mark.physics
@@ -32,6 +32,7 @@ TOLERANCE = 1e-9
 def test_options_agree_with_the_oracle(alloc_set, speed_limit, controller_fmu, controller_tables, controller_geometry):
     rng = random.Random(1300 + 10 * alloc_set + speed_limit)
     coverage: Counter = Counter()
+    worst = 0.0
     with FmuController(controller_fmu) as fmu:
         for trial in range(TRIALS):
             params = Params(**{**random_params(rng, DPTC).__dict__, "alloc_set": alloc_set, "speed_limit": speed_limit})
@@ -46,11 +47,13 @@ def test_options_agree_with_the_oracle(alloc_set, speed_limit, controller_fmu, c
                 expected = oracle.step(u, memory)
                 memory = expected.memory
                 dev = compare(DPTC, got, expected)
+                worst = max(worst, float(dev["duty"]), float(dev["alloc"]))
                 assert dev["duty"] <= TOLERANCE and dev["alloc"] <= TOLERANCE, (trial, params, u, got, expected)
                 assert not dev["strategy"] and not dev["alloc_index"], (trial, params, u, got, expected)
                 assert dev["omega_lim"] <= 1e-12, (trial, params, u, got, expected)
                 idx = expected.alloc_index
                 coverage[(expected.strategy, "end" if idx == params.n_alloc else min(idx, 1))] += 1
+    print(f"\nalloc_set {alloc_set}, speed_limit {speed_limit}: max |duty|, |T_ref_phase| deviation {worst:.2e}")
     if speed_limit == 0:
         assert coverage[(PWM_DITC, -1)] == 0, coverage  # never falls back
     else:

@@ -16,7 +16,7 @@ from controller_oracle import DITC, DPTC, FCS_MPTC, PWM_DITC, FmuController, Inp
 from srm_cosim.machine.geometry import Geometry
 
 TRIALS = 1000  # per method; each trial is two control periods
-TOLERANCE = 1e-9
+TOLERANCE = 4e-11  # FMU vs oracle, rounding: measured up to 3.9e-12 (DPTC duty, seeded trials); bound 4e-11
 NAMES = {DITC: "DITC", FCS_MPTC: "FCS-MPTC", PWM_DITC: "PWM-DITC", DPTC: "DPTC"}
 
 
