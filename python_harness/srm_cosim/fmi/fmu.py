@@ -339,19 +339,3 @@ class Fmu(Instance):
 
     def deserialize_state(self, blob: bytes) -> Any:
         return self._call("fmi2DeSerializeFMUstate", self.fmpy.deSerializeFMUstate, blob)
-
-    # ------------------------------------------------------------------ end
-    def close(self) -> None:
-        """fmi2Terminate (refused after an error: ignored) and fmi2FreeInstance; idempotent. After
-        fmi2Fatal nothing: FMI 2.0 allows no further call to the FMU, not even fmi2FreeInstance (the
-        instance's memory is left to the process's end)."""
-        if self.freed:
-            return
-        self.freed = True
-        if self.fatal:
-            return
-        try:
-            self.fmpy.terminate()
-        except Exception:
-            pass
-        self.fmpy.freeInstance()

@@ -43,8 +43,6 @@ class Fmi3Instance(Instance):
     def __init__(self, path: Path, instance_name: str, md: FlatDescription, kind: Kind, unzipdir: str):
         super().__init__(path, instance_name, md, kind)
         self.unzipdir = unzipdir
-        self.fmpy: Any = None
-        self._callback_log = None
 
     def _log3(self, env: Any, status: int, category: bytes, message: bytes) -> None:
         self._log(status, category, message)
@@ -116,6 +114,16 @@ class Fmi3Instance(Instance):
         return [int(self.get(n)) for n in names]
 
     # ------------------------------------------------------------------ set-up and end
+    def initialize(
+        self, parameters: Mapping[str, Any] | None = None, start_time: float = 0.0, stop_time: float | None = None
+    ) -> Fmi3Instance:
+        """Initialization mode with the start values and parameters, then out of it: a
+        Co-Simulation instance is ready to step (Step Mode), a Model Exchange one in Event Mode."""
+        self.enter_initialization_mode(start_time, stop_time)
+        self.set(parameters or {})
+        self._call("fmi3ExitInitializationMode", self.fmpy.exitInitializationMode)
+        return self
+
     def enter_initialization_mode(self, start_time: float, stop_time: float | None) -> None:
         self._call("fmi3EnterInitializationMode", self.fmpy.enterInitializationMode, None, start_time, stop_time)
         self.grid = (start_time, 0.0, 0)
@@ -132,20 +140,6 @@ class Fmi3Instance(Instance):
 
     def free_state(self, state: Any) -> None:
         self._call("fmi3FreeFMUState", self.fmpy.freeFMUState, state)
-
-    def close(self) -> None:
-        """fmi3Terminate (refused after an error: ignored) and fmi3FreeInstance; idempotent;
-        after fmi3Fatal nothing (FMI 3.0 allows no further call)."""
-        if self.freed:
-            return
-        self.freed = True
-        if self.fatal:
-            return
-        try:
-            self.fmpy.terminate()
-        except Exception:
-            pass
-        self.fmpy.freeInstance()
 
 
 class Fmu3(Fmi3Instance):
@@ -191,15 +185,6 @@ class Fmu3(Fmi3Instance):
         Float64 and Int32 scalars: see native_steppable)."""
         names = ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3GetInt32", "fmi3DoStep")
         return {name: ctypes.cast(getattr(self.fmpy.dll, name), ctypes.c_void_p).value or 0 for name in names}
-
-    def initialize(
-        self, parameters: Mapping[str, Any] | None = None, start_time: float = 0.0, stop_time: float | None = None
-    ) -> Fmu3:
-        """Initialization mode with the start values and parameters: ready to step (Step Mode)."""
-        self.enter_initialization_mode(start_time, stop_time)
-        self.set(parameters or {})
-        self._call("fmi3ExitInitializationMode", self.fmpy.exitInitializationMode)
-        return self
 
 
 def native_steppable(md: FlatDescription, real_vrs: Iterable[int], int_vrs: Iterable[int]) -> bool:

@@ -94,6 +94,7 @@ class Instance:
         self.freed = False
         self.fatal = False  # a call returned Fatal: no further call to this FMU is allowed
         self.component: Any = None
+        self.fmpy: Any = None  # fmpy's instance (FMU2Slave, FMU2Model, FMU3Slave, FMU3Model)
         self.c_set_real: Callable[..., int]
         self.c_get_real: Callable[..., int]
         self.c_get_integer: Callable[..., int]
@@ -111,7 +112,19 @@ class Instance:
         self.close()
 
     def close(self) -> None:
-        raise NotImplementedError
+        """Terminate (refused after an error: ignored) and FreeInstance through fmpy; idempotent.
+        After a Fatal status nothing: FMI allows no further call to the FMU, not even FreeInstance
+        (the instance's memory is left to the process's end)."""
+        if self.freed:
+            return
+        self.freed = True
+        if self.fatal:
+            return
+        try:
+            self.fmpy.terminate()
+        except Exception:
+            pass
+        self.fmpy.freeInstance()
 
     def initialize(
         self, parameters: Mapping[str, Any] | None = None, start_time: float = 0.0, stop_time: float | None = None

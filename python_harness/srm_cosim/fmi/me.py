@@ -267,9 +267,7 @@ class ModelExchange3(Integrator, Fmi3Instance):
     def initialize(
         self, parameters: Mapping[str, Any] | None = None, start_time: float = 0.0, stop_time: float | None = None
     ) -> ModelExchange3:
-        self.enter_initialization_mode(start_time, stop_time)
-        self.set(parameters or {})
-        self._call("fmi3ExitInitializationMode", self.fmpy.exitInitializationMode)
+        Fmi3Instance.initialize(self, parameters, start_time, stop_time)
         self._start_integration(start_time)
         return self
 
