@@ -5,7 +5,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="SRMPlant"
-  guid="{f5598414-9886-4a8f-a661-9e8682eb5ac9}"
+  guid="{3c1f0e52-7b7d-4d6a-9a57-2f4e8c6b1d90}"
   description="Nonlinear three-phase 12/8 switched reluctance motor with asymmetric half-bridge converter, 10 kHz centre-aligned PWM and mechanics"
   author="srm-cosim developers"
   version="0.1.0"
@@ -46,6 +46,8 @@
     <Unit name="N.m.s/rad"><BaseUnit kg="1" m="2" s="-1" rad="-1"/></Unit>
     <Unit name="kg.m2"><BaseUnit kg="1" m="2"/></Unit>
     <Unit name="J"><BaseUnit kg="1" m="2" s="-2"/></Unit>
+    <Unit name="F"><BaseUnit kg="-1" m="-2" s="4" A="2"/></Unit>
+    <Unit name="Hz"><BaseUnit s="-1"/></Unit>
     <Unit name="W"><BaseUnit kg="1" m="2" s="-3"/></Unit>
   </UnitDefinitions>
   <LogCategories>
@@ -181,6 +183,69 @@
     <ScalarVariable name="load_mode" valueReference="1002" causality="parameter" variability="fixed" initial="exact" description="Load in free speed mode: 0 constant T_load against positive rotation (at standstill it turns the rotor backwards), 1 brake (magnetic powder brake): |T_load| opposes omega and holds the rotor at standstill while |T_e| &lt;= |T_load|">
       <Integer start="0"/>
     </ScalarVariable>
+    <ScalarVariable name="V_T0" valueReference="38" causality="parameter" variability="fixed" initial="exact" description="Converter: on-state threshold voltage of each switch (0 = ideal switch)">
+      <Real unit="V" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="r_T" valueReference="39" causality="parameter" variability="fixed" initial="exact" description="Converter: on-state slope resistance of each switch">
+      <Real unit="Ohm" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="V_F0" valueReference="40" causality="parameter" variability="fixed" initial="exact" description="Converter: forward threshold voltage of each diode (0 = ideal diode)">
+      <Real unit="V" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="r_F" valueReference="41" causality="parameter" variability="fixed" initial="exact" description="Converter: forward slope resistance of each diode">
+      <Real unit="Ohm" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="t_dead" valueReference="42" causality="parameter" variability="fixed" initial="exact" description="Converter: dead time, each switch turns on this long after its command (turn-off is not delayed); a pulse shorter than it is swallowed">
+      <Real unit="s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_on" valueReference="43" causality="parameter" variability="fixed" initial="exact" description="Converter: turn-on energy of a switch at U_sw_ref and I_sw_ref, scaled linearly with the link voltage and the phase current">
+      <Real unit="J" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_off" valueReference="44" causality="parameter" variability="fixed" initial="exact" description="Converter: turn-off energy of a switch at U_sw_ref and I_sw_ref, scaled linearly">
+      <Real unit="J" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_rr" valueReference="45" causality="parameter" variability="fixed" initial="exact" description="Converter: reverse-recovery energy of the diode a turning-on switch commutates from, at U_sw_ref and I_sw_ref, scaled linearly">
+      <Real unit="J" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="U_sw_ref" valueReference="46" causality="parameter" variability="fixed" initial="exact" description="Converter: the link voltage E_on, E_off and E_rr are given at">
+      <Real unit="V" start="300"/>
+    </ScalarVariable>
+    <ScalarVariable name="I_sw_ref" valueReference="47" causality="parameter" variability="fixed" initial="exact" description="Converter: the phase current E_on, E_off and E_rr are given at">
+      <Real unit="A" start="10"/>
+    </ScalarVariable>
+    <ScalarVariable name="R_dc" valueReference="48" causality="parameter" variability="fixed" initial="exact" description="DC link: internal resistance of the source U_dc (0 = stiff link, u_dc = U_dc)">
+      <Real unit="Ohm" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="C_dc" valueReference="49" causality="parameter" variability="fixed" initial="exact" description="DC link: capacitance at the converter (needed, &gt; 0, when R_dc &gt; 0; starts charged to U_dc)">
+      <Real unit="F" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="f_sense" valueReference="50" causality="parameter" variability="fixed" initial="exact" description="Current sensor: first-order bandwidth of i_sense (0 = i_sense reads i exactly)">
+      <Real unit="Hz" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_sense[1]" valueReference="51" causality="output" variability="continuous" description="Current of phase 1 as the current sensor outputs it (first order, f_sense)">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_sense[2]" valueReference="52" causality="output" variability="continuous" description="Current of phase 2 as the current sensor outputs it (first order, f_sense)">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_sense[3]" valueReference="53" causality="output" variability="continuous" description="Current of phase 3 as the current sensor outputs it (first order, f_sense)">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="u_dc" valueReference="54" causality="output" variability="continuous" description="DC-link voltage at the converter">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_cond" valueReference="55" causality="output" variability="continuous" description="Conduction loss energy of the converter since start (switches and diodes)">
+      <Real unit="J"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_sw" valueReference="56" causality="output" variability="continuous" description="Switching loss energy of the converter since start">
+      <Real unit="J"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_source" valueReference="57" causality="output" variability="continuous" description="Energy from the source behind R_dc since start (E_in when the link is stiff)">
+      <Real unit="J"/>
+    </ScalarVariable>
+    <ScalarVariable name="E_dc_loss" valueReference="58" causality="output" variability="continuous" description="Energy lost in R_dc since start">
+      <Real unit="J"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -209,6 +274,14 @@
       <Unknown index="28" dependencies=""/>
       <Unknown index="29" dependencies=""/>
       <Unknown index="30" dependencies=""/>
+      <Unknown index="56" dependencies=""/>
+      <Unknown index="57" dependencies=""/>
+      <Unknown index="58" dependencies=""/>
+      <Unknown index="59" dependencies=""/>
+      <Unknown index="60" dependencies=""/>
+      <Unknown index="61" dependencies=""/>
+      <Unknown index="62" dependencies=""/>
+      <Unknown index="63" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="6"/>
@@ -236,6 +309,14 @@
       <Unknown index="28"/>
       <Unknown index="29"/>
       <Unknown index="30"/>
+      <Unknown index="56"/>
+      <Unknown index="57"/>
+      <Unknown index="58"/>
+      <Unknown index="59"/>
+      <Unknown index="60"/>
+      <Unknown index="61"/>
+      <Unknown index="62"/>
+      <Unknown index="63"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -183,9 +183,11 @@ def test_plant_with_U_dc_one_percent_low_is_caught_at_the_first_step(ours):
     U_dc = start_value(ours["plant"], "U_dc")
     outcome = check_case(case, roles_of(case, ours), overrides={"plant": {"U_dc": 0.99 * U_dc}})
     name, when = first_failure(outcome)
-    # phase 3 starts inside its conduction angle: the first step already applies U_dc
-    assert when == pytest.approx(1e-4, abs=1e-15)
-    assert "v_mean[3]" in {s.name for r in outcome.reports for s in r.failed}
+    # the link voltage output u_dc shows it from the start; phase 3 starts inside its conduction
+    # angle, so the first step already applies the low U_dc
+    assert (name, when) == ("u_dc", 0.0)
+    failed = {s.name: s for r in outcome.reports for s in r.failed}
+    assert failed["v_mean[3]"].first_violation == pytest.approx(1e-4, abs=1e-15)
 
 
 def test_a_duty_delayed_by_one_step_is_caught_one_step_after_its_first_change(ours, tmp_path):

@@ -78,7 +78,7 @@ def test_the_archive_holds_the_fmus_the_wiring_and_a_set_per_table_point(drive_s
         (c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
         for c in root.iterfind(".//ssd:Connection", ns)
     }
-    expected = {("plant", f"i[{p}]", "controller", f"i[{p}]") for p in (1, 2, 3)}
+    expected = {("plant", f"i_sense[{p}]", "controller", f"i[{p}]") for p in (1, 2, 3)}
     expected |= {("plant", "theta", "controller", "theta"), ("plant", "omega", "controller", "omega")}
     expected |= {("controller", f"duty[{p}]", "plant", f"duty[{p}]") for p in (1, 2, 3)}
     assert wired == expected
@@ -278,7 +278,7 @@ def rewritten(source: Path, target: Path, change) -> Path:
 def undeclared_connector(name: str, data: bytes) -> bytes:
     if name != "SystemStructure.ssd":
         return data
-    return data.replace(b'startConnector="i[3]"', b'startConnector="i[4]"', 1)
+    return data.replace(b'startConnector="i_sense[3]"', b'startConnector="i_sense[4]"', 1)
 
 
 def missing_fmu(name: str, data: bytes) -> bytes | None:
@@ -298,7 +298,7 @@ def bad_value(name: str, data: bytes) -> bytes:
     [
         (
             undeclared_connector,
-            "connection plant.i[4] -> controller.i[3]: component 'plant' declares no connector 'i[4]'",
+            "connection plant.i_sense[4] -> controller.i[3]: component 'plant' declares no connector 'i_sense[4]'",
         ),
         (missing_fmu, "component 'plant': its FMU 'resources/SRMPlant.fmu' is not in the archive"),
         (bad_value, "parameter set 'dptc_400rpm': controller.method: expected a whole number (Integer), got '2.5'"),

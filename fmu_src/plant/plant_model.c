@@ -8,15 +8,21 @@
 
 #include <math.h>
 #include <stdlib.h>
+
+#ifndef M_PI /* C99 does not define it; POSIX does */
+#define M_PI 3.14159265358979323846
+#endif
 #include <string.h>
 
-#define MAX_EDGES 64
+#define MAX_EDGES 160 /* 4 carrier periods: 2 edges per phase and period, each with its dead-time end */
 
 static const int V_DUTY[PLANT_PHASES] = {V_duty_1, V_duty_2, V_duty_3};
 static const int V_I[PLANT_PHASES] = {V_i_1, V_i_2, V_i_3};
 static const int V_PSI[PLANT_PHASES] = {V_psi_1, V_psi_2, V_psi_3};
 static const int V_TPH[PLANT_PHASES] = {V_T_phase_1, V_T_phase_2, V_T_phase_3};
 static const int V_VMEAN[PLANT_PHASES] = {V_v_mean_1, V_v_mean_2, V_v_mean_3};
+static const int V_ISENSE[PLANT_PHASES] = {V_i_sense_1, V_i_sense_2, V_i_sense_3};
+enum { TOP = 0, BOTTOM = 1 }; /* the switches of a phase leg */
 
 static PlantParams params_of(const FmuInstance *c)
 {
@@ -29,6 +35,25 @@ static PlantParams params_of(const FmuInstance *c)
     p.load_mode = c->s.i[VI_load_mode];
     p.held_speed = c->s.i[VI_speed_mode] == 1;
     p.max_substep = c->s.r[V_max_substep];
+    const double *r = c->s.r;
+    ConverterParams *cv = &p.conv;
+    cv->V_T0 = r[V_V_T0];
+    cv->r_T = r[V_r_T];
+    cv->V_F0 = r[V_V_F0];
+    cv->r_F = r[V_r_F];
+    cv->E_on = r[V_E_on];
+    cv->E_off = r[V_E_off];
+    cv->E_rr = r[V_E_rr];
+    cv->U_sw_ref = r[V_U_sw_ref];
+    cv->I_sw_ref = r[V_I_sw_ref];
+    cv->U_s = r[V_U_dc];
+    cv->R_dc = r[V_R_dc];
+    cv->C_dc = r[V_C_dc];
+    cv->conducting_ideal = cv->V_T0 == 0.0 && cv->r_T == 0.0 && cv->V_F0 == 0.0 && cv->r_F == 0.0;
+    cv->stiff = cv->R_dc == 0.0;
+    /* RK4 is stable on the link's R_dc*C_dc only with substeps well inside it */
+    if (!cv->stiff && 0.25 * cv->R_dc * cv->C_dc < p.max_substep) p.max_substep = 0.25 * cv->R_dc * cv->C_dc;
+    p.w_sense = 2.0 * M_PI * r[V_f_sense];
     return p;
 }
 
@@ -56,6 +81,7 @@ static void write_outputs(FmuInstance *c, const StepAccumulator *acc, double h)
     PlantParams p = params_of(c);
     const PlantState *s = &c->s.model.plant;
     double i[PLANT_PHASES], T[PLANT_PHASES], T_e = 0.0, i_sq = 0.0;
+    const int ideal = p.conv.conducting_ideal && p.conv.stiff;
     if (p.md) {
         plant_phase_quantities(&p, s, i, T);
     } else {
@@ -65,7 +91,8 @@ static void write_outputs(FmuInstance *c, const StepAccumulator *acc, double h)
         c->s.r[V_I[k]] = i[k];
         c->s.r[V_PSI[k]] = s->psi[k];
         c->s.r[V_TPH[k]] = T[k];
-        c->s.r[V_VMEAN[k]] = h > 0.0 ? acc->int_v[k] / h : 0.0;
+        c->s.r[V_VMEAN[k]] = h > 0.0 ? (ideal ? acc->int_v[k] : acc->int_v[k] + acc->int_v_err[k]) / h : 0.0;
+        c->s.r[V_ISENSE[k]] = p.w_sense > 0.0 ? s->i_sense[k] : i[k];
         T_e += T[k];
         i_sq += i[k] * i[k];
     }
@@ -82,6 +109,11 @@ static void write_outputs(FmuInstance *c, const StepAccumulator *acc, double h)
     c->s.r[V_E_cu] = s->E_cu;
     c->s.r[V_E_mech] = s->E_mech;
     c->s.r[V_W_field] = p.md ? plant_field_energy(&p, s) : 0.0;
+    c->s.r[V_u_dc] = p.conv.stiff ? p.conv.U_s : s->u_dc;
+    c->s.r[V_E_cond] = s->E_cond;
+    c->s.r[V_E_sw] = s->E_sw;
+    c->s.r[V_E_source] = p.conv.stiff ? s->E_in : s->E_source;
+    c->s.r[V_E_dc_loss] = s->E_dc_loss;
 }
 
 static void initial_state(FmuInstance *c)
@@ -90,7 +122,14 @@ static void initial_state(FmuInstance *c)
     memset(s, 0, sizeof *s);
     s->theta = c->s.r[V_theta_0];
     s->omega = c->s.i[VI_speed_mode] == 1 ? c->s.r[V_omega_set] : c->s.r[V_omega_0];
-    for (int k = 0; k < PLANT_PHASES; k++) s->clamped[k] = 1;
+    s->u_dc = c->s.r[V_U_dc];
+    for (int k = 0; k < PLANT_PHASES; k++) {
+        s->clamped[k] = 1;
+        /* freewheeling gates (duty 0), every switch commanded on long ago */
+        s->gate_cmd[k][TOP] = s->gate_on[k][TOP] = 1;
+        s->gate_cmd[k][BOTTOM] = s->gate_on[k][BOTTOM] = 0;
+        s->on_since[k][TOP] = s->on_since[k][BOTTOM] = -1e300;
+    }
     c->s.model.W_field_0 = 0.0;
 }
 
@@ -117,6 +156,23 @@ static int check_parameters(FmuInstance *c, const char *function)
         {V_T_pwm, r[V_T_pwm] >= 1e-6 && r[V_T_pwm] <= 1.0, "within 1e-6..1 s"},
         {V_max_substep, r[V_max_substep] >= 1e-9 && r[V_max_substep] <= 1.0, "within 1e-9..1 s"},
         {V_theta_0, isfinite(r[V_theta_0]) && fabs(r[V_theta_0]) < 1e6, "finite, |theta_0| < 1e6 rad"},
+        /* a drop near the link voltage would leave nothing to drive the phase */
+        {V_V_T0, r[V_V_T0] >= 0.0 && r[V_V_T0] <= 0.1 * r[V_U_dc], "within 0..U_dc/10"},
+        {V_r_T, r[V_r_T] >= 0.0 && r[V_r_T] <= 10.0, "within 0..10 Ohm"},
+        {V_V_F0, r[V_V_F0] >= 0.0 && r[V_V_F0] <= 0.1 * r[V_U_dc], "within 0..U_dc/10"},
+        {V_r_F, r[V_r_F] >= 0.0 && r[V_r_F] <= 10.0, "within 0..10 Ohm"},
+        {V_t_dead, r[V_t_dead] >= 0.0 && r[V_t_dead] <= 0.25 * r[V_T_pwm], "within 0..T_pwm/4"},
+        {V_E_on, r[V_E_on] >= 0.0 && r[V_E_on] <= 1.0, "within 0..1 J"},
+        {V_E_off, r[V_E_off] >= 0.0 && r[V_E_off] <= 1.0, "within 0..1 J"},
+        {V_E_rr, r[V_E_rr] >= 0.0 && r[V_E_rr] <= 1.0, "within 0..1 J"},
+        {V_U_sw_ref, r[V_U_sw_ref] > 0.0 && isfinite(r[V_U_sw_ref]), "> 0 and finite"},
+        {V_I_sw_ref, r[V_I_sw_ref] > 0.0 && isfinite(r[V_I_sw_ref]), "> 0 and finite"},
+        {V_R_dc, r[V_R_dc] >= 0.0 && r[V_R_dc] <= 1e3, "within 0..1000 Ohm (0: a stiff link)"},
+        {V_C_dc,
+         r[V_R_dc] == 0.0 ? r[V_C_dc] >= 0.0 && isfinite(r[V_C_dc])
+                          : r[V_C_dc] <= 10.0 && r[V_R_dc] * r[V_C_dc] >= 4e-9,
+         "within 0..10 F, and with R_dc > 0 large enough that R_dc*C_dc >= 4e-9 s"},
+        {V_f_sense, r[V_f_sense] >= 0.0 && r[V_f_sense] <= 1e8, "within 0..1e8 Hz (0: an exact sensor)"},
     };
     for (size_t k = 0; k < sizeof checks / sizeof checks[0]; k++) {
         if (checks[k].ok) continue;
@@ -198,17 +254,99 @@ static int carrier_edges(const FmuInstance *c, double t, double h, double *edges
     return n;
 }
 
-/* Phase voltages in carrier mode at offset tau from t (the middle of an inter-edge interval). */
-static void carrier_voltages(const FmuInstance *c, double t, double tau, double v[PLANT_PHASES])
+/* The commanded gates of a phase at carrier position u (0..1) for duty d: mode +1 (both on) or
+ * -1 (both off) for the middle |d| of the period, freewheeling (top on, bottom off) otherwise. */
+static void commanded_gates(double d, double u, int g[2])
 {
-    const double T_pwm = c->s.r[V_T_pwm], t0 = c->s.start_time, U = c->s.r[V_U_dc];
+    const double m = fabs(d);
+    const int in = u >= 0.5 * (1.0 - m) && u < 0.5 * (1.0 + m);
+    g[TOP] = d >= 0.0 || !in;
+    g[BOTTOM] = d > 0.0 && in;
+}
+
+static double mode_of(const int g[2])
+{
+    if (g[TOP] && g[BOTTOM]) return 1.0;
+    if (!g[TOP] && !g[BOTTOM]) return -1.0;
+    return 0.0; /* one switch and one diode */
+}
+
+static int edge_losses_on(const ConverterParams *cv)
+{
+    return cv->E_on > 0.0 || cv->E_off > 0.0 || cv->E_rr > 0.0;
+}
+
+/* The energy of a switching edge of phase q (from gates `was` to `now`) leaves the link at once. */
+static void switch_edge(const PlantParams *p, PlantState *s, int q, const int was[2], const int now[2])
+{
+    const ConverterParams *cv = &p->conv;
+    double E_unit = 0.0;
+    for (int sw = 0; sw < 2; sw++) {
+        if (now[sw] && !was[sw]) E_unit += cv->E_on + cv->E_rr; /* and its diode's recovery */
+        if (!now[sw] && was[sw]) E_unit += cv->E_off;
+    }
+    if (E_unit == 0.0) return;
+    double i[PLANT_PHASES], T[PLANT_PHASES];
+    plant_phase_quantities(p, s, i, T);
+    const double u = cv->stiff ? cv->U_s : s->u_dc, E = E_unit * plant_edge_scale(cv, u, i[q]);
+    if (!(E > 0.0)) return;
+    s->E_sw += E;
+    s->E_in += E;
+    if (!cv->stiff) {
+        const double u2 = u * u - 2.0 * E / cv->C_dc;
+        s->u_dc = u2 > 0.0 ? sqrt(u2) : 0.0;
+    }
+}
+
+/* The bridge's drive of every phase in carrier mode over the interval that starts at absolute
+ * time t_a and has its middle at carrier offset tau from t: the commanded gates, each switch
+ * turned on t_dead after its command, the switching energy of every edge taken at t_a. */
+static void carrier_drive(FmuInstance *c, const PlantParams *p, double t, double tau, double t_a,
+                          PhaseDrive drive[PLANT_PHASES])
+{
+    const double T_pwm = c->s.r[V_T_pwm], t0 = c->s.start_time, t_dead = c->s.r[V_t_dead];
+    PlantState *s = &c->s.model.plant;
     double u = (t - t0 + tau) / T_pwm;
     u -= floor(u); /* position in the carrier period, 0..1 */
+    const double t_mid = t + tau;
     for (int q = 0; q < PLANT_PHASES; q++) {
-        double d = c->s.r[V_DUTY[q]], m = fabs(d);
-        int on = u >= 0.5 * (1.0 - m) && u < 0.5 * (1.0 + m);
-        v[q] = on ? (d > 0.0 ? U : -U) : 0.0;
+        int g[2], on[2];
+        commanded_gates(c->s.r[V_DUTY[q]], u, g);
+        for (int sw = 0; sw < 2; sw++) {
+            if (g[sw] && !s->gate_cmd[q][sw]) s->on_since[q][sw] = t_a;
+            s->gate_cmd[q][sw] = g[sw];
+            on[sw] = g[sw] && !(t_dead > 0.0 && t_mid - s->on_since[q][sw] < t_dead);
+        }
+        if (edge_losses_on(&p->conv) &&
+            (on[TOP] != s->gate_on[q][TOP] || on[BOTTOM] != s->gate_on[q][BOTTOM]))
+            switch_edge(p, s, q, s->gate_on[q], on);
+        s->gate_on[q][TOP] = on[TOP];
+        s->gate_on[q][BOTTOM] = on[BOTTOM];
+        drive[q].m = mode_of(on);
+        drive[q].a_pos = drive[q].m > 0.0 ? 1.0 : 0.0;
+        drive[q].a_neg = drive[q].m < 0.0 ? 1.0 : 0.0;
+        drive[q].sw_rate = 0.0;
     }
+}
+
+/* The average model's drive of a phase with duty d: the dead time shortens a positive pulse and
+ * lengthens a negative one (the top switch turns on late) by t_dead per period; a chopping
+ * phase switches twice per period. */
+static PhaseDrive average_drive(const FmuInstance *c, double d)
+{
+    const double T_pwm = c->s.r[V_T_pwm], t_dead = c->s.r[V_t_dead];
+    PhaseDrive pd;
+    pd.m = d;
+    if (t_dead > 0.0 && fabs(d) < 1.0 && d != 0.0) {
+        pd.m = d - t_dead / T_pwm;
+        if (d > 0.0 && pd.m < 0.0) pd.m = 0.0;
+        if (pd.m < -1.0) pd.m = -1.0;
+    }
+    pd.a_pos = pd.m > 0.0 ? pd.m : 0.0;
+    pd.a_neg = pd.m < 0.0 ? -pd.m : 0.0;
+    const double E_cycle = c->s.r[V_E_on] + c->s.r[V_E_rr] + c->s.r[V_E_off];
+    pd.sw_rate = (pd.m != 0.0 && fabs(pd.m) < 1.0) ? E_cycle / T_pwm : 0.0;
+    return pd;
 }
 
 static fmi2Status integrate_step(FmuInstance *c, double t, double h, StepAccumulator *acc)
@@ -216,33 +354,47 @@ static fmi2Status integrate_step(FmuInstance *c, double t, double h, StepAccumul
     PlantParams p = params_of(c);
     PlantState *s = &c->s.model.plant;
     if (p.held_speed) s->omega = c->s.r[V_omega_set];
-    double v[PLANT_PHASES];
-    const double T_pwm = c->s.r[V_T_pwm];
+    PhaseDrive drive[PLANT_PHASES];
+    const double T_pwm = c->s.r[V_T_pwm], t_dead = c->s.r[V_t_dead];
     if (c->s.i[VI_pwm_mode] == 0) {
-        for (int q = 0; q < PLANT_PHASES; q++) v[q] = c->s.r[V_DUTY[q]] * c->s.r[V_U_dc];
+        for (int q = 0; q < PLANT_PHASES; q++) drive[q] = average_drive(c, c->s.r[V_DUTY[q]]);
         double done = 0.0; /* in pieces of at most 4 carrier periods, like carrier mode */
         while (done < h) {
             double chunk = h - done > 4.0 * T_pwm ? 4.0 * T_pwm : h - done;
-            plant_integrate(&p, s, v, chunk, acc);
+            plant_integrate(&p, s, drive, chunk, acc);
             done = (chunk == h - done) ? h : done + chunk;
         }
         return fmi2OK;
     }
-    /* Carrier mode: integrate piecewise between edges; a long step is done carrier period by
-     * carrier period so the edge buffer stays bounded. */
+    /* Carrier mode: integrate piecewise between edges (and the dead time's delayed turn-ons); a
+     * long step is done carrier period by carrier period so the edge buffer stays bounded. */
     double done = 0.0;
     while (done < h) {
         double chunk = h - done > 4.0 * T_pwm ? 4.0 * T_pwm : h - done;
         double edges[MAX_EDGES + 1];
-        int n = carrier_edges(c, t + done, chunk, edges, MAX_EDGES);
+        int n = carrier_edges(c, t + done, chunk, edges, MAX_EDGES / 2 - 8); /* room for the late edges */
+        if (t_dead > 0.0) {
+            const int commanded = n;
+            for (int e = -1; e < commanded;
+                 e++) { /* -1: the chunk's start, where a new duty may turn a switch on */
+                double late = (e < 0 ? 0.0 : edges[e]) + t_dead;
+                if (late < chunk) edges[n++] = late;
+            }
+            for (int q = 0; q < PLANT_PHASES; q++)
+                for (int sw = 0; sw < 2; sw++) { /* turn-ons commanded before the chunk */
+                    double late = s->on_since[q][sw] + t_dead - (t + done);
+                    if (late > 0.0 && late < chunk) edges[n++] = late;
+                }
+            qsort(edges, (size_t)n, sizeof edges[0], compare_doubles);
+        }
         edges[n] = chunk;
         double a = 0.0;
         for (int e = 0; e <= n; e++) {
             double b = edges[e];
             if (b - a <= 1e-12 * T_pwm && e < n) continue; /* coincident edges */
             if (b > a) {
-                carrier_voltages(c, t + done, 0.5 * (a + b), v);
-                plant_integrate(&p, s, v, b - a, acc);
+                carrier_drive(c, &p, t + done, 0.5 * (a + b), t + done + a, drive);
+                plant_integrate(&p, s, drive, b - a, acc);
             }
             a = b;
         }

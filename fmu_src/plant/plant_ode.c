@@ -15,7 +15,13 @@ enum {
     Y_INT_TE,
     Y_INT_TE_SQ,
     Y_INT_ISQ,
-    N_Y
+    Y_U_DC,     /* the link capacitor's voltage (R_dc > 0) */
+    Y_E_COND,   /* conduction losses */
+    Y_E_SW,     /* switching losses of the average model (a carrier edge adds its own at once) */
+    Y_E_SOURCE, /* energy from the source behind R_dc */
+    Y_E_DC_LOSS,
+    Y_V_ERR, /* per phase: the voltage beyond m*U_dc (drops, link sag), for v_mean */
+    N_Y = Y_V_ERR + PLANT_PHASES
 };
 
 /* The mechanics of one RK4 step: the constant load (or held speed), or one of the brake's three
@@ -24,7 +30,7 @@ enum { MECH_CONSTANT, MECH_FORWARD, MECH_BACKWARD, MECH_STUCK };
 
 typedef struct {
     const PlantParams *p;
-    const double *v; /* commanded phase voltages */
+    const PhaseDrive *drive;
     const int *clamped;
     int mech; /* MECH_* of the present step */
 } OdeContext;
@@ -58,27 +64,55 @@ static int brake_regime(const OdeContext *ctx, const double y[N_Y])
     return T_e > 0.0 ? MECH_FORWARD : MECH_BACKWARD;
 }
 
-/* Right-hand side; also returns the total torque at y (for the step's min/max). */
+double plant_edge_scale(const ConverterParams *cv, double u, double i)
+{
+    return (u / cv->U_sw_ref) * (i / cv->I_sw_ref);
+}
+
+/* The phase's conduction drop at current i: 2 switches in mode +1, 2 diodes in mode -1, one of
+ * each while it freewheels (mode 0), weighted by the interval's fractions. */
+static double conduction_drop(const ConverterParams *cv, const PhaseDrive *d, double i)
+{
+    const double v_T = cv->V_T0 + cv->r_T * i, v_F = cv->V_F0 + cv->r_F * i;
+    const double a_0 = 1.0 - d->a_pos - d->a_neg;
+    return 2.0 * d->a_pos * v_T + 2.0 * d->a_neg * v_F + a_0 * (v_T + v_F);
+}
+
+/* Right-hand side; also returns the total torque at y (for the step's min/max). With the ideal
+ * converter on a stiff link every added term is skipped, so today's arithmetic is unchanged. */
 static double rhs(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
 {
     const PlantParams *p = ctx->p;
     const MachineData *md = p->md;
-    double T_e = 0.0, i_sq = 0.0, p_in = 0.0;
+    const ConverterParams *cv = &p->conv;
+    const double U = cv->stiff ? cv->U_s : y[Y_U_DC];
+    double T_e = 0.0, i_sq = 0.0, p_in = 0.0, p_cond = 0.0, p_sw = 0.0;
     for (int k = 0; k < PLANT_PHASES; k++) {
+        dy[Y_V_ERR + k] = 0.0;
         if (ctx->clamped[k]) {
             dy[Y_PSI + k] = 0.0;
             continue;
         }
+        const PhaseDrive *d = &ctx->drive[k];
         int sign;
         double x = md_fold_position(md, y[Y_THETA] - k * md->stroke, &sign);
         double psi = y[Y_PSI + k] > 0.0 ? y[Y_PSI + k] : 0.0;
         double i, T;
         md_lookup2(&md->i_xpsi, &md->T_xpsi, x, psi, &i, &T);
         if (i < 0.0) i = 0.0;
-        dy[Y_PSI + k] = ctx->v[k] - p->R * i;
+        const double v_bridge = d->m * U;
+        double v = v_bridge;
+        if (!cv->conducting_ideal) {
+            const double drop = conduction_drop(cv, d, i);
+            v -= drop;
+            p_cond += drop * i;
+        }
+        if (!cv->stiff || !cv->conducting_ideal) dy[Y_V_ERR + k] = v - d->m * cv->U_s;
+        dy[Y_PSI + k] = v - p->R * i;
         T_e += sign * T;
         i_sq += i * i;
-        p_in += ctx->v[k] * i;
+        p_in += v_bridge * i;
+        if (d->sw_rate > 0.0) p_sw += d->sw_rate * plant_edge_scale(cv, U, i);
     }
     double omega = y[Y_OMEGA];
     dy[Y_THETA] = omega;
@@ -92,12 +126,23 @@ static double rhs(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
         const double T_L = ctx->mech == MECH_FORWARD ? brake_torque(p) : -brake_torque(p);
         dy[Y_OMEGA] = (T_e - T_L - p->B * omega) / p->J;
     }
+    p_in += p_sw; /* the link supplies the switching losses */
     dy[Y_E_IN] = p_in;
     dy[Y_E_CU] = p->R * i_sq;
     dy[Y_E_MECH] = T_e * omega;
     dy[Y_INT_TE] = T_e;
     dy[Y_INT_TE_SQ] = T_e * T_e;
     dy[Y_INT_ISQ] = i_sq;
+    dy[Y_E_COND] = p_cond;
+    dy[Y_E_SW] = p_sw;
+    if (cv->stiff) {
+        dy[Y_U_DC] = dy[Y_E_SOURCE] = dy[Y_E_DC_LOSS] = 0.0;
+    } else {
+        const double i_source = (cv->U_s - U) / cv->R_dc;
+        dy[Y_U_DC] = (i_source - p_in / U) / cv->C_dc;
+        dy[Y_E_SOURCE] = cv->U_s * i_source;
+        dy[Y_E_DC_LOSS] = cv->R_dc * i_source * i_source;
+    }
     return T_e;
 }
 
@@ -119,7 +164,7 @@ static double rk4(const OdeContext *ctx, const double y0[N_Y], double h, double 
 /* Does phase k cross zero flux over this step (not clamped, not driven positive, negative at the end)? */
 static int crosses(const OdeContext *ctx, const double y1[N_Y], int k)
 {
-    return !ctx->clamped[k] && ctx->v[k] <= 0.0 && y1[Y_PSI + k] < 0.0;
+    return !ctx->clamped[k] && ctx->drive[k].m <= 0.0 && y1[Y_PSI + k] < 0.0;
 }
 
 /* A quantity that is positive at the start of a step and crosses zero inside it. */
@@ -204,6 +249,37 @@ static void pack(const PlantState *s, double y[N_Y])
     y[Y_INT_TE] = 0.0;
     y[Y_INT_TE_SQ] = 0.0;
     y[Y_INT_ISQ] = 0.0;
+    y[Y_U_DC] = s->u_dc;
+    y[Y_E_COND] = s->E_cond;
+    y[Y_E_SW] = s->E_sw;
+    y[Y_E_SOURCE] = s->E_source;
+    y[Y_E_DC_LOSS] = s->E_dc_loss;
+    for (int k = 0; k < PLANT_PHASES; k++) y[Y_V_ERR + k] = 0.0;
+}
+
+/* Phase currents at y (0 for a clamped phase), for the current sensor. */
+static void currents_at(const PlantParams *p, const int clamped[PLANT_PHASES], const double y[N_Y],
+                        double i[PLANT_PHASES])
+{
+    const MachineData *md = p->md;
+    for (int k = 0; k < PLANT_PHASES; k++) {
+        i[k] = 0.0;
+        if (clamped[k] || !(y[Y_PSI + k] > 0.0)) continue;
+        int sign;
+        double x = md_fold_position(md, y[Y_THETA] - k * md->stroke, &sign);
+        i[k] = md_lookup(&md->i_xpsi, x, y[Y_PSI + k]);
+        if (i[k] < 0.0) i[k] = 0.0;
+    }
+}
+
+/* The first-order current sensor over a piece of length h whose current goes from i0 to i1:
+ * the exact response to a current linear over the piece (stable for any bandwidth). */
+static void sense(const PlantParams *p, double h, const double i0[PLANT_PHASES],
+                  const double i1[PLANT_PHASES], double i_s[PLANT_PHASES])
+{
+    const double a = p->w_sense * h, e = exp(-a);
+    const double g = a > 1e-8 ? -expm1(-a) / a : 1.0 - 0.5 * a; /* (1 - e^-a) / a */
+    for (int k = 0; k < PLANT_PHASES; k++) i_s[k] = i1[k] + (i_s[k] - i0[k]) * e - (i1[k] - i0[k]) * g;
 }
 
 static void note_torque(StepAccumulator *acc, double T_e)
@@ -213,10 +289,10 @@ static void note_torque(StepAccumulator *acc, double T_e)
 }
 
 /* A phase is clamped while it has no flux and nothing drives flux into it. */
-static void update_clamps(PlantState *s, const double v_cmd[PLANT_PHASES])
+static void update_clamps(PlantState *s, const PhaseDrive drive[PLANT_PHASES])
 {
     for (int k = 0; k < PLANT_PHASES; k++) {
-        if (v_cmd[k] > 0.0)
+        if (drive[k].m > 0.0)
             s->clamped[k] = 0;
         else if (s->psi[k] <= 0.0)
             s->clamped[k] = 1;
@@ -224,16 +300,26 @@ static void update_clamps(PlantState *s, const double v_cmd[PLANT_PHASES])
     }
 }
 
-void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLANT_PHASES], double dt,
+/* The ideal part of the phase voltages over a piece of length h (the rest rides in Y_V_ERR). */
+static void add_volt_seconds(const PlantParams *p, const PlantState *s, const PhaseDrive drive[PLANT_PHASES],
+                             double h, StepAccumulator *acc)
+{
+    for (int q = 0; q < PLANT_PHASES; q++)
+        if (!s->clamped[q]) acc->int_v[q] += drive[q].m * p->conv.U_s * h;
+}
+
+void plant_integrate(const PlantParams *p, PlantState *s, const PhaseDrive drive[PLANT_PHASES], double dt,
                      StepAccumulator *acc)
 {
     if (acc->stalled) return; /* the step was given up */
-    double y[N_Y], y1[N_Y];
-    OdeContext ctx = {p, v_cmd, s->clamped, MECH_CONSTANT};
+    double y[N_Y], y1[N_Y], i0[PLANT_PHASES], i1[PLANT_PHASES];
+    OdeContext ctx = {p, drive, s->clamped, MECH_CONSTANT};
     const int brake = p->load_mode == LOAD_BRAKE && !p->held_speed;
+    const int sensing = p->w_sense > 0.0;
     int forced = -1; /* the regime right after a breakaway, whatever |T_e| rounds to there */
-    update_clamps(s, v_cmd);
+    update_clamps(s, drive);
     pack(s, y);
+    if (sensing) currents_at(p, s->clamped, y, i0);
     double n = ceil(dt / p->max_substep - 1e-9); /* a double: no overflow for any dt */
     if (n < 1.0) n = 1.0;
     /* Substep ends are fractions of dt, so the interval ends exactly at dt. */
@@ -241,7 +327,7 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
     for (double j = 1.0; j <= n; j += 1.0) {
         double target = (j == n) ? dt : dt * j / n;
         while (done < target) {
-            double h = target - done;
+            double h = target - done, piece = h;
             if (brake) ctx.mech = forced >= 0 ? forced : brake_regime(&ctx, y);
             forced = -1;
             note_torque(acc, rk4(&ctx, y, h, y1));
@@ -265,8 +351,8 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
                     break;
                 }
                 rk4(&ctx, y, tau, y1);
-                for (int q = 0; q < PLANT_PHASES; q++)
-                    if (!s->clamped[q]) acc->int_v[q] += v_cmd[q] * tau;
+                add_volt_seconds(p, s, drive, tau, acc);
+                piece = tau;
                 if (k >= 0) {
                     y1[Y_PSI + k] = 0.0;
                     s->clamped[k] = 1;
@@ -278,11 +364,15 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
                 }
                 done = (tau >= h) ? target : done + tau;
             } else {
-                for (int q = 0; q < PLANT_PHASES; q++)
-                    if (!s->clamped[q]) acc->int_v[q] += v_cmd[q] * h;
+                add_volt_seconds(p, s, drive, h, acc);
                 done = target;
             }
             for (int q = 0; q < N_Y; q++) y[q] = y1[q];
+            if (sensing) {
+                currents_at(p, s->clamped, y, i1);
+                sense(p, piece, i0, i1, s->i_sense);
+                for (int q = 0; q < PLANT_PHASES; q++) i0[q] = i1[q];
+            }
         }
         if (acc->stalled) break;
     }
@@ -293,9 +383,15 @@ void plant_integrate(const PlantParams *p, PlantState *s, const double v_cmd[PLA
     s->E_in = y[Y_E_IN];
     s->E_cu = y[Y_E_CU];
     s->E_mech = y[Y_E_MECH];
+    s->u_dc = y[Y_U_DC];
+    s->E_cond = y[Y_E_COND];
+    s->E_sw = y[Y_E_SW];
+    s->E_source = y[Y_E_SOURCE];
+    s->E_dc_loss = y[Y_E_DC_LOSS];
     acc->int_T_e += y[Y_INT_TE];
     acc->int_T_e_sq += y[Y_INT_TE_SQ];
     acc->int_i_sq += y[Y_INT_ISQ];
+    for (int k = 0; k < PLANT_PHASES; k++) acc->int_v_err[k] += y[Y_V_ERR + k];
 }
 
 void plant_phase_quantities(const PlantParams *p, const PlantState *s, double i[PLANT_PHASES],

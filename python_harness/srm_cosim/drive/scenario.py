@@ -14,6 +14,7 @@ import numpy as np
 from srm_cosim.cosim.connections import Connection, ConnectionMap, FmuSpec
 from srm_cosim.cosim.master import InputSignal
 from srm_cosim.errors import UserError
+from srm_cosim.fmi.fmu import FmuFileError, model_description
 from srm_cosim.locations import fmu_path
 from srm_cosim.machine.speed import RAD_PER_S_PER_RPM, rpm_to_rad_per_s
 
@@ -219,9 +220,21 @@ class Scenario:
         return signals
 
 
+def sensed_current(plant: Path) -> str:
+    """The plant output the controller's currents come from: the current sensor's `i_sense` where
+    the plant has one (ours: it reads i exactly unless f_sense is set), else the current `i`."""
+    try:
+        names = {v.name for v in model_description(plant).modelVariables}
+    except FmuFileError:  # a missing or broken FMU: the run's own checks name it
+        return "i"
+    return "i_sense" if all(f"i_sense[{p}]" in names for p in (1, 2, 3)) else "i"
+
+
 def default_map(plant: Path = DEFAULT_PLANT, controller: Path = DEFAULT_CONTROLLER) -> ConnectionMap:
-    """Our plant and controller: currents, angle and speed to the controller, duties back."""
-    connections = [Connection("plant", f"i[{p}]", "controller", f"i[{p}]") for p in (1, 2, 3)]
+    """Our plant and controller: currents (as the plant's current sensor reads them, see
+    sensed_current), angle and speed to the controller, duties back."""
+    current = sensed_current(Path(plant))
+    connections = [Connection("plant", f"{current}[{p}]", "controller", f"i[{p}]") for p in (1, 2, 3)]
     connections += [
         Connection("plant", "theta", "controller", "theta"),
         Connection("plant", "omega", "controller", "omega"),

@@ -61,6 +61,8 @@ PLANT_TOLERANCES: tuple[Tolerance, ...] = (
     _real("P_cu", 1e-10),
     _real("E_*", 1e-11),
     _real("W_field", 1e-11),
+    _real("i_sense[*]", 1e-11),  # as i (the ideal sensor reads it exactly)
+    _real("u_dc", 1e-12),
 )
 CONTROLLER_TOLERANCES: tuple[Tolerance, ...] = (
     _real("duty[*]", 1e-11),
