@@ -3,7 +3,8 @@
  * carrier PWM and an angle-based duty pattern that keeps two phases conducting, and each 100 us
  * step is timed separately. Value references come from the generated model_vars.h, the single
  * source of truth. Compiled by benchmarks.drivers; run by `make bench` and tests/test_memory.py.
- * usage: plant_bench <SRMPlant.so> <resources file: URI> <steps> [max_substep] */
+ * usage: plant_bench <SRMPlant.so> <resources file: URI> <steps> [max_substep|-] [r<vr>=<value> ...]
+ * (the settings after the substep: e.g. a drive preset's converter parameters, benchmarks/run.py) */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -82,7 +83,8 @@ static int time_steps(const HostFmi2 *fmi, fmi2Component c, int steps, double *c
 int main(int argc, char **argv)
 {
     if (argc < 4) {
-        fprintf(stderr, "usage: %s <SRMPlant.so> <resources URI> <steps> [max_substep]\n", argv[0]);
+        fprintf(stderr, "usage: %s <SRMPlant.so> <resources URI> <steps> [max_substep|-] [r<vr>=<value> ...]\n",
+                argv[0]);
         return 1;
     }
     static HostFmi2 fmi;
@@ -95,9 +97,10 @@ int main(int argc, char **argv)
                                           {'i', INTEGER_VR_BASE + VI_pwm_mode, 1.0, NULL},
                                           {'r', REAL_VR_BASE + V_omega_set, 400.0 * M_PI / 30.0, NULL}},
                               .n_setting = 3};
-    if (argc > 4)
+    if (argc > 4 && argv[4][0] != '-')
         items.setting[items.n_setting++] =
             (HostSetting){'r', REAL_VR_BASE + V_max_substep, atof(argv[4]), NULL};
+    if (argc > 5 && host_read_items(argc - 5, argv + 5, "r", &items)) return 1;
     CHECK(host_initialize(&fmi, c, 0.0, fmi2False, 0.0, &items));
 
     double *cost = malloc(sizeof(double) * (size_t)steps), conducting = 0.0;

@@ -309,7 +309,17 @@ static void carrier_drive(FmuInstance *c, const PlantParams *p, double t, double
     double u = (t - t0 + tau) / T_pwm;
     u -= floor(u); /* position in the carrier period, 0..1 */
     const double t_mid = t + tau;
+    const int gated = t_dead > 0.0 || edge_losses_on(&p->conv); /* else the commanded gates are the gates */
     for (int q = 0; q < PLANT_PHASES; q++) {
+        if (!gated) {
+            const double d = c->s.r[V_DUTY[q]], m = fabs(d);
+            const int on = u >= 0.5 * (1.0 - m) && u < 0.5 * (1.0 + m);
+            drive[q].m = on ? (d > 0.0 ? 1.0 : -1.0) : 0.0;
+            drive[q].a_pos = drive[q].m > 0.0 ? 1.0 : 0.0;
+            drive[q].a_neg = drive[q].m < 0.0 ? 1.0 : 0.0;
+            drive[q].sw_rate = 0.0;
+            continue;
+        }
         int g[2], on[2];
         commanded_gates(c->s.r[V_DUTY[q]], u, g);
         for (int sw = 0; sw < 2; sw++) {

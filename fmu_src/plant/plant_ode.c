@@ -23,6 +23,9 @@ enum {
     Y_V_ERR, /* per phase: the voltage beyond m*U_dc (drops, link sag), for v_mean */
     N_Y = Y_V_ERR + PLANT_PHASES
 };
+/* The ideal converter on a stiff link integrates only the states up to Y_INT_ISQ (the others
+ * stay as packed): today's arithmetic and cost. */
+enum { N_Y_IDEAL = Y_U_DC };
 
 /* The mechanics of one RK4 step: the constant load (or held speed), or one of the brake's three
  * regimes, fixed for the step so that its right-hand side is smooth. */
@@ -32,7 +35,10 @@ typedef struct {
     const PlantParams *p;
     const PhaseDrive *drive;
     const int *clamped;
-    int mech; /* MECH_* of the present step */
+    int mech;               /* MECH_* of the present step */
+    int ny;                 /* the states integrated: N_Y_IDEAL or N_Y */
+    double v[PLANT_PHASES]; /* the ideal path's phase voltages, m*U_dc */
+    double *scratch;        /* RK4's stage state, N_Y long; its tail beyond ny stays as packed */
 } OdeContext;
 
 /* Electromagnetic torque at y (the sum over the unclamped phases). */
@@ -78,9 +84,59 @@ static double conduction_drop(const ConverterParams *cv, const PhaseDrive *d, do
     return 2.0 * d->a_pos * v_T + 2.0 * d->a_neg * v_F + a_0 * (v_T + v_F);
 }
 
-/* Right-hand side; also returns the total torque at y (for the step's min/max). With the ideal
- * converter on a stiff link every added term is skipped, so today's arithmetic is unchanged. */
-static double rhs(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
+/* The mechanics' right-hand side at y for the drive torque T_e. */
+static void mechanics(const OdeContext *ctx, const double y[N_Y], double T_e, double dy[N_Y])
+{
+    const PlantParams *p = ctx->p;
+    double omega = y[Y_OMEGA];
+    dy[Y_THETA] = omega;
+    if (p->held_speed) {
+        dy[Y_OMEGA] = 0.0;
+    } else if (ctx->mech == MECH_CONSTANT) {
+        dy[Y_OMEGA] = (T_e - p->T_load - p->B * omega) / p->J;
+    } else if (ctx->mech == MECH_STUCK) {
+        dy[Y_OMEGA] = 0.0; /* omega stays exactly 0: the brake takes T_e */
+    } else {
+        const double T_L = ctx->mech == MECH_FORWARD ? brake_torque(p) : -brake_torque(p);
+        dy[Y_OMEGA] = (T_e - T_L - p->B * omega) / p->J;
+    }
+}
+
+/* The ideal converter on a stiff link: the first N_Y_IDEAL states, today's arithmetic. Returns
+ * the total torque at y (for the step's min/max). */
+static double rhs_ideal(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
+{
+    const PlantParams *p = ctx->p;
+    const MachineData *md = p->md;
+    double T_e = 0.0, i_sq = 0.0, p_in = 0.0;
+    for (int k = 0; k < PLANT_PHASES; k++) {
+        if (ctx->clamped[k]) {
+            dy[Y_PSI + k] = 0.0;
+            continue;
+        }
+        int sign;
+        double x = md_fold_position(md, y[Y_THETA] - k * md->stroke, &sign);
+        double psi = y[Y_PSI + k] > 0.0 ? y[Y_PSI + k] : 0.0;
+        double i, T;
+        md_lookup2(&md->i_xpsi, &md->T_xpsi, x, psi, &i, &T);
+        if (i < 0.0) i = 0.0;
+        dy[Y_PSI + k] = ctx->v[k] - p->R * i;
+        T_e += sign * T;
+        i_sq += i * i;
+        p_in += ctx->v[k] * i;
+    }
+    mechanics(ctx, y, T_e, dy);
+    dy[Y_E_IN] = p_in;
+    dy[Y_E_CU] = p->R * i_sq;
+    dy[Y_E_MECH] = T_e * y[Y_OMEGA];
+    dy[Y_INT_TE] = T_e;
+    dy[Y_INT_TE_SQ] = T_e * T_e;
+    dy[Y_INT_ISQ] = i_sq;
+    return T_e;
+}
+
+/* Every state: conduction drops, the average model's switching power, the soft link. */
+static double rhs_extended(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
 {
     const PlantParams *p = ctx->p;
     const MachineData *md = p->md;
@@ -98,7 +154,8 @@ static double rhs(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
         double x = md_fold_position(md, y[Y_THETA] - k * md->stroke, &sign);
         double psi = y[Y_PSI + k] > 0.0 ? y[Y_PSI + k] : 0.0;
         double i, T;
-        md_lookup2(&md->i_xpsi, &md->T_xpsi, x, psi, &i, &T);
+        i = md_lookup(&md->i_xpsi, x, psi); /* (md_lookup2's arithmetic; one caller keeps it inlined) */
+        T = md_lookup(&md->T_xpsi, x, psi);
         if (i < 0.0) i = 0.0;
         const double v_bridge = d->m * U;
         double v = v_bridge;
@@ -114,22 +171,11 @@ static double rhs(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
         p_in += v_bridge * i;
         if (d->sw_rate > 0.0) p_sw += d->sw_rate * plant_edge_scale(cv, U, i);
     }
-    double omega = y[Y_OMEGA];
-    dy[Y_THETA] = omega;
-    if (p->held_speed) {
-        dy[Y_OMEGA] = 0.0;
-    } else if (ctx->mech == MECH_CONSTANT) {
-        dy[Y_OMEGA] = (T_e - p->T_load - p->B * omega) / p->J;
-    } else if (ctx->mech == MECH_STUCK) {
-        dy[Y_OMEGA] = 0.0; /* omega stays exactly 0: the brake takes T_e */
-    } else {
-        const double T_L = ctx->mech == MECH_FORWARD ? brake_torque(p) : -brake_torque(p);
-        dy[Y_OMEGA] = (T_e - T_L - p->B * omega) / p->J;
-    }
+    mechanics(ctx, y, T_e, dy);
     p_in += p_sw; /* the link supplies the switching losses */
     dy[Y_E_IN] = p_in;
     dy[Y_E_CU] = p->R * i_sq;
-    dy[Y_E_MECH] = T_e * omega;
+    dy[Y_E_MECH] = T_e * y[Y_OMEGA];
     dy[Y_INT_TE] = T_e;
     dy[Y_INT_TE_SQ] = T_e * T_e;
     dy[Y_INT_ISQ] = i_sq;
@@ -146,18 +192,24 @@ static double rhs(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
     return T_e;
 }
 
-/* One classical RK4 step of length h from y0 into y1; returns the torque at y0. */
+static double rhs(const OdeContext *ctx, const double y[N_Y], double dy[N_Y])
+{
+    return ctx->ny > N_Y_IDEAL ? rhs_extended(ctx, y, dy) : rhs_ideal(ctx, y, dy);
+}
+
+/* One classical RK4 step of length h from y0 into y1 (its first ny states); returns the torque at y0. */
 static double rk4(const OdeContext *ctx, const double y0[N_Y], double h, double y1[N_Y])
 {
-    double k1[N_Y], k2[N_Y], k3[N_Y], k4[N_Y], y[N_Y];
+    double k1[N_Y], k2[N_Y], k3[N_Y], k4[N_Y], *y = ctx->scratch;
+    const int ny = ctx->ny;
     double T0 = rhs(ctx, y0, k1);
-    for (int j = 0; j < N_Y; j++) y[j] = y0[j] + 0.5 * h * k1[j];
+    for (int j = 0; j < ny; j++) y[j] = y0[j] + 0.5 * h * k1[j];
     rhs(ctx, y, k2);
-    for (int j = 0; j < N_Y; j++) y[j] = y0[j] + 0.5 * h * k2[j];
+    for (int j = 0; j < ny; j++) y[j] = y0[j] + 0.5 * h * k2[j];
     rhs(ctx, y, k3);
-    for (int j = 0; j < N_Y; j++) y[j] = y0[j] + h * k3[j];
+    for (int j = 0; j < ny; j++) y[j] = y0[j] + h * k3[j];
     rhs(ctx, y, k4);
-    for (int j = 0; j < N_Y; j++) y1[j] = y0[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+    for (int j = 0; j < ny; j++) y1[j] = y0[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
     return T0;
 }
 
@@ -288,6 +340,14 @@ static void note_torque(StepAccumulator *acc, double T_e)
     if (T_e > acc->T_e_max) acc->T_e_max = T_e;
 }
 
+/* Does the average model spend switching power on any phase? */
+static int drive_switches(const PhaseDrive drive[PLANT_PHASES])
+{
+    for (int k = 0; k < PLANT_PHASES; k++)
+        if (drive[k].sw_rate > 0.0) return 1;
+    return 0;
+}
+
 /* A phase is clamped while it has no flux and nothing drives flux into it. */
 static void update_clamps(PlantState *s, const PhaseDrive drive[PLANT_PHASES])
 {
@@ -313,12 +373,16 @@ void plant_integrate(const PlantParams *p, PlantState *s, const PhaseDrive drive
 {
     if (acc->stalled) return; /* the step was given up */
     double y[N_Y], y1[N_Y], i0[PLANT_PHASES], i1[PLANT_PHASES];
-    OdeContext ctx = {p, drive, s->clamped, MECH_CONSTANT};
+    const int extended = !p->conv.stiff || !p->conv.conducting_ideal || drive_switches(drive);
+    double scratch[N_Y];
+    OdeContext ctx = {p, drive, s->clamped, MECH_CONSTANT, extended ? N_Y : N_Y_IDEAL, {0.0}, scratch};
+    for (int k = 0; k < PLANT_PHASES; k++) ctx.v[k] = drive[k].m * p->conv.U_s;
     const int brake = p->load_mode == LOAD_BRAKE && !p->held_speed;
     const int sensing = p->w_sense > 0.0;
     int forced = -1; /* the regime right after a breakaway, whatever |T_e| rounds to there */
     update_clamps(s, drive);
     pack(s, y);
+    pack(s, scratch);
     if (sensing) currents_at(p, s->clamped, y, i0);
     double n = ceil(dt / p->max_substep - 1e-9); /* a double: no overflow for any dt */
     if (n < 1.0) n = 1.0;
@@ -367,7 +431,7 @@ void plant_integrate(const PlantParams *p, PlantState *s, const PhaseDrive drive
                 add_volt_seconds(p, s, drive, h, acc);
                 done = target;
             }
-            for (int q = 0; q < N_Y; q++) y[q] = y1[q];
+            for (int q = 0; q < ctx.ny; q++) y[q] = y1[q];
             if (sensing) {
                 currents_at(p, s->clamped, y, i1);
                 sense(p, piece, i0, i1, s->i_sense);
@@ -383,14 +447,15 @@ void plant_integrate(const PlantParams *p, PlantState *s, const PhaseDrive drive
     s->E_in = y[Y_E_IN];
     s->E_cu = y[Y_E_CU];
     s->E_mech = y[Y_E_MECH];
+    acc->int_T_e += y[Y_INT_TE];
+    acc->int_T_e_sq += y[Y_INT_TE_SQ];
+    acc->int_i_sq += y[Y_INT_ISQ];
+    if (!extended) return;
     s->u_dc = y[Y_U_DC];
     s->E_cond = y[Y_E_COND];
     s->E_sw = y[Y_E_SW];
     s->E_source = y[Y_E_SOURCE];
     s->E_dc_loss = y[Y_E_DC_LOSS];
-    acc->int_T_e += y[Y_INT_TE];
-    acc->int_T_e_sq += y[Y_INT_TE_SQ];
-    acc->int_i_sq += y[Y_INT_ISQ];
     for (int k = 0; k < PLANT_PHASES; k++) acc->int_v_err[k] += y[Y_V_ERR + k];
 }
 
