@@ -9,6 +9,8 @@ tree gives byte-identical FMUs, whatever the build directory or checkout path.
     python build_scripts/build_fmu.py --list-data-writers      (the files machine data depends on)
     python build_scripts/build_fmu.py --kernel                 -> build/kernel/linux64/libsrm_kernel.so
     python build_scripts/build_fmu.py SRMPlant --fmi 3         -> dist/fmi3/SRMPlant.fmu
+    python build_scripts/build_fmu.py --drive-shim             -> build/drive_shim/<platform>/drive_shim.<ext>
+    python build_scripts/build_fmu.py --drive-shim --sanitize  -> build/drive_shim/sanitize/linux64/drive_shim.so
 
 Shipped FMUs get a binary for every platform of TARGETS whose compiler is present: linux64 with
 $CC (default gcc), win64 and darwin64 (a universal x86_64 + arm64 dylib) cross-compiled with zig
@@ -548,6 +550,58 @@ def build_kernel(build_dir: Path) -> Path:
     return out
 
 
+# The drive FMU's shim (fmu_src/drive_shim/, docs/interop.md): the binary `srm-cosim export-fmu`
+# puts in place of the container runtime, which it stores beside it. A library of every platform
+# the FMUs have, compiled like their binaries (the FMI 2.0 headers, the shared percent escape of
+# fmu_util.c and the host layer's list of the fmi2 functions); its folder, with SHIM_STAMP listing
+# the platforms built, is what `make fmus` builds and `make wheel` ships.
+SHIM_NAME = "drive_shim"
+SHIM_DIR = ROOT / "fmu_src" / "drive_shim"
+SHIM_SOURCES = [
+    *sorted(SHIM_DIR.glob("*.[ch]")),
+    ROOT / "fmu_src" / "common" / "fmu_util.c",
+    ROOT / "fmu_src" / "common" / "fmu_util.h",
+    HOST_DIR / "fmi2_host.h",
+]
+SHIM_STAMP = "platforms.txt"
+# dlopen and dladdr: in libc from glibc 2.34, in libdl before it
+SHIM_LINK = {"linux64": ("-ldl",)}
+
+
+def build_drive_shim(build_dir: Path, sanitize: bool, report: list[str]) -> Path:
+    """The shim for every platform of TARGETS whose compiler is present (linux64 only with
+    `sanitize`: build_dir/drive_shim/sanitize/): build_dir/drive_shim/<platform>/drive_shim.<ext>,
+    then build_dir/drive_shim/platforms.txt naming the platforms built (what make's rule is on).
+    Returns that folder; each platform skipped and why is appended to `report`."""
+    out = build_dir / SHIM_NAME / ("sanitize" if sanitize else "")
+    work = build_dir / SHIM_NAME / "obj" / ("sanitize" if sanitize else "release")
+    staged = work / "src"
+    stage(SHIM_SOURCES, staged)
+    sources = sorted(p.name for p in staged.glob("*.c"))
+    flags = CFLAGS + (SANITIZE_FLAGS if sanitize else [])
+    built = []
+    for platform in [NATIVE] if sanitize else list(TARGETS):
+        target = TARGETS[platform]
+        compiler = target_compiler(target)
+        if compiler is None:
+            report.append(f"skipped {platform}: {missing_compiler(target)}")
+            continue
+        link = (
+            ("-shared", "-lm", *SHIM_LINK.get(platform, ())) if sanitize else target.link + SHIM_LINK.get(platform, ())
+        )
+        binary = build_binary(SHIM_NAME, dataclasses.replace(target, link=link), compiler, staged, sources, work, flags)
+        final = out / platform / binary.name
+        final.parent.mkdir(parents=True, exist_ok=True)
+        partial = final.with_name(f".{final.name}.{os.getpid()}.partial")  # outside make wheel's drive_shim.*
+        shutil.copyfile(binary, partial)
+        os.replace(partial, final)  # an export running meanwhile never copies a half-written shim
+        built.append(platform)
+    if not built:
+        raise SystemExit(f"build_fmu: the drive shim: no compiler for any of {', '.join(TARGETS)}")
+    (out / SHIM_STAMP).write_text("".join(f"{p}\n" for p in built))
+    return out
+
+
 def platforms_of(fmu: Path) -> list[str]:
     """The platform folders of binaries/ in an FMU, in TARGETS (or FMI3_PLATFORMS) order."""
     with zipfile.ZipFile(fmu) as archive:
@@ -592,7 +646,20 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help=f"build the master's native stepping kernel ({NATIVE}) into BUILD_DIR/kernel/ instead of an FMU",
     )
+    parser.add_argument(
+        "--drive-shim",
+        action="store_true",
+        help="build the drive FMU's shim (fmu_src/drive_shim/) for every platform into BUILD_DIR/drive_shim/ "
+        "(with --sanitize: linux64 into BUILD_DIR/drive_shim/sanitize/) instead of an FMU",
+    )
     args = parser.parse_args(argv)
+    if args.drive_shim:
+        shim_report: list[str] = []
+        folder = build_drive_shim(args.build_dir.resolve(), args.sanitize, shim_report)
+        print(f"built {folder} ({', '.join((folder / SHIM_STAMP).read_text().split())})")
+        for line in shim_report:
+            print(f"build_fmu: drive shim: {line}")
+        return 0
     if args.kernel:
         print(f"built {build_kernel(args.build_dir.resolve())}")
         return 0

@@ -12,6 +12,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parent
 PACKAGED_FMUS = PACKAGE / "fmus"  # filled by `make wheel`, not tracked by git
 PACKAGED_KERNEL = PACKAGE / "native" / "libsrm_kernel.so"  # filled by `make wheel` too
+PACKAGED_DRIVE_SHIM = PACKAGE / "native" / "drive_shim"  # <platform>/drive_shim.<ext>, by `make wheel` too
 ROOT = PACKAGE.parents[1]  # the checkout, when the package runs from one
 TEST_FMU_DIR = ROOT / "build" / "test_fmus"
 MODELS = ("SRMPlant", "DPTCController")
@@ -58,6 +59,20 @@ def kernel_path() -> Path:
         path = Path(chosen)
         return path if path.is_absolute() else ROOT / path
     return ROOT / "build" / "kernel" / "linux64" / "libsrm_kernel.so" if in_checkout() else PACKAGED_KERNEL
+
+
+def drive_shim_dir() -> Path:
+    """The folder of the drive FMU's shim (fmu_src/drive_shim/, built by `make fmus`), one
+    <platform>/drive_shim.<ext> per platform built: the folder SRM_COSIM_DRIVE_SHIM names when set
+    (absolute, or relative to the checkout: build/drive_shim/sanitize for the ASan+UBSan build);
+    else build/drive_shim/ of the checkout; else the one installed with the package. It may lack
+    a platform, or not exist: `srm-cosim export-fmu` then keeps the container's binary there and
+    says so (srm_cosim.interop.drive_fmu_shim)."""
+    chosen = os.environ.get("SRM_COSIM_DRIVE_SHIM")
+    if chosen:
+        path = Path(chosen)
+        return path if path.is_absolute() else ROOT / path
+    return ROOT / "build" / "drive_shim" if in_checkout() else PACKAGED_DRIVE_SHIM
 
 
 CACHE_OFF = ("off", "0", "no", "none")  # values of SRM_COSIM_CACHE that turn the cache off
