@@ -468,3 +468,44 @@ def test_the_win64_shim_runs_under_wine_as_the_linux64_one(drive_fmu, container_
     np.testing.assert_array_equal(windows, before)  # the shim changes no value on Windows either
     # Windows' and glibc's libm differ in the last bit here and there (tests/test_binaries.py)
     np.testing.assert_allclose(windows, linux, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.robustness
+def test_two_instances_of_the_drive_fmu_in_one_process_are_independent(drive_fmu, tmp_path):
+    """The shim keeps everything per instance: two instances at different operating points,
+    stepped in turn, give each the bits of the same instance run alone."""
+    folder = unpacked_copy(drive_fmu, tmp_path / "drive")
+    md = read_model_description(str(drive_fmu))
+    variables = {v.name: v for v in md.modelVariables}
+    outputs = [variables[n].valueReference for n in ("i[1]", "i[2]", "T_e", "omega", "duty[1]")]
+
+    def start(name: str, method: int, rpm: float) -> FMU2Slave:
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier=IDENTIFIER, instanceName=name)
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        for key, value in operating_point(method, rpm).items():
+            var = variables[key]
+            (slave.setReal if var.type == "Real" else slave.setInteger)([var.valueReference], [value])
+        slave.exitInitializationMode()
+        return slave
+
+    def step_all(slaves: list[FMU2Slave], steps: int) -> list[list[list[float]]]:
+        rows: list[list[list[float]]] = [[] for _ in slaves]
+        for k in range(steps):
+            for slave, row in zip(slaves, rows):
+                slave.doStep(k * 1e-4, 1e-4)
+                row.append(slave.getReal(outputs))
+        return rows
+
+    alone = start("alone", 4, 400.0)
+    (reference,) = step_all([alone], 100)
+    alone.terminate()
+    alone.freeInstance()
+    first, second = start("first", 4, 400.0), start("second", 1, 800.0)
+    together = step_all([first, second], 100)
+    for slave in (first, second):
+        slave.terminate()
+        slave.freeInstance()
+    assert together[0] == reference
+    assert together[1] != reference  # the other operating point really ran

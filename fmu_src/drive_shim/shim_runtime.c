@@ -107,6 +107,10 @@ void *shim_open_runtime(char *path, size_t path_size, char *why, size_t why_size
     void *library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!library) {
         const char *error = dlerror();
+        size_t length = strlen(path);
+        /* glibc's reason starts with the path, which the message names already */
+        if (error && strncmp(error, path, length) == 0 && strncmp(error + length, ": ", 2) == 0)
+            error += length + 2;
         snprintf(why, why_size, "%s", error ? error : "dlopen failed");
     }
     return library;
