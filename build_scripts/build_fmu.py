@@ -585,6 +585,7 @@ def build_drive_shim(build_dir: Path, sanitize: bool, report: list[str]) -> Path
         compiler = target_compiler(target)
         if compiler is None:
             report.append(f"skipped {platform}: {missing_compiler(target)}")
+            shutil.rmtree(out / platform, ignore_errors=True)  # an older build's shim would ship as current
             continue
         link = (
             ("-shared", "-lm", *SHIM_LINK.get(platform, ())) if sanitize else target.link + SHIM_LINK.get(platform, ())
