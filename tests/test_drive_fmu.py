@@ -34,7 +34,7 @@ from fmpy.validation import validate_fmu
 from srm_cosim.drive.operating_point import table_scenario
 from srm_cosim.drive.run import run_drive
 from srm_cosim.interop.drive_fmu import IDENTIFIER, INPUTS, build_drive_fmu
-from srm_cosim.interop.drive_fmu_shim import SHIM_NAME, SUFFIXES, install_shim, runtime_entry
+from srm_cosim.interop.drive_fmu_shim import RUNTIME_SUFFIX, SHIM_NAME, SUFFIXES, install_shim, runtime_entry
 from srm_cosim.locations import drive_shim_dir, kernel_path
 from srm_cosim.machine.speed import rpm_to_rad_per_s
 
@@ -262,6 +262,21 @@ def test_a_platform_without_a_shim_keeps_the_container_and_the_export_says_so(co
             name = f"binaries/{platform}/{IDENTIFIER}{SUFFIXES[platform]}"
             assert archive.read(name) == original.read(name)
             assert runtime_entry(IDENTIFIER, platform) not in archive.namelist()
+
+
+def test_installing_the_shim_adds_no_difference_of_its_own(container_fmu, shim_dir, tmp_path):
+    """The container writes a new GUID and date at every build, so two exports differ; the shim's
+    step does not add to that: the same container and shims give the same bytes, and the shim
+    entries carry the replaced entry's date and modes."""
+    copies = [shutil.copyfile(container_fmu, tmp_path / f"{k}.fmu") for k in range(2)]
+    for fmu in copies:
+        install_shim(fmu, IDENTIFIER, shim_dir)
+    assert copies[0].read_bytes() == copies[1].read_bytes()
+    with zipfile.ZipFile(container_fmu) as original, zipfile.ZipFile(copies[0]) as shimmed:
+        before = {i.filename: i for i in original.infolist()}
+        for info in shimmed.infolist():
+            source = before.get(info.filename) or before[info.filename.replace(RUNTIME_SUFFIX, "")]
+            assert (info.date_time, info.external_attr) == (source.date_time, source.external_attr), info.filename
 
 
 @pytest.mark.robustness
