@@ -7,7 +7,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="DPTCController"
-  guid="{cce050de-31a2-4789-8040-e120c1082871}"
+  guid="{2975e60e-b0ed-4f56-bc5c-2fc6343dcc4d}"
   description="Sampled SRM torque controller: PI speed loop and four torque-control methods (DITC, FCS-MPTC, predictive PWM-DITC, DPTC) on the controller's own machine tables"
   author="srm-cosim developers"
   version="0.1.0"
@@ -33,6 +33,8 @@
       <File name="ctrl_speed_pi.c"/>
       <File name="ctrl_phase_roles.c"/>
       <File name="ctrl_speed_limit.c"/>
+      <File name="ctrl_sensors.c"/>
+      <File name="ctrl_noise.c"/>
       <File name="ctrl_allocation.c"/>
       <File name="method_ditc.c"/>
       <File name="method_fcs_mptc.c"/>
@@ -62,19 +64,19 @@
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="0.1" stepSize="1e-4"/>
   <ModelVariables>
-    <ScalarVariable name="i[1]" valueReference="0" causality="input" variability="continuous" description="Sampled current of phase 1 (negative readings are treated as 0)">
+    <ScalarVariable name="i[1]" valueReference="0" causality="input" variability="continuous" description="True current of phase 1 at the sample, before the measurement chain (i_gain, i_offset, i_noise_rms, ADC); a reading below 0 is used as 0">
       <Real unit="A" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="i[2]" valueReference="1" causality="input" variability="continuous" description="Sampled current of phase 2 (negative readings are treated as 0)">
+    <ScalarVariable name="i[2]" valueReference="1" causality="input" variability="continuous" description="True current of phase 2 at the sample, before the measurement chain (i_gain, i_offset, i_noise_rms, ADC); a reading below 0 is used as 0">
       <Real unit="A" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="i[3]" valueReference="2" causality="input" variability="continuous" description="Sampled current of phase 3 (negative readings are treated as 0)">
+    <ScalarVariable name="i[3]" valueReference="2" causality="input" variability="continuous" description="True current of phase 3 at the sample, before the measurement chain (i_gain, i_offset, i_noise_rms, ADC); a reading below 0 is used as 0">
       <Real unit="A" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="theta" valueReference="3" causality="input" variability="continuous" description="Sampled mechanical rotor angle (not wrapped); phase p sits at x_p = mod(theta - (p-1)*stroke, 2S)">
+    <ScalarVariable name="theta" valueReference="3" causality="input" variability="continuous" description="True mechanical rotor angle at the sample (not wrapped), before the encoder (encoder_counts); phase p sits at x_p = mod(theta - (p-1)*stroke, 2S)">
       <Real unit="rad" displayUnit="deg" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="omega" valueReference="4" causality="input" variability="continuous" description="Sampled mechanical rotor speed">
+    <ScalarVariable name="omega" valueReference="4" causality="input" variability="continuous" description="True mechanical rotor speed at the sample; used as it is with encoder_counts = 0, else only to start the encoder estimate at the first step">
       <Real unit="rad/s" displayUnit="rpm" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="omega_ref" valueReference="5" causality="input" variability="continuous" description="Speed reference of the PI speed loop (control_mode 0)">
@@ -191,6 +193,45 @@
     <ScalarVariable name="speed_limit" valueReference="1006" causality="parameter" variability="fixed" initial="exact" description="DPTC switch to PWM-DITC: 0 off (omega_lim still reported), 1 per-period omega_lim of the sampled outgoing phase, 2 speed boundary of the operating point (from T_ref, theta_on and the tables); both with omega &lt; speed_hysteresis*limit to return">
       <Integer start="1"/>
     </ScalarVariable>
+    <ScalarVariable name="i_gain" valueReference="34" causality="parameter" variability="fixed" initial="exact" description="Current sensor gain: the reading is i_gain*i + i_offset + noise, then the ADC (1: no gain error; gain and offset commute with the plant's sensor filter, so they live here)">
+      <Real unit="1" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_offset" valueReference="35" causality="parameter" variability="fixed" initial="exact" description="Current sensor offset, added after the gain">
+      <Real unit="A" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_noise_rms" valueReference="36" causality="parameter" variability="fixed" initial="exact" description="RMS of the white Gaussian noise added to each current reading before the ADC, independent per phase and period (0: none, the generator is not used)">
+      <Real unit="A" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="adc_bits" valueReference="1007" causality="parameter" variability="fixed" initial="exact" description="Current ADC resolution, 0..24 bits over +-adc_range, rounding to the nearest code; 0: no quantisation (the reading is only saturated to +-adc_range)">
+      <Integer start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="adc_range" valueReference="37" causality="parameter" variability="fixed" initial="exact" description="Bipolar full scale of the current ADC, +-adc_range (LSB = 2*adc_range/2^adc_bits); must be > 0 with adc_bits > 0; 0 with adc_bits = 0: no saturation">
+      <Real unit="A" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="noise_seed" valueReference="1008" causality="parameter" variability="fixed" initial="exact" description="Seed of the current noise generator (splitmix64 seeding xoshiro256**): the same seed gives the same noise, bit for bit; restarted by fmi2Reset">
+      <Integer start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="encoder_counts" valueReference="1009" causality="parameter" variability="fixed" initial="exact" description="Encoder counts per mechanical revolution, 0..2^24: the controller's angle is the count edge at or below theta, its speed the count difference over the last period / Ts (then speed_filter_tau); 0: exact theta and omega">
+      <Integer start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="speed_filter_tau" valueReference="38" causality="parameter" variability="fixed" initial="exact" description="Time constant of the first-order low-pass on the encoder speed estimate (0: none; no effect with encoder_counts = 0)">
+      <Real unit="s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_meas[1]" valueReference="39" causality="output" variability="discrete" initial="calculated" description="Current reading of phase 1 the controller used this period (after gain, offset, noise and ADC; below 0 it is used as 0); 0 before the first step">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_meas[2]" valueReference="40" causality="output" variability="discrete" initial="calculated" description="Current reading of phase 2 the controller used this period (see i_meas[1])">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="i_meas[3]" valueReference="41" causality="output" variability="discrete" initial="calculated" description="Current reading of phase 3 the controller used this period (see i_meas[1])">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <ScalarVariable name="theta_meas" valueReference="42" causality="output" variability="discrete" initial="calculated" description="Rotor angle the controller used this period (theta, or its encoder count edge); 0 before the first step">
+      <Real unit="rad" displayUnit="deg"/>
+    </ScalarVariable>
+    <ScalarVariable name="omega_est" valueReference="43" causality="output" variability="discrete" initial="calculated" description="Rotor speed the controller used this period (omega, or the filtered encoder estimate); 0 before the first step">
+      <Real unit="rad/s" displayUnit="rpm"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -205,6 +246,11 @@
       <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies=""/>
       <Unknown index="18" dependencies=""/>
+      <Unknown index="52" dependencies=""/>
+      <Unknown index="53" dependencies=""/>
+      <Unknown index="54" dependencies=""/>
+      <Unknown index="55" dependencies=""/>
+      <Unknown index="56" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="8" dependencies="34"/>
@@ -218,6 +264,11 @@
       <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies="37"/>
       <Unknown index="18" dependencies=""/>
+      <Unknown index="52" dependencies=""/>
+      <Unknown index="53" dependencies=""/>
+      <Unknown index="54" dependencies=""/>
+      <Unknown index="55" dependencies=""/>
+      <Unknown index="56" dependencies=""/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

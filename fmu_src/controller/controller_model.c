@@ -15,14 +15,19 @@
 
 #include "ctrl_estimation.h"
 #include "ctrl_phase_roles.h"
+#include "ctrl_sensors.h"
 #include "ctrl_speed_limit.h"
 #include "ctrl_speed_pi.h"
 #include "methods.h"
 
 static const int V_I[CTRL_PHASES] = {V_i_1, V_i_2, V_i_3};
+static const int V_I_MEAS[CTRL_PHASES] = {V_i_meas_1, V_i_meas_2, V_i_meas_3};
 static const int V_DUTY[CTRL_PHASES] = {V_duty_1, V_duty_2, V_duty_3};
 static const int V_DUTY_0[CTRL_PHASES] = {V_duty_0_1, V_duty_0_2, V_duty_0_3};
 static const int V_T_PHASE_REF[CTRL_PHASES] = {V_T_ref_phase_1, V_T_ref_phase_2, V_T_ref_phase_3};
+#define ADC_BITS_MAX 24
+#define ENCODER_COUNTS_MAX (1 << 24)
+
 static const MethodFn METHODS[] = {method_ditc, method_fcs_mptc, method_pwm_ditc}; /* by method - 1 */
 
 static CtrlParams params_of(const FmuInstance *c)
@@ -46,6 +51,13 @@ static CtrlParams params_of(const FmuInstance *c)
     p.speed_limit = c->s.i[VI_speed_limit];
     p.delay_compensation = c->s.b[VB_delay_compensation];
     return p;
+}
+
+static CurrentSensor current_sensor_of(const FmuInstance *c)
+{
+    const double *r = c->s.r;
+    CurrentSensor s = {r[V_i_gain], r[V_i_offset], r[V_i_noise_rms], c->s.i[VI_adc_bits], r[V_adc_range]};
+    return s;
 }
 
 static SpeedPi speed_pi_of(const FmuInstance *c)
@@ -95,6 +107,11 @@ static int check_parameters(FmuInstance *c)
         return reject_integer(c, VI_alloc_set, "0 (the spec's reading) or 1 (symmetric)");
     if (c->s.i[VI_speed_limit] < SPEED_LIMIT_OFF || c->s.i[VI_speed_limit] > SPEED_LIMIT_BOUNDARY)
         return reject_integer(c, VI_speed_limit, "0 (off), 1 (per-period omega_lim) or 2 (speed boundary)");
+    if (c->s.i[VI_adc_bits] < 0 || c->s.i[VI_adc_bits] > ADC_BITS_MAX)
+        return reject_integer(c, VI_adc_bits, "within 0..24 (0: no quantisation)");
+    if (c->s.i[VI_encoder_counts] < 0 || c->s.i[VI_encoder_counts] > ENCODER_COUNTS_MAX)
+        return reject_integer(c, VI_encoder_counts,
+                              "within 0..16777216 (2^24) counts per revolution (0: exact theta)");
     struct {
         int slot;
         int ok;
@@ -113,6 +130,16 @@ static int check_parameters(FmuInstance *c)
         {V_lambda_sw, r[V_lambda_sw] >= 0.0, ">= 0"},
         {V_i_max, r[V_i_max] > 0.0, "> 0"},
         {V_speed_hysteresis, r[V_speed_hysteresis] > 0.0 && r[V_speed_hysteresis] <= 1.0, "within (0, 1]"},
+        {V_i_gain, r[V_i_gain] > 0.0 && isfinite(r[V_i_gain]), "> 0 and finite (1: no gain error)"},
+        {V_i_offset, isfinite(r[V_i_offset]), "finite"},
+        {V_i_noise_rms, r[V_i_noise_rms] >= 0.0 && isfinite(r[V_i_noise_rms]),
+         ">= 0 and finite (0: no noise)"},
+        {V_adc_range, r[V_adc_range] >= 0.0 && isfinite(r[V_adc_range]),
+         ">= 0 and finite (0 with adc_bits = 0: no saturation)"},
+        {V_adc_range, c->s.i[VI_adc_bits] == 0 || r[V_adc_range] > 0.0,
+         "> 0 when adc_bits > 0 (the ADC's full scale is +-adc_range)"},
+        {V_speed_filter_tau, r[V_speed_filter_tau] >= 0.0 && isfinite(r[V_speed_filter_tau]),
+         ">= 0 and finite (0: no filter)"},
     };
     for (size_t k = 0; k < sizeof checks / sizeof checks[0]; k++)
         if (!checks[k].ok) return reject_real(c, checks[k].slot, checks[k].expected);
@@ -168,6 +195,15 @@ static void initial_state_and_outputs(FmuInstance *c)
     c->s.r[V_omega_lim] = OMEGA_LIM_UNBOUNDED;
     c->s.i[VI_strategy] = c->s.i[VI_method];
     c->s.i[VI_alloc_index] = -1;
+    /* the sensors: nothing sampled yet (the readings are 0 before the first step, like T_est);
+     * the generator starts from its seed, the speed estimate at the first step */
+    noise_seed(&m->noise, c->s.i[VI_noise_seed]);
+    m->encoder_count_prev = 0.0;
+    m->omega_est = 0.0;
+    m->encoder_started = 0;
+    for (int k = 0; k < CTRL_PHASES; k++) c->s.r[V_I_MEAS[k]] = 0.0;
+    c->s.r[V_theta_meas] = 0.0;
+    c->s.r[V_omega_est] = 0.0;
 }
 
 void model_initial_outputs(FmuInstance *c) { initial_state_and_outputs(c); }
@@ -178,6 +214,11 @@ fmi2Status model_exit_initialization(FmuInstance *c)
         return fmi2Error;
     initial_state_and_outputs(c);
     c->s.model.machine_checksum = c->res.md->checksum;
+    if (c->s.i[VI_encoder_counts] == 0 && c->s.r[V_speed_filter_tau] > 0.0)
+        fmu_log(c, fmi2Warning, LOG_logStatusWarning,
+                "fmi2ExitInitializationMode: parameter 'speed_filter_tau' = %g s has no effect with "
+                "encoder_counts = 0 (the omega input is used as it is)",
+                c->s.r[V_speed_filter_tau]);
     return fmi2OK;
 }
 
@@ -187,6 +228,46 @@ fmi2Status model_check_snapshot(FmuInstance *c)
     if (!check_parameters(c) || !md_fmu_matches(c, c->s.model.machine_checksum) || !check_angles(c))
         return fmi2Error;
     return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- sensors */
+
+/* The angle and speed the controller uses this period: the inputs themselves without an encoder;
+ * with one, the count edge below theta and the M-method estimate (count difference over the last
+ * period / Ts), low-pass filtered. The first step has no previous count: it takes the omega input
+ * as the estimate (docs/controller.md "The sensor chain": an operating-point start is not kicked). */
+static int sense_motion(FmuInstance *c, double t, double *theta, double *omega)
+{
+    ModelState *m = &c->s.model;
+    const int counts = c->s.i[VI_encoder_counts];
+    if (counts == 0) {
+        *theta = c->s.r[V_theta];
+        *omega = c->s.r[V_omega];
+        return 1;
+    }
+    const double Ts = c->s.r[V_Ts], tau = c->s.r[V_speed_filter_tau], step = encoder_step(counts);
+    double count;
+    if (!encoder_count(c->s.r[V_theta], step, &count)) {
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "fmi2DoStep: theta = %g rad at t = %.9g s is beyond the encoder's range (2^50 counts of "
+                "2 pi/%d rad)",
+                c->s.r[V_theta], t, counts);
+        return 0;
+    }
+    if (!m->encoder_started) {
+        m->omega_est = c->s.r[V_omega];
+        m->encoder_started = 1;
+    } else {
+        const double omega_m = (count - m->encoder_count_prev) * step / Ts;
+        if (tau > 0.0)
+            m->omega_est += -expm1(-Ts / tau) * (omega_m - m->omega_est); /* exact for a step held over Ts */
+        else
+            m->omega_est = omega_m;
+    }
+    m->encoder_count_prev = count;
+    *theta = encoder_angle(count, step);
+    *omega = m->omega_est;
+    return 1;
 }
 
 /* ---------------------------------------------------------------- one control period */
@@ -207,18 +288,19 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
     ModelState *m = &c->s.model;
     const CtrlParams p = params_of(c);
     const SpeedPi pi = speed_pi_of(c);
+    const CurrentSensor sensor = current_sensor_of(c);
+    double theta;
     ControlPeriod cp;
     cp.p = &p;
-    cp.omega = c->s.r[V_omega];
+    if (!sense_motion(c, t, &theta, &cp.omega)) return fmi2Error;
     cp.T_ref = c->s.i[VI_control_mode] == 0
                    ? speed_pi_step(&pi, &m->integrator, c->s.r[V_omega_ref], cp.omega)
                    : speed_pi_clamp(&pi, c->s.r[V_T_ref_in]);
     double i[CTRL_PHASES];
     for (int k = 0; k < CTRL_PHASES; k++) {
-        i[k] = c->s.r[V_I[k]];
+        i[k] = sensor_current_reading(&sensor, c->s.r[V_I[k]], &m->noise);
         cp.duty_prev[k] = m->duty_prev[k];
     }
-    const double theta = c->s.r[V_theta];
     est_phase_states(&p, i, theta, cp.omega, m->duty_prev, cp.ph);
     cp.roles = roles_at(&p, theta, cp.omega);
     cp.omega_lim = speed_limit_of_period(&p, &cp.ph[cp.roles.outgoing], cp.T_ref);
@@ -246,5 +328,8 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
     c->s.r[V_omega_lim] = cp.omega_lim;
     c->s.i[VI_strategy] = d.strategy;
     c->s.i[VI_alloc_index] = d.alloc_index;
+    for (int k = 0; k < CTRL_PHASES; k++) c->s.r[V_I_MEAS[k]] = i[k];
+    c->s.r[V_theta_meas] = theta;
+    c->s.r[V_omega_est] = cp.omega;
     return fmi2OK;
 }
