@@ -20,6 +20,8 @@ from hypothesis import strategies as st
 from scipy import stats
 
 from srm_cosim.fmi.fmu import Fmu, FmuCallError
+from srm_cosim.fmi.members import open_fmu as open_member
+from srm_cosim.locations import fmu3_path
 
 TS = 1e-4
 CURRENTS = ["i[1]", "i[2]", "i[3]"]
@@ -187,9 +189,80 @@ def test_noise_is_white_gaussian_of_the_declared_rms(controller_fmu, open_fmu):
             f"lag 1..5 autocorrelations {', '.join(f'{r:+.4f}' for r in lags)} (bound {bound:.4f}), "
             f"KS p {ks.pvalue:.2f}"
         )
-    for a, b in [(0, 1), (0, 2), (1, 2)]:  # the phases draw independent deviates
-        r = np.corrcoef(e[:, a], e[:, b])[0, 1]
-        assert abs(r) < bound, (a, b, r)
+    cross = [float(np.corrcoef(e[:, a], e[:, b])[0, 1]) for a, b in [(0, 1), (0, 2), (1, 2)]]
+    assert max(map(abs, cross)) < bound, cross  # the phases draw independent deviates
+    print(f"  cross-correlations between phases 1-2, 1-3, 2-3: {', '.join(f'{r:+.4f}' for r in cross)}")
+
+
+MASK64 = 2**64 - 1
+
+
+def splitmix64_words(seed: int) -> list[int]:
+    """The four xoshiro256** state words of a seed: splitmix64 of its 32 bits, written here from
+    the published algorithm."""
+    x, words = seed & 0xFFFFFFFF, []
+    for _ in range(4):
+        x = (x + 0x9E3779B97F4A7C15) & MASK64
+        z = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
+        words.append(z ^ (z >> 31))
+    return words
+
+
+def normal_deviates(seed: int, count: int) -> list[float]:
+    """xoshiro256** and Marsaglia's polar method, an independent implementation of the FMU's."""
+
+    def rotl(x: int, k: int) -> int:
+        return ((x << k) | (x >> (64 - k))) & MASK64
+
+    s = splitmix64_words(seed)
+
+    def uniform() -> float:
+        result = (rotl((s[1] * 5) & MASK64, 7) * 9) & MASK64
+        t = (s[1] << 17) & MASK64
+        s[2] ^= s[0]
+        s[3] ^= s[1]
+        s[1] ^= s[2]
+        s[0] ^= s[3]
+        s[2] ^= t
+        s[3] = rotl(s[3], 45)
+        return (result >> 11) * 2.0**-52 - 1.0
+
+    out: list[float] = []
+    while len(out) < count:
+        u, v = uniform(), uniform()
+        r2 = u * u + v * v
+        if r2 >= 1.0 or r2 == 0.0:
+            continue
+        scale = math.sqrt(-2.0 * math.log(r2) / r2)
+        out += [u * scale, v * scale]
+    return out[:count]
+
+
+@pytest.mark.physics
+@pytest.mark.parametrize("seed", [0, 1, -1, 2**31 - 1])
+def test_the_noise_is_the_seeded_xoshiro_polar_sequence(controller_fmu, open_fmu, seed):
+    fmu = opened(open_fmu, controller_fmu, {"i_noise_rms": SIGMA, "noise_seed": seed})
+    readings = noise_run(fmu, 500, 3.0).ravel()  # phase 1, 2, 3 of each period in turn
+    assert list(readings) == [3.0 + SIGMA * z for z in normal_deviates(seed, readings.size)]
+
+
+@pytest.mark.robustness
+def test_a_restored_state_with_a_dead_generator_is_refused(controller_fmu, open_fmu):
+    seed = 4242
+    fmu = opened(open_fmu, controller_fmu, {"i_noise_rms": SIGMA, "noise_seed": seed})
+    state = fmu.get_state()  # after initialization, before any draw: the seeded words
+    blob = fmu.serialize_state(state)
+    fmu.free_state(state)
+    words = struct.pack("<4Q", *splitmix64_words(seed))
+    assert blob.count(words) == 1
+    dead = blob.replace(words, bytes(32))
+    restored = fmu.deserialize_state(dead)
+    with pytest.raises(FmuCallError) as error:
+        fmu.set_state(restored)
+    fmu.free_state(restored)
+    assert any("corrupt" in m and "all zero" in m for m in error.value.messages), error.value.messages
+    assert noise_run(fmu, 2).shape == (2, 3)  # the instance is left as it was, and steps
 
 
 @pytest.mark.physics
@@ -412,6 +485,35 @@ def test_the_controller_acts_on_the_readings_it_reports(controller_fmu, open_fmu
         ideal.do_step(TS)
         assert real.get_reals(OUTPUTS) == ideal.get_reals(OUTPUTS), k
         assert real.get_integers(INTEGER_OUTPUTS) == ideal.get_integers(INTEGER_OUTPUTS), k
+
+
+@pytest.mark.physics
+def test_the_fmi3_build_senses_as_the_fmi2_build(controller_fmu, open_fmu):
+    """The FMI 3.0 twin, from the same core: the same readings and decisions bit for bit, and its
+    FMU state restores the generator and the encoder as well."""
+    path3 = fmu3_path("DPTCController")
+    if not path3.is_file():
+        pytest.skip(f"{path3} is missing: build it with build_fmu.py DPTCController --fmi 3")
+    sensors = {**ADC, "i_noise_rms": 0.05, "noise_seed": 9, "encoder_counts": 2048, "speed_filter_tau": 3e-4}
+    two = open_fmu(controller_fmu, sensors)
+    three = open_member(path3, "three")
+    try:
+        three.initialize({"control_mode": 1, **sensors})
+        theta = [0.3 + 41.9 * TS * k for k in range(400)]
+        rows2 = [step(two, (3.0, 2.0, 1.0), theta[k], 41.9) + two.get_reals(OUTPUTS) for k in range(400)]
+        rows3 = []
+        for k in range(201):
+            rows3.append(step(three, (3.0, 2.0, 1.0), theta[k], 41.9) + three.get_reals(OUTPUTS))
+        state, grid = three.get_state(), three.grid
+        rest = [step(three, (3.0, 2.0, 1.0), theta[k], 41.9) + three.get_reals(OUTPUTS) for k in range(201, 400)]
+        three.set_state(state)
+        three.grid = grid
+        again = [step(three, (3.0, 2.0, 1.0), theta[k], 41.9) + three.get_reals(OUTPUTS) for k in range(201, 400)]
+        three.free_state(state)
+    finally:
+        three.close()
+    assert rows3 + rest == rows2
+    assert again == rest
 
 
 # ---------------------------------------------------------------- the defaults

@@ -222,10 +222,32 @@ fmi2Status model_exit_initialization(FmuInstance *c)
     return fmi2OK;
 }
 
+/* The sensors' memory of a restored state that can step, as this FMU leaves it after
+ * initialization: a generator state of all zeros would never leave zero (the polar method would
+ * then loop forever), so such a state was not made by this FMU. */
+static int check_sensor_state(FmuInstance *c)
+{
+    const ModelState *m = &c->s.model;
+    const char *why = NULL;
+    if (c->s.call_state != ST_STEP_COMPLETE) return 1; /* not seeded before initialization ends */
+    if ((m->noise.word[0] | m->noise.word[1] | m->noise.word[2] | m->noise.word[3]) == 0)
+        why = "the noise generator's state is all zero";
+    else if ((m->noise.has_spare != 0 && m->noise.has_spare != 1) || !isfinite(m->noise.spare))
+        why = "the noise generator's pending deviate is invalid";
+    else if ((m->encoder_started != 0 && m->encoder_started != 1) || !isfinite(m->omega_est) ||
+             !(fabs(m->encoder_count_prev) <= ENCODER_COUNT_LIMIT) ||
+             m->encoder_count_prev != floor(m->encoder_count_prev))
+        why = "the encoder's count or speed estimate is invalid";
+    if (!why) return 1;
+    fmu_log(c, fmi2Error, LOG_logStatusError, "the restored FMU state is corrupt: %s", why);
+    return 0;
+}
+
 fmi2Status model_check_snapshot(FmuInstance *c)
 {
     if (c->s.call_state == ST_INSTANTIATED) return fmi2OK;
-    if (!check_parameters(c) || !md_fmu_matches(c, c->s.model.machine_checksum) || !check_angles(c))
+    if (!check_parameters(c) || !md_fmu_matches(c, c->s.model.machine_checksum) || !check_angles(c) ||
+        !check_sensor_state(c))
         return fmi2Error;
     return fmi2OK;
 }
