@@ -25,9 +25,6 @@ static const int V_I_MEAS[CTRL_PHASES] = {V_i_meas_1, V_i_meas_2, V_i_meas_3};
 static const int V_DUTY[CTRL_PHASES] = {V_duty_1, V_duty_2, V_duty_3};
 static const int V_DUTY_0[CTRL_PHASES] = {V_duty_0_1, V_duty_0_2, V_duty_0_3};
 static const int V_T_PHASE_REF[CTRL_PHASES] = {V_T_ref_phase_1, V_T_ref_phase_2, V_T_ref_phase_3};
-#define ADC_BITS_MAX 24
-#define ENCODER_COUNTS_MAX (1 << 24)
-
 static const MethodFn METHODS[] = {method_ditc, method_fcs_mptc, method_pwm_ditc}; /* by method - 1 */
 
 static CtrlParams params_of(const FmuInstance *c)
@@ -75,6 +72,9 @@ void model_free_resources(FmuInstance *c) { md_fmu_free(c); }
 void model_reset_resources(FmuInstance *c) { md_fmu_reset(c); }
 
 /* ---------------------------------------------------------------- parameters */
+
+#define ADC_BITS_MAX 24
+#define ENCODER_COUNTS_MAX (1 << 24) /* beyond, one count is below 4e-7 rad: no encoder is finer */
 
 static int reject_real(FmuInstance *c, int slot, const char *expected)
 {
