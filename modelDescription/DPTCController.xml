@@ -217,19 +217,19 @@
     <ScalarVariable name="speed_filter_tau" valueReference="38" causality="parameter" variability="fixed" initial="exact" description="Time constant of the first-order low-pass on the encoder speed estimate (0: none; no effect with encoder_counts = 0)">
       <Real unit="s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="i_meas[1]" valueReference="39" causality="local" variability="discrete" initial="calculated" description="Current reading of phase 1 the controller used this period (after gain, offset, noise and ADC; below 0 it is used as 0); 0 before the first step. A local variable, to read or record by name (not an output: the references record every output)">
+    <ScalarVariable name="i_meas[1]" valueReference="39" causality="output" variability="discrete" initial="calculated" description="Current reading of phase 1 the controller used this period (after gain, offset, noise and ADC; below 0 it is used as 0); 0 before the first step.">
       <Real unit="A"/>
     </ScalarVariable>
-    <ScalarVariable name="i_meas[2]" valueReference="40" causality="local" variability="discrete" initial="calculated" description="Current reading of phase 2 the controller used this period (see i_meas[1])">
+    <ScalarVariable name="i_meas[2]" valueReference="40" causality="output" variability="discrete" initial="calculated" description="Current reading of phase 2 the controller used this period (see i_meas[1])">
       <Real unit="A"/>
     </ScalarVariable>
-    <ScalarVariable name="i_meas[3]" valueReference="41" causality="local" variability="discrete" initial="calculated" description="Current reading of phase 3 the controller used this period (see i_meas[1])">
+    <ScalarVariable name="i_meas[3]" valueReference="41" causality="output" variability="discrete" initial="calculated" description="Current reading of phase 3 the controller used this period (see i_meas[1])">
       <Real unit="A"/>
     </ScalarVariable>
-    <ScalarVariable name="theta_meas" valueReference="42" causality="local" variability="discrete" initial="calculated" description="Rotor angle the controller used this period (theta, or its encoder count edge); 0 before the first step">
+    <ScalarVariable name="theta_meas" valueReference="42" causality="output" variability="discrete" initial="calculated" description="Rotor angle the controller used this period (theta, or its encoder count edge); 0 before the first step">
       <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
-    <ScalarVariable name="omega_est" valueReference="43" causality="local" variability="discrete" initial="calculated" description="Rotor speed the controller used this period (omega, or the filtered encoder estimate); 0 before the first step">
+    <ScalarVariable name="omega_est" valueReference="43" causality="output" variability="discrete" initial="calculated" description="Rotor speed the controller used this period (omega, or the filtered encoder estimate); 0 before the first step">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
   </ModelVariables>
@@ -246,6 +246,11 @@
       <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies=""/>
       <Unknown index="18" dependencies=""/>
+      <Unknown index="52" dependencies=""/>
+      <Unknown index="53" dependencies=""/>
+      <Unknown index="54" dependencies=""/>
+      <Unknown index="55" dependencies=""/>
+      <Unknown index="56" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="8" dependencies="34"/>
@@ -259,6 +264,11 @@
       <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies="37"/>
       <Unknown index="18" dependencies=""/>
+      <Unknown index="52" dependencies=""/>
+      <Unknown index="53" dependencies=""/>
+      <Unknown index="54" dependencies=""/>
+      <Unknown index="55" dependencies=""/>
+      <Unknown index="56" dependencies=""/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -83,7 +83,8 @@ static int time_steps(const HostFmi2 *fmi, fmi2Component c, int steps, double *c
 int main(int argc, char **argv)
 {
     if (argc < 4) {
-        fprintf(stderr, "usage: %s <SRMPlant.so> <resources URI> <steps> [max_substep|-] [r<vr>=<value> ...]\n",
+        fprintf(stderr,
+                "usage: %s <SRMPlant.so> <resources URI> <steps> [max_substep|-] [r<vr>=<value> ...]\n",
                 argv[0]);
         return 1;
     }

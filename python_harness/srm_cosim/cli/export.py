@@ -1,4 +1,5 @@
-"""TODO docstring."""
+"""`srm-cosim export-ssp` and `export-fmu`: the drive as an SSP archive (interop/ssp.py) or as one
+FMU (interop/drive_fmu.py), with their options."""
 
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ from srm_cosim.cosim.connections import load_map
 from srm_cosim.drive.options import (
     method_number,
 )
+from srm_cosim.drive.presets import PRESETS
+from srm_cosim.drive.run import with_preset
 from srm_cosim.drive.scenario import (
     DEFAULT_CONTROLLER,
     DEFAULT_PLANT,
@@ -39,6 +42,12 @@ def add_export_parsers(sub: Any) -> None:
         default=[4, 1, 2, 3],
         help="the methods to offer sets for (default: all four, 4 1 2 3); the SSD binds the first at 400 rpm",
     )
+    e.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        default=None,
+        help="a drive preset whose values every set carries, beneath the map's (default: the map's, else none)",
+    )
     f = sub.add_parser(
         "export-fmu",
         help="build one FMI 2.0 Co-Simulation FMU of plant plus controller (fmu_manipulation_toolbox container)",
@@ -51,6 +60,7 @@ def add_export_parsers(sub: Any) -> None:
 def cmd_export_ssp(args: argparse.Namespace) -> int:
 
     cmap = load_map(args.connections) if args.connections else default_map(args.plant, args.controller)
+    cmap = with_preset(cmap, args.preset)
     path, sets = export_drive_ssp(args.output, cmap, args.methods)
     print(
         f"wrote {path}: {len(cmap.fmus)} FMUs, {len(cmap.connections)} connections, {len(sets)} parameter sets "

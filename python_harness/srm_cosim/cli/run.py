@@ -20,6 +20,7 @@ from srm_cosim.drive.options import (
     parse_sets,
     stop_time_for,
 )
+from srm_cosim.drive.presets import PRESETS
 from srm_cosim.drive.run import DriveRun, WindowError, run_drive
 from srm_cosim.drive.scenario import (
     DEFAULT_CONTROLLER,
@@ -119,6 +120,18 @@ RUN_OPTIONS: tuple[Option, ...] = (
             help=(
                 "what steps the co-simulation: the native C kernel or the Python loop, bit-identical "
                 "results (default: native when it loads here, else python, said in a note)"
+            ),
+        ),
+    ),
+    (
+        ("--preset",),
+        dict(
+            choices=sorted(PRESETS),
+            default=None,
+            help=(
+                "a drive preset beneath the map's parameters and --set: bench = converter losses, dead time, a "
+                "soft DC link and real sensors (docs/study.md); ideal = every FMU's defaults "
+                "(default: the map's preset, else none)"
             ),
         ),
     ),
@@ -253,6 +266,7 @@ def _drive(args: argparse.Namespace, scenario: Scenario, cmap: ConnectionMap, **
             progress=False if args.quiet else None,
             allow_unit_mismatch=args.allow_unit_mismatch,
             kernel=args.kernel,
+            preset=args.preset,
             **options,
         )
     except SimulationError as exc:

@@ -81,6 +81,7 @@ class ConnectionMap:
     step_size: float | None = None
     origin: str = "<map>"
     roles: dict[str, str] = field(default_factory=dict)  # role -> FMU name, as declared in [roles]
+    preset: str | None = None  # a drive preset's name (srm_cosim.drive.presets), applied by the drive layer
 
     def fmu_of(self, role: str) -> str | None:
         """The FMU that plays a role (ROLES): the one [roles] names, else the FMU named like the
@@ -133,9 +134,14 @@ def _solver(entry: Any, label: str) -> Solver | None:
 
 def map_from_dict(data: dict[str, Any], *, base_dir: Path = Path("."), origin: str = "<map>") -> ConnectionMap:
     """Builds a map from parsed TOML/JSON; relative FMU paths are taken from base_dir."""
-    unknown = set(data) - {"fmus", "connections", "coupling", "roles"}
+    unknown = set(data) - {"fmus", "connections", "coupling", "roles", "preset"}
     if unknown:
-        raise MapError(f"{origin}: unknown section(s) {sorted(unknown)}; expected fmus, connections, coupling, roles")
+        raise MapError(
+            f"{origin}: unknown section(s) {sorted(unknown)}; expected fmus, connections, coupling, roles, preset"
+        )
+    preset = data.get("preset")
+    if preset is not None and not isinstance(preset, str):
+        raise MapError(f'preset: expected the name of a drive preset, e.g. preset = "bench", got {preset!r}')
     fmus: dict[str, FmuSpec] = {}
     for name, spec in (data.get("fmus") or {}).items():
         if "." in name:
@@ -172,7 +178,7 @@ def map_from_dict(data: dict[str, Any], *, base_dir: Path = Path("."), origin: s
     roles = data.get("roles") or {}
     if not isinstance(roles, dict):
         raise MapError(f'roles: expected a table of role = FMU name, e.g. plant = "motor", got {roles!r}')
-    cmap = ConnectionMap(fmus, connections, mode, coupling.get("order"), step, origin, dict(roles))
+    cmap = ConnectionMap(fmus, connections, mode, coupling.get("order"), step, origin, dict(roles), preset)
     check_roles(cmap)
     return cmap
 

@@ -27,6 +27,7 @@ from srm_cosim.drive.metrics import (
     time_span,
     time_window,
 )
+from srm_cosim.drive.presets import apply_preset, preset_named
 from srm_cosim.drive.progress import step_bar
 from srm_cosim.drive.scenario import METHOD_NAMES, Scenario, default_map
 from srm_cosim.drive.setup import DriveSetup, assumed_setup, describe_setup, reference_speed
@@ -117,6 +118,15 @@ def with_run_length(scenario: Scenario, cmap: ConnectionMap) -> Scenario:
     return replace(scenario, stop_time=run_length(scenario.speed.initial(), geometry, scenario.step_size))
 
 
+def with_preset(cmap: ConnectionMap, preset: str | None) -> ConnectionMap:
+    """The map with its preset applied: `preset` if given, else the map's own (if any)."""
+    if preset is not None:
+        cmap = replace(cmap, preset=preset)
+    if cmap.preset is None:
+        return cmap
+    return apply_preset(cmap, preset_named(cmap.preset, "preset"))
+
+
 def run_drive(
     scenario: Scenario,
     *,
@@ -134,6 +144,7 @@ def run_drive(
     kernel: str | None = None,
     session: Session | None = None,
     isolate: bool = False,
+    preset: str | None = None,
 ) -> DriveRun:
     """Couples plant and controller (the default map, or cmap) and runs the scenario.
 
@@ -148,10 +159,11 @@ def run_drive(
     instead of the steady window; WindowError when it holds too few.
     kernel: what steps the run, "native", "python" or None (native when available; see Master).
     session: a Session whose FMU instances the run reuses (reset, not instantiated again): for a
-    sweep of many runs over the same FMUs, see master.Session."""
+    sweep of many runs over the same FMUs, see master.Session.
+    preset: a drive preset (drive/presets.py, "bench") over the map's own; beneath its parameters."""
     if cmap is None:
-        kwargs = {k: v for k, v in (("plant", plant), ("controller", controller)) if v is not None}
-        cmap = default_map(**kwargs)
+        cmap = default_map(**{k: v for k, v in (("plant", plant), ("controller", controller)) if v is not None})
+    cmap = with_preset(cmap, preset)
     scenario = with_run_length(scenario, cmap)
     inputs, params = _run_settings(cmap, scenario, coupling, apply_scenario, overrides or {})
     master = Master(

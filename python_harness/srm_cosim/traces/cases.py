@@ -72,6 +72,9 @@ CONTROLLER_TOLERANCES: tuple[Tolerance, ...] = (
     _real("omega_lim", 1e-10),
     _exact("strategy"),
     _exact("alloc_index"),
+    _real("i_meas[*]", 1e-11),  # the readings: the inputs themselves with the ideal chain
+    _real("theta_meas", 1e-12),
+    _real("omega_est", 1e-12),
 )
 # In the closed loop a last-bit difference is fed back and grows over the run.
 DRIVE_PLANT_TOLERANCES: tuple[Tolerance, ...] = (
