@@ -271,3 +271,37 @@ def test_study_engine_options_refuse_bad_values_in_one_line(args, says):
     )
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.strip().count("\n") == 0 and says in proc.stderr and "Traceback" not in proc.stderr
+
+
+# ---------------------------------------------------------------------------------- on a test bench
+def test_the_bench_effects_take_the_preset_apart_and_scale_as_said():
+    from srm_cosim.drive.presets import BENCH
+    from srm_cosim.paper.bench import EFFECTS, covers_the_preset
+
+    assert covers_the_preset()
+    for effect in EFFECTS:  # at factor 1 each effect is its part of the preset, value for value
+        plant, controller = effect.settings(1.0)
+        assert plant == {n: BENCH.plant[n].value for n in effect.plant}
+        assert controller == {n: BENCH.controller[n].value for n in effect.controller}
+    by = {e.label: e for e in EFFECTS}
+    assert by["encoder"].settings(4.0)[1]["encoder_counts"] == 2500
+    assert by["noise, ADC"].settings(2.0)[1]["adc_bits"] == 11  # the LSB doubles
+    assert by["sensor bandwidth"].settings(2.0)[0]["f_sense"] == 10e3
+    assert by["sensor gain, offset"].settings(2.0)[1]["i_gain"] == pytest.approx(1.02)
+
+
+def test_the_bench_part_measures_each_effect_against_the_ideal_drive(quick_study):
+    res, folder, _ = quick_study
+    by = {(r["case"], r["variant"], r["speed_rpm"]): r for r in res.bench}
+    for v in ("DITC", "FCS-MPTC", "PWM-DITC", "DPTC"):
+        ideal, switching = by[("ideal", v, 200.0)], by[("switching energy", v, 200.0)]
+        # on a stiff link the switching energy comes from the link, not from the windings: the
+        # currents and torques, so every figure, are the ideal drive's, bit for bit
+        for name in ("K_pk", "K_rms", "I_cu", "T_avg"):
+            assert switching[name] == ideal[name], (v, name)
+        assert switching["efficiency"] < ideal["efficiency"]
+        # the whole preset moves the sampled methods' ripple
+        assert by[("bench", v, 200.0)]["K_rms"] != ideal["K_rms"]
+    text = (folder / "study.md").read_text()
+    assert "## On a test bench: converter, DC link and sensor non-idealities" in text
+    assert "| 200 | DPTC |" in text.split("## On a test bench")[1]

@@ -313,7 +313,7 @@ def rewired(cmap: ConnectionMap, old: Connection, new: Connection) -> Connection
 
 WRONG_WIRES = [
     (
-        Connection("plant", "i[1]", "controller", "i[1]"),
+        Connection("plant", "i_sense[1]", "controller", "i[1]"),
         Connection("plant", "psi[1]", "controller", "i[1]"),
         """connections: "plant.psi[1]" = "controller.i[1]": unit mismatch, 'Wb' [kg.m2.s-2.A-1] to 'A' [A]""",
     ),

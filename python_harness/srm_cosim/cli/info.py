@@ -14,7 +14,7 @@ from fmpy.model_description import ModelDescription
 
 from srm_cosim.cli.common import output_folder
 from srm_cosim.drive.metrics import EXACT_SIGNALS
-from srm_cosim.drive.scenario import Scenario, default_map
+from srm_cosim.drive.scenario import Scenario, drive_connections
 from srm_cosim.fmi.flat import FlatDescription
 from srm_cosim.fmi.fmu import FmuFileError, model_description
 from srm_cosim.fmi.kinds import SUPPORTED, UnsupportedFmu, describe, kind_of
@@ -22,13 +22,14 @@ from srm_cosim.locations import MODELS, fmu_path
 
 
 def role_signals() -> dict[str, tuple[list[str], list[str]]]:
-    """Per role, the inputs and outputs the drive wires or drives (the default map and scenario)."""
-    cmap, scenario = default_map(), Scenario()
+    """Per role, the inputs and outputs the drive wires or drives (the wiring any plant can have,
+    its currents as i, and the scenario)."""
+    connections, scenario = drive_connections(), Scenario()
     found = {}
     for role in ("plant", "controller"):
-        inputs = [c.target for c in cmap.connections if c.target_fmu == role]
+        inputs = [c.target for c in connections if c.target_fmu == role]
         inputs += [s.variable for s in scenario.inputs() if s.fmu == role and s.variable not in inputs]
-        outputs = list(dict.fromkeys(c.source for c in cmap.connections if c.source_fmu == role))
+        outputs = list(dict.fromkeys(c.source for c in connections if c.source_fmu == role))
         found[role] = (inputs, outputs + (["T_e"] if role == "plant" else []))
     return found
 

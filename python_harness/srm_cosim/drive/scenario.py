@@ -230,16 +230,22 @@ def sensed_current(plant: Path) -> str:
     return "i_sense" if all(f"i_sense[{p}]" in names for p in (1, 2, 3)) else "i"
 
 
-def default_map(plant: Path = DEFAULT_PLANT, controller: Path = DEFAULT_CONTROLLER) -> ConnectionMap:
-    """Our plant and controller: currents (as the plant's current sensor reads them, see
-    sensed_current), angle and speed to the controller, duties back."""
-    current = sensed_current(Path(plant))
+def drive_connections(current: str = "i") -> list[Connection]:
+    """The drive's wiring between the FMUs named plant and controller: the plant's `current`
+    outputs (i, or i_sense) to the controller's i, angle and speed, the duties back."""
     connections = [Connection("plant", f"{current}[{p}]", "controller", f"i[{p}]") for p in (1, 2, 3)]
     connections += [
         Connection("plant", "theta", "controller", "theta"),
         Connection("plant", "omega", "controller", "omega"),
     ]
     connections += [Connection("controller", f"duty[{p}]", "plant", f"duty[{p}]") for p in (1, 2, 3)]
+    return connections
+
+
+def default_map(plant: Path = DEFAULT_PLANT, controller: Path = DEFAULT_CONTROLLER) -> ConnectionMap:
+    """Our plant and controller: currents (as the plant's current sensor reads them, see
+    sensed_current), angle and speed to the controller, duties back."""
+    connections = drive_connections(sensed_current(Path(plant)))
     return ConnectionMap(
         {"plant": FmuSpec("plant", Path(plant)), "controller": FmuSpec("controller", Path(controller))},
         connections,

@@ -18,8 +18,10 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from srm_cosim.drive.presets import BENCH
 from srm_cosim.drive.run import DriveRun, run_drive
 from srm_cosim.drive.scenario import Profile, Scenario
+from srm_cosim.paper.bench import EFFECTS, SIZES
 from srm_cosim.paper.bound import (
     copper_bound,
     copper_bound_mean_torque,
@@ -34,6 +36,7 @@ from srm_cosim.sweep.engine import Engine
 PROTOCOL_VARIANTS = ("DITC", "FCS-MPTC", "PWM-DITC", "DPTC", "DPTC-sym")
 SWEEP_VARIANTS = ("PWM-DITC", "DPTC", "DPTC-sym")
 MISMATCH_VARIANTS = ("DITC", "FCS-MPTC", "PWM-DITC", "DPTC")
+COARSE_BENCH = "bench, 1024 lines"  # the bench preset with a 4096-count encoder
 # the gain-against-speed columns: label, variant, speed_limit
 GAIN_CASES = (
     ("on", "DPTC", 1),
@@ -58,6 +61,9 @@ class Plan:
     u_dc_speeds: tuple[float, ...] = (400.0, 800.0)
     negative_speeds: tuple[float, ...] = (800.0, 1000.0, 1200.0)
     mismatch: bool = True
+    bench: bool = True  # the bench preset's effects, each alone and all together (paper/bench.py)
+    bench_sizes: tuple[float, ...] = SIZES  # each effect at these factors of its size, at bench_speed
+    bench_speed: float = 400.0
     paper_figures: bool = True
     search_variants: tuple[str, ...] = ("FCS-MPTC", "PWM-DITC", "DPTC", "DPTC-sym")
     ditc_search: bool = True
@@ -76,6 +82,7 @@ class Plan:
             u_dc=(),
             negative_speeds=(),
             mismatch=False,
+            bench_sizes=(),
             paper_figures=False,
             search_variants=("PWM-DITC", "DPTC-sym"),
             ditc_search=False,
@@ -107,6 +114,8 @@ class StudyResult:
     gain_udc: list[dict] = field(default_factory=list)
     negative: list[dict] = field(default_factory=list)
     mismatch: list[dict] = field(default_factory=list)
+    bench: list[dict] = field(default_factory=list)  # case = ideal, an effect's label, or bench
+    bench_sizes: list[dict] = field(default_factory=list)  # effect, factor
     demag: list[dict] = field(default_factory=list)
     paper_runs: PaperRuns | None = None
     runs: int = 0
@@ -266,6 +275,30 @@ def _mismatch(cache: RunCache, plan: Plan, output: Path) -> list[dict]:
     return out
 
 
+def _bench(cache: RunCache, plan: Plan) -> tuple[list[dict], list[dict]]:
+    """7. On a test bench: the ideal drive, each effect of the bench preset alone, the whole
+    preset; then each effect at the plan's factors of its size."""
+    cases: list[tuple[str, dict[str, Any], dict[str, Any]]] = [("ideal", {}, {})]
+    cases += [(e.label, *e.settings()) for e in EFFECTS]
+    cases.append(("bench", BENCH.parameters("plant"), BENCH.parameters("controller")))
+    # the same bench with a 1024-line encoder, as common on a lab bench as the 2500-line one
+    cases.append((COARSE_BENCH, BENCH.parameters("plant"), {**BENCH.parameters("controller"), "encoder_counts": 4096}))
+    rows = [
+        {**cache.one(StudyPoint.of(v, s, tag="bench", plant=plant, **controller)), "case": label}
+        for label, plant, controller in cases
+        for s in plan.speeds
+        for v in MISMATCH_VARIANTS
+    ]
+    sizes = []
+    for e in EFFECTS:
+        for f in plan.bench_sizes:
+            plant, controller = e.settings(f)
+            for v in MISMATCH_VARIANTS:
+                r = cache.one(StudyPoint.of(v, plan.bench_speed, tag="bench", plant=plant, **controller))
+                sizes.append({**r, "case": e.label, "factor": f})
+    return rows, sizes
+
+
 def steps_scenario(method: int) -> Scenario:
     """Start-up from rest to 400 rpm against a 5 N.m brake, the brake 5 -> 8 N.m at 0.6 s."""
     return Scenario(
@@ -311,6 +344,8 @@ def _run_parts(res: StudyResult, cache: RunCache, output: Path) -> None:
     res.demag = [demagnetisation_angle(config, s, t) for s in speeds for t in (0.0, 2 * DEG)]
     if plan.mismatch:
         res.mismatch = _mismatch(cache, plan, output)
+    if plan.bench:
+        res.bench, res.bench_sizes = _bench(cache, plan)
 
 
 def run_study(
@@ -347,6 +382,8 @@ def write_csv(res: StudyResult, output: Path) -> None:
         ("gain_udc", res.gain_udc),
         ("negative", res.negative),
         ("mismatch", res.mismatch),
+        ("bench", res.bench),
+        ("bench_sizes", res.bench_sizes),
         ("searches", [s.row for s in res.searches]),
     ):
         if not rows:

@@ -15,8 +15,10 @@ import numpy as np
 from matplotlib.figure import Figure
 from PIL import Image
 
-from srm_cosim.paper.study import DEG
-from srm_cosim.paper.study_run import PROTOCOL_VARIANTS, SWEEP_VARIANTS, PaperRuns, StudyResult
+from srm_cosim.paper.bench import EFFECTS
+from srm_cosim.paper.study import DEG, VARIANTS
+from srm_cosim.paper.study_run import MISMATCH_VARIANTS, PROTOCOL_VARIANTS, SWEEP_VARIANTS, PaperRuns, StudyResult
+from srm_cosim.paper.table import PAPER_K_PK
 
 DPI = 100
 PALETTE = 128  # colours of the written PNGs: a palette image is a quarter of the RGBA one (docs/img/)
@@ -36,6 +38,7 @@ PHASE_TORQUE_FILE = "paper_phase_torque_200rpm.png"
 COMMUTATION_FILE = "paper_commutation_400rpm.png"
 STEPS_FILE = "paper_steps.png"
 ENERGY_FILE = "paper_energy_switching.png"
+BENCH_SIZES_FILE = "bench_effect_sizes.png"
 
 
 def theta_on_figure(res: StudyResult, speed: float) -> Figure:
@@ -197,6 +200,45 @@ def energy_figure(res: StudyResult) -> Figure:
     return fig
 
 
+def bench_sizes_figure(res: StudyResult) -> Figure:
+    """K_pk against each bench effect's size (paper.bench), one panel per method, at the plan's
+    bench speed; the ideal drive, the whole bench preset and the paper's value for reference."""
+    speed = res.plan.bench_speed
+    fig = Figure(figsize=(12, 7.2), constrained_layout=True)
+    axes = fig.subplots(2, 2, sharex=True).ravel()
+    colors = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:cyan"]
+    for ax, v in zip(axes, MISMATCH_VARIANTS):
+        for effect, color in zip(EFFECTS, colors):
+            rows = sorted(
+                (r for r in res.bench_sizes if r["variant"] == v and r["case"] == effect.label),
+                key=lambda r: r["factor"],
+            )
+            ax.plot([r["factor"] for r in rows], [r["K_pk"] for r in rows], "o-", ms=3, color=color, label=effect.size)
+        ideal = [r for r in res.bench if r["variant"] == v and r["case"] == "ideal" and r["speed_rpm"] == speed]
+        bench = [r for r in res.bench if r["variant"] == v and r["case"] == "bench" and r["speed_rpm"] == speed]
+        if ideal:
+            ax.axhline(ideal[0]["K_pk"], color="k", lw=0.9, ls="--", label="ideal drive")
+        if bench:
+            ax.axhline(bench[0]["K_pk"], color="k", lw=1.5, ls="-", label="the whole bench preset")
+        paper = PAPER_K_PK.get(VARIANTS[v][0], {}).get(int(speed))
+        if paper is not None:
+            ax.axhline(paper, color="0.45", lw=4, alpha=0.35, label="the paper's value at this speed")
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(list(res.plan.bench_sizes))
+        ax.set_xticklabels([f"{f:g}" for f in res.plan.bench_sizes])
+        ax.set_title(v, fontsize=10)
+        ax.set_ylabel("K_pk [%]")
+        ax.grid(alpha=0.3)
+    for ax in axes[2:]:
+        ax.set_xlabel("effect size [x its bench value]")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=4, fontsize=8)
+    fig.suptitle(
+        f"Peak torque ripple against the size of each bench effect alone, {speed:g} rpm, {res.config.load:g} N.m"
+    )
+    return fig
+
+
 def figures_of(res: StudyResult) -> list[tuple[str, Callable[[], Figure]]]:
     """(file name, drawing) of every figure this result has, in the report's order."""
     out: list[tuple[str, Callable[[], Figure]]] = [
@@ -206,6 +248,8 @@ def figures_of(res: StudyResult) -> list[tuple[str, Callable[[], Figure]]]:
         out.append((GAIN_SPEED_FILE, lambda: gain_speed_figure(res)))
     if res.gain_udc:
         out.append((GAIN_UDC_FILE, lambda: gain_udc_figure(res)))
+    if res.bench_sizes:
+        out.append((BENCH_SIZES_FILE, lambda: bench_sizes_figure(res)))
     runs = res.paper_runs
     if runs is not None:
         out += [

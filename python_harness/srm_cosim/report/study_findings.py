@@ -7,6 +7,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from srm_cosim.paper.study_run import StudyResult
+from srm_cosim.report.study_bench import bench_findings
 
 Rows = dict[tuple[str, float], dict]  # (variant, speed) -> row
 
@@ -196,8 +197,8 @@ def model_mismatch(res: StudyResult) -> list[str]:
         "- **Model mismatch** (controller tables +-10 % inductance, R +20 %) moves DPTC's K_pk by "
         f"{min(deltas):+.1f} to "
         f"{max(deltas):+.1f} points: it explains little of the gap between our 7-11 % and the paper's "
-        "18-39 %. What else differs is not modelled here, so not measured: sensor noise and "
-        "quantisation, dead time, the paper's machine."
+        "18-39 %. The bench part measures the other candidates (the converter, the link, the sensors); "
+        "the paper's machine stays unknown."
     ]
 
 
@@ -212,6 +213,7 @@ FINDINGS: tuple[Callable[[StudyResult], list[str]], ...] = (
     the_switch,
     voltage_margin,
     model_mismatch,
+    bench_findings,
 )
 
 

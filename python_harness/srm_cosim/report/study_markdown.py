@@ -12,7 +12,9 @@ from pathlib import Path
 from srm_cosim.paper.study import DEG
 from srm_cosim.paper.study_run import MISMATCH_VARIANTS, StudyResult
 from srm_cosim.paper.table import PAPER_I_CU, PAPER_K_PK
+from srm_cosim.report.study_bench import bench_section
 from srm_cosim.report.study_figures import (
+    BENCH_SIZES_FILE,
     COMMUTATION_FILE,
     ENERGY_FILE,
     GAIN_SPEED_FILE,
@@ -330,6 +332,10 @@ def mismatch_section(res: StudyResult, places: Places) -> list[str]:
     return [*lines, ""]
 
 
+def bench_part(res: StudyResult, places: Places) -> list[str]:
+    return bench_section(res, places.links / BENCH_SIZES_FILE)
+
+
 def paper_figures_section(res: StudyResult, places: Places) -> list[str]:
     if not res.plan.paper_figures:
         return []
@@ -389,6 +395,7 @@ SECTIONS: tuple[Section, ...] = (
     demag_section,
     negative_section,
     mismatch_section,
+    bench_part,
     paper_figures_section,
     checks_section,
 )
