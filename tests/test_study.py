@@ -276,7 +276,7 @@ def test_study_engine_options_refuse_bad_values_in_one_line(args, says):
 # ---------------------------------------------------------------------------------- on a test bench
 def test_the_bench_effects_take_the_preset_apart_and_scale_as_said():
     from srm_cosim.drive.presets import BENCH
-    from srm_cosim.paper.bench import EFFECTS, covers_the_preset
+    from srm_cosim.paper.nonideal import EFFECTS, covers_the_preset
 
     assert covers_the_preset()
     for effect in EFFECTS:  # at factor 1 each effect is its part of the preset, value for value

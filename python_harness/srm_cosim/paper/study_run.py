@@ -21,7 +21,6 @@ from tqdm import tqdm
 from srm_cosim.drive.presets import BENCH
 from srm_cosim.drive.run import DriveRun, run_drive
 from srm_cosim.drive.scenario import Profile, Scenario
-from srm_cosim.paper.bench import EFFECTS, SIZES
 from srm_cosim.paper.bound import (
     copper_bound,
     copper_bound_mean_torque,
@@ -29,6 +28,7 @@ from srm_cosim.paper.bound import (
     operating_torque,
     plant_machine_data,
 )
+from srm_cosim.paper.nonideal import EFFECTS, SIZES
 from srm_cosim.paper.search import SearchResult, holds_operating_point, neighbours, search_ditc, search_theta_on
 from srm_cosim.paper.study import DEG, VARIANTS, RunCache, StudyConfig, StudyPoint, run_point, spread, theta_on_sweep
 from srm_cosim.sweep.engine import Engine
@@ -61,7 +61,7 @@ class Plan:
     u_dc_speeds: tuple[float, ...] = (400.0, 800.0)
     negative_speeds: tuple[float, ...] = (800.0, 1000.0, 1200.0)
     mismatch: bool = True
-    bench: bool = True  # the bench preset's effects, each alone and all together (paper/bench.py)
+    bench: bool = True  # the bench preset's effects, each alone and all together (paper/nonideal.py)
     bench_sizes: tuple[float, ...] = SIZES  # each effect at these factors of its size, at bench_speed
     bench_speed: float = 400.0
     paper_figures: bool = True

@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from PIL import Image
 
-from srm_cosim.paper.bench import EFFECTS
+from srm_cosim.paper.nonideal import EFFECTS
 from srm_cosim.paper.study import DEG, VARIANTS
 from srm_cosim.paper.study_run import MISMATCH_VARIANTS, PROTOCOL_VARIANTS, SWEEP_VARIANTS, PaperRuns, StudyResult
 from srm_cosim.paper.table import PAPER_K_PK
@@ -201,7 +201,7 @@ def energy_figure(res: StudyResult) -> Figure:
 
 
 def bench_sizes_figure(res: StudyResult) -> Figure:
-    """K_pk against each bench effect's size (paper.bench), one panel per method, at the plan's
+    """K_pk against each bench effect's size (paper.nonideal), one panel per method, at the plan's
     bench speed; the ideal drive, the whole bench preset and the paper's value for reference."""
     speed = res.plan.bench_speed
     fig = Figure(figsize=(12, 7.2), constrained_layout=True)

@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from srm_cosim.paper.study_run import StudyResult
-from srm_cosim.report.study_bench import bench_findings
+from srm_cosim.report.study_nonideal import bench_findings
 
 Rows = dict[tuple[str, float], dict]  # (variant, speed) -> row
 

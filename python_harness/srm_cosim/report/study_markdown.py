@@ -12,7 +12,6 @@ from pathlib import Path
 from srm_cosim.paper.study import DEG
 from srm_cosim.paper.study_run import MISMATCH_VARIANTS, StudyResult
 from srm_cosim.paper.table import PAPER_I_CU, PAPER_K_PK
-from srm_cosim.report.study_bench import bench_section
 from srm_cosim.report.study_figures import (
     BENCH_SIZES_FILE,
     COMMUTATION_FILE,
@@ -24,6 +23,7 @@ from srm_cosim.report.study_figures import (
     theta_on_file,
 )
 from srm_cosim.report.study_findings import best_rows, findings, pct, protocol_rows, share
+from srm_cosim.report.study_nonideal import bench_section
 
 PAPER_METHOD = {"DITC": 1, "FCS-MPTC": 2, "PWM-DITC": 3, "DPTC": 4}
 MISMATCH_CASES = ("nominal", "L+10%", "L-10%", "R+20%")

@@ -10,7 +10,7 @@ from pathlib import Path
 from statistics import mean
 
 from srm_cosim.drive.presets import BENCH
-from srm_cosim.paper.bench import EFFECTS
+from srm_cosim.paper.nonideal import EFFECTS
 from srm_cosim.paper.study_run import COARSE_BENCH, MISMATCH_VARIANTS, StudyResult
 
 PAPER_DPTC_K_PK = (17.9, 38.6)  # the paper's DPTC K_pk over 200..800 rpm [%]
@@ -150,7 +150,7 @@ def bench_section(res: StudyResult, figure: Path | None) -> list[str]:
         "## On a test bench: converter, DC link and sensor non-idealities\n",
         "The FMUs' ideal drive (lossless switches, a stiff link, exact samples) against the bench preset "
         "(`srm-cosim run --preset bench`, drive/presets.py) and each of its effects alone "
-        "(paper/bench.py). Default angles, the paper's operating points, the figures as above. The plant models "
+        "(paper/nonideal.py). Default angles, the paper's operating points, the figures as above. The plant models "
         "the converter, the link and the current sensor's bandwidth (docs/plant.md), the controller the "
         "sampling chain (docs/controller.md).\n",
         *_preset_table(),
