@@ -1,6 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Fault: a test FMU that fails on purpose at a given step, returning fmi2Error or fmi2Fatal, or
-     crashing its process (tests/test_master_faults.py). Otherwise it behaves like Probe. -->
+<!-- Fault: a test FMU that misbehaves on purpose at a given step: it returns fmi2Error, fmi2Fatal
+     or fmi2Discard, crashes its process, hangs, outputs NaN, floods the logger or grows its memory
+     (tests/test_master_faults.py, tests/test_misbehaving_fmus.py). Otherwise it behaves like Probe. -->
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="Fault"
@@ -46,11 +47,14 @@
     <ScalarVariable name="steps" valueReference="1000" causality="output" variability="discrete" description="Steps taken">
       <Integer/>
     </ScalarVariable>
-    <ScalarVariable name="fault_step" valueReference="1001" causality="parameter" variability="fixed" initial="exact" description="The step (0-based) that fails; -1: none">
+    <ScalarVariable name="fault_step" valueReference="1001" causality="parameter" variability="fixed" initial="exact" description="The step (0-based) that fails; -1: none; -2: fmi2ExitInitializationMode">
       <Integer start="-1"/>
     </ScalarVariable>
-    <ScalarVariable name="fault_kind" valueReference="1002" causality="parameter" variability="fixed" initial="exact" description="How it fails: 0 not at all, 1 fmi2Error, 2 fmi2Fatal, 3 a segmentation fault">
+    <ScalarVariable name="fault_kind" valueReference="1002" causality="parameter" variability="fixed" initial="exact" description="How it fails: 0 not at all, 1 fmi2Error, 2 fmi2Fatal, 3 a segmentation fault, 4 a hang, 5 y NaN, 6 fmi2Discard, 7 a log flood, 8 memory growth">
       <Integer start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="fault_amount" valueReference="1003" causality="parameter" variability="fixed" initial="exact" description="Log lines per step (fault_kind 7) or MB per step (fault_kind 8)">
+      <Integer start="1000"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -4,12 +4,14 @@ written; or an SSP archive run as it is (--ssp)."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 from typing import Any
 
 from srm_cosim.cli.common import Option, Parser, declare, output_folder, positive, window_span
 from srm_cosim.cosim.connections import ConnectionMap, MapError, load_map
+from srm_cosim.cosim.limits import NONFINITE, limits_from
 from srm_cosim.cosim.master import SimulationError
 from srm_cosim.drive.options import (
     check_map_conflicts,
@@ -183,6 +185,54 @@ RUN_OPTIONS: tuple[Option, ...] = (
         ),
     ),
     (
+        ("--call-timeout",),
+        dict(
+            type=positive("s"),
+            default=None,
+            metavar="SECONDS",
+            help=(
+                "end the run when one FMU call takes longer than this (wall clock), naming the FMU, the call "
+                "and the time, and write what was recorded; the FMUs then run in a child process, which is "
+                "killed (as with --isolate; the map's coupling.call_timeout; default: no limit)"
+            ),
+        ),
+    ),
+    (
+        ("--memory-limit",),
+        dict(
+            type=positive("MB"),
+            default=None,
+            metavar="MB",
+            help=(
+                "cap the memory the FMUs may add (the child process's address space, as with --isolate; "
+                "the map's coupling.memory_limit; default: no limit)"
+            ),
+        ),
+    ),
+    (
+        ("--on-nonfinite",),
+        dict(
+            choices=NONFINITE,
+            default=None,
+            help=(
+                "a NaN or Inf output of an FMU: stop the run there (default, keeping the rows before it) or "
+                "warn once per variable (the map's coupling.nonfinite)"
+            ),
+        ),
+    ),
+    (
+        ("--log-limit",),
+        dict(
+            type=positive("lines", integer=True),
+            default=None,
+            metavar="LINES",
+            help=(
+                "log messages kept per FMU and run; further ones are counted and the count printed at the end "
+                "(the map's coupling.log_lines; default 10,000, and 4,000,000 bytes: coupling.log_bytes)"
+            ),
+        ),
+    ),
+    (
         ("--allow-unit-mismatch",),
         dict(
             action="store_true",
@@ -256,6 +306,13 @@ def checked_sets(args: argparse.Namespace, cmap: ConnectionMap) -> dict[str, dic
 
 def _drive(args: argparse.Namespace, scenario: Scenario, cmap: ConnectionMap, **options: Any) -> DriveRun | None:
     """The run, or None when it failed: then what was recorded until the failure is written."""
+    options_given = {
+        "call_timeout": args.call_timeout,
+        "memory_limit": args.memory_limit,
+        "nonfinite": args.on_nonfinite,
+        "log_lines": args.log_limit,
+    }
+    cmap = dataclasses.replace(cmap, limits=limits_from(options_given, "run option", base=cmap.limits))
     try:
         return run_drive(
             scenario,
@@ -273,6 +330,9 @@ def _drive(args: argparse.Namespace, scenario: Scenario, cmap: ConnectionMap, **
         written = exc.result.write_csv(args.output)
         print(f"srm-cosim: {exc}", file=sys.stderr)
         print(f"srm-cosim: kept what was recorded until then: {', '.join(map(str, written))}", file=sys.stderr)
+        for note in exc.result.notes:
+            if "log lines" in note and "dropped" in note:
+                print(f"note: {note}", file=sys.stderr)
         return None
 
 

@@ -65,7 +65,7 @@ class FixedStepAlgorithm:
 
     def __init__(self, fmus: Sequence[Instance], structure: SystemStructure, observer: Observer, t0: float, h: float):
         self.observer, self.t0, self.h = observer, t0, h
-        self.completed = 0  # the last communication point whose outputs are recorded
+        self.completed = -1  # the last communication point whose outputs are all recorded (-1: none yet)
         # per FMU: (fmu, component, fmi2SetReal, fmi2DoStep, fmi2GetReal or its ConvertingGet, output vrs,
         # count, byte offset)
         self.members: list[tuple[Any, ...]] = []
@@ -101,6 +101,7 @@ class FixedStepAlgorithm:
             fmu.check("fmi2GetReal", get(comp, vrs, count, real[0] + offset))
         for fmu, comp, get, vrs, count, offset in self.int_gets:
             fmu.check("fmi2GetInteger", get(comp, vrs, count, integer[0] + offset))
+        self.completed = 0  # only now is the row of the start point complete
 
     def advance(self, k0: int, k1: int) -> None:
         """Steps k0 .. k1-1, i.e. from t_k0 to t_k1; sets `completed` even when a call fails."""

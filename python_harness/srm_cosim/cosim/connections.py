@@ -33,6 +33,7 @@ from typing import Any
 
 from fmpy.model_description import ModelDescription, ScalarVariable
 
+from srm_cosim.cosim.limits import Limits, limits_from
 from srm_cosim.errors import UserError
 from srm_cosim.fmi.solver import Solver, parse_solver
 from srm_cosim.fmi.units import Linear, declared_unit, judge, unit_table
@@ -82,6 +83,7 @@ class ConnectionMap:
     origin: str = "<map>"
     roles: dict[str, str] = field(default_factory=dict)  # role -> FMU name, as declared in [roles]
     preset: str | None = None  # a drive preset's name (srm_cosim.drive.presets), applied by the drive layer
+    limits: Limits = field(default_factory=Limits)  # what a misbehaving FMU is allowed (limits.py)
 
     def fmu_of(self, role: str) -> str | None:
         """The FMU that plays a role (ROLES): the one [roles] names, else the FMU named like the
@@ -178,7 +180,8 @@ def map_from_dict(data: dict[str, Any], *, base_dir: Path = Path("."), origin: s
     roles = data.get("roles") or {}
     if not isinstance(roles, dict):
         raise MapError(f'roles: expected a table of role = FMU name, e.g. plant = "motor", got {roles!r}')
-    cmap = ConnectionMap(fmus, connections, mode, coupling.get("order"), step, origin, dict(roles), preset)
+    limits = limits_from(coupling, "coupling")
+    cmap = ConnectionMap(fmus, connections, mode, coupling.get("order"), step, origin, dict(roles), preset, limits)
     check_roles(cmap)
     return cmap
 

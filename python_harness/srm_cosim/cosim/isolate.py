@@ -10,7 +10,13 @@ first note in shared memory which FMU and which function they call, which names 
 crashed (one more Python call per FMU call, its cost not measured). The native stepping kernel
 calls the FMUs' C functions by itself, past the note, so an isolated run steps in the Python loop
 (bit-identical, tests/test_kernel.py) and its Result's notes say so. A child that ends
-normally hands its Result (or its SimulationError) back through a pipe. Needs fork: Linux, macOS."""
+normally hands its Result (or its SimulationError) back through a pipe. Needs fork: Linux, macOS.
+
+The limits of a misbehaving FMU that only a parent can enforce (limits.py) live here: with a call
+timeout the parent waits with a deadline, and a call that has not returned when the deadline of
+its start passes (the child counts its calls in the shared note) has the child killed (SIGKILL);
+with a memory limit the child caps its address space (RLIMIT_AS) at what it had when it started
+plus the limit, so an allocation beyond fails in the child, not in the user's process."""
 
 from __future__ import annotations
 
@@ -18,16 +24,20 @@ import faulthandler
 import mmap
 import os
 import pickle
+import select
 import signal
+import time
 from typing import Any
 
 import numpy as np
 
-from srm_cosim.cosim import master as master_module
-from srm_cosim.cosim.master import Master, SimulationError, step_count
-from srm_cosim.cosim.observer import Observer
-from srm_cosim.cosim.results import Result
+from srm_cosim.cosim.observer import Observer, step_count
+from srm_cosim.cosim.results import Result, SimulationError
 from srm_cosim.errors import SrmCosimError
+
+# `master` below is a master.Master, which imports this module (a run with a call timeout or a
+# memory limit comes here by itself): typed by what it is, not by the import
+Master = Any
 
 
 class IsolationUnavailable(SrmCosimError, RuntimeError):
@@ -35,13 +45,42 @@ class IsolationUnavailable(SrmCosimError, RuntimeError):
 
 
 CALLS = ("fmi2Instantiate or the initialization", "fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2GetInteger")
+# the set-up calls the child notes by name too (Instance._call's function names), after CALLS
+SETUP = (
+    "fmi2SetupExperiment",
+    "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode",
+    "fmi2SetReal",
+    "fmi2SetInteger",
+    "fmi2SetBoolean",
+    "fmi2SetString",
+    "fmi2Reset",
+    "fmi3EnterInitializationMode",
+    "fmi3ExitInitializationMode",
+)
+NAMES = (*CALLS, *SETUP)
+POLL = 0.02  # s between the parent's looks at the child's calls when a call timeout is set
 
 
-def _note_calls(names: list[str], note: np.ndarray) -> None:
+def _note_setup(fmu: Any, index: int, note: memoryview) -> None:
+    """In the child: the FMU's set-up calls through Instance._call note (FMU index, NAMES index)."""
+    call = fmu._call
+
+    def noted(function: str, *args: Any) -> Any:
+        name = function.split("(", 1)[0]
+        note[0], note[1] = index, len(CALLS) + SETUP.index(name) if name in SETUP else 0
+        note[2] += 1
+        return call(function, *args)
+
+    fmu._call = noted
+
+
+def _note_calls(master: Master, names: list[str], note: memoryview) -> None:
     """In the child: every member the master opens from now on (any version and kind, through
-    master.open_fmu) notes (FMU index, CALLS index) before each of its stepping calls."""
+    Master.open) notes (FMU index, CALLS index) before each of its stepping calls and counts
+    its calls (note[2], which the parent watches for a call timeout)."""
 
-    original = master_module.open_fmu
+    original = master.open
 
     def opened(path: Any, instance_name: str = "instance", **options: Any) -> Any:
         index = names.index(instance_name) if instance_name in names else -1
@@ -52,12 +91,14 @@ def _note_calls(names: list[str], note: np.ndarray) -> None:
 
             def noted(*args: Any, _call: Any = call, _code: int = code) -> int:
                 note[0], note[1] = index, _code
+                note[2] += 1
                 return _call(*args)
 
             setattr(fmu, attribute, noted)
+        _note_setup(fmu, index, note)
         return fmu
 
-    master_module.open_fmu = opened
+    master.open = opened
 
 
 def _shared(shape: tuple[int, int], dtype: Any, keep: list[mmap.mmap]) -> np.ndarray:
@@ -76,7 +117,7 @@ def _written_columns(master: Master) -> list[tuple[str, list[int]]]:
 def _in_the_child(
     master: Master,
     matrices: dict[np.dtype, np.ndarray],
-    note: np.ndarray,
+    note: memoryview,
     stop_time: float,
     start_time: float,
     write_end: int,
@@ -86,6 +127,8 @@ def _in_the_child(
     # the parent reports a crash, naming the FMU and the call; a Python traceback dump of the
     # child (faulthandler, which pytest and `python -X faulthandler` enable) would only be noise
     faulthandler.disable()
+    master.in_child = True
+    _cap_memory(master)
     master.allocate = lambda shape, dtype: matrices[np.dtype(dtype)]
     if master.kernel != "python":
         master.kernel = "python"
@@ -93,11 +136,13 @@ def _in_the_child(
             "isolated: the steps ran in the Python loop, which names the FMU of every call "
             "(the native kernel gives the same numbers)"
         )
-    _note_calls(list(master.order), note)
+    _note_calls(master, list(master.order), note)
     try:
         payload: tuple = ("ok", master.run(stop_time, start_time))
     except SimulationError as exc:
-        payload = ("failed", str(exc), exc.result)
+        payload = ("failed", str(exc) + _memory_hint(master), exc.result)
+    except MemoryError:
+        payload = ("memory",)
     except BaseException as exc:  # noqa: BLE001 - handed to the parent, raised there
         payload = ("raised", exc)
     try:
@@ -124,8 +169,10 @@ def run_isolated(master: Master, stop_time: float, start_time: float = 0.0) -> R
         return array
 
     observer = Observer(master.structure, n, master.decimation, allocate)
-    note = _shared((1, 2), np.int32, keep)[0]
-    note[:] = -1
+    # (FMU index, call, calls made) as a memoryview of C ints: a noted call costs ~0.1 us, not a
+    # numpy scalar's ~0.5 us
+    note = memoryview(_shared((1, 3), np.int32, keep).data).cast("B").cast("i")
+    note[0] = note[1] = note[2] = -1
     written = _written_columns(master)
     for _, columns in written:
         observer.real[:, columns] = np.nan
@@ -138,34 +185,104 @@ def run_isolated(master: Master, stop_time: float, start_time: float = 0.0) -> R
         finally:
             os._exit(0)
     os.close(write_end)
-    with os.fdopen(read_end, "rb") as answer:
-        data = answer.read()
-    _, status = os.waitpid(pid, 0)
+    data, status, overran = _wait(pid, read_end, note, master.limits.call_timeout)
+    if overran:
+        how = f"was killed: the call did not return within {master.limits.call_timeout:g} s (call_timeout)"
+        return _after_a_crash(master, observer, written, note, how, n, start_time)
     if data:
         payload = pickle.loads(data)
         if payload[0] == "ok":
             return payload[1]
         if payload[0] == "failed":
             raise SimulationError(payload[1], payload[2])
+        if payload[0] == "memory":
+            how = f"ran out of memory (MemoryError) under its memory limit of {master.limits.memory_limit:g} MB"
+            return _after_a_crash(master, observer, written, note, how, n, start_time)
         raise payload[1]
-    return _after_a_crash(master, observer, written, note, status, n, start_time)
+    return _after_a_crash(master, observer, written, note, _death(status), n, start_time)
+
+
+def _death(status: int) -> str:
+    if os.WIFSIGNALED(status):
+        return f"died of signal {os.WTERMSIG(status)} ({signal.Signals(os.WTERMSIG(status)).name})"
+    return f"ended with exit status {os.WEXITSTATUS(status)} without a result"
+
+
+def _wait(pid: int, read_end: int, note: memoryview, timeout: float | None) -> tuple[bytes, int, bool]:
+    """The child's answer, its wait status, and whether it was killed for a call that overran
+    `timeout` s (None: no deadline). A call's deadline runs from the parent's first look at it."""
+    chunks: list[bytes] = []
+    seen, since, overran = int(note[2]), time.monotonic(), False
+    while True:
+        ready, _, _ = select.select([read_end], [], [], POLL if timeout is not None else None)
+        if ready:
+            chunk = os.read(read_end, 1 << 20)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            continue
+        now, calls = time.monotonic(), int(note[2])
+        if calls != seen:
+            seen, since = calls, now
+        elif timeout is not None and now - since > timeout:
+            os.kill(pid, signal.SIGKILL)
+            overran = True
+            break
+    os.close(read_end)
+    _, status = os.waitpid(pid, 0)
+    return b"".join(chunks), status, overran
+
+
+def _vm(field: str) -> int | None:
+    """This process's VmSize or VmPeak [bytes] (Linux: /proc/self/status; None elsewhere)."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith(field + ":"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def _cap_memory(master: Master) -> None:
+    """In the child: RLIMIT_AS at the address space it has now plus memory_limit MB."""
+    limit = master.limits.memory_limit
+    if limit is None:
+        return
+    import resource
+
+    size = _vm("VmSize")
+    if size is None:
+        master.notes.append("memory_limit: not enforced here (no /proc/self/status to measure the child by)")
+        return
+    master.memory_base = size
+    cap = size + int(limit * 2**20)
+    resource.setrlimit(resource.RLIMIT_AS, (cap, resource.getrlimit(resource.RLIMIT_AS)[1]))
+
+
+def _memory_hint(master: Master) -> str:
+    """In the child, after a failure under a memory limit: whether the child came near it."""
+    limit, base, peak = master.limits.memory_limit, master.memory_base, _vm("VmPeak")
+    if limit is None or base is None or peak is None or peak - base < 0.75 * limit * 2**20:
+        return ""
+    return (
+        f"; the process running the FMUs had grown by {(peak - base) / 2**20:.0f} MB of its memory limit of "
+        f"{limit:g} MB (memory_limit): the allocation that failed was likely refused by the limit"
+    )
 
 
 def _after_a_crash(
     master: Master,
     observer: Observer,
     written: list[tuple[str, list[int]]],
-    note: np.ndarray,
-    status: int,
+    note: memoryview,
+    how: str,
     n: int,
     start_time: float,
 ) -> Result:
+    """The SimulationError of a child that gave no result (`how` it ended), with the complete rows."""
     h, d = master.step_size, master.decimation
-    how = (
-        f"died of signal {os.WTERMSIG(status)} ({signal.Signals(os.WTERMSIG(status)).name})"
-        if os.WIFSIGNALED(status)
-        else f"ended with exit status {os.WEXITSTATUS(status)} without a result"
-    )
     columns = [c for _, cols in written for c in cols]
     rows = observer.rows
     real = observer.real[:rows]
@@ -185,8 +302,8 @@ def _after_a_crash(
     t = start_time + completed * h
     index, call = int(note[0]), int(note[1])
     culprit = master.order[index] if 0 <= index < len(master.order) else "an FMU"
-    during = f" in {CALLS[call]}" if 0 <= call < len(CALLS) and index >= 0 else ""
-    if call == 0 and index >= 0:
+    during = f" in {NAMES[call]}" if 0 <= call < len(NAMES) and index >= 0 else ""
+    if (call == 0 or call >= len(CALLS)) and index >= 0:
         where = "before the first step"
     elif d == 1:
         where = f"in the step from t = {t:.9g} s"

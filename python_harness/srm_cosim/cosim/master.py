@@ -20,11 +20,14 @@ import numpy as np
 
 from srm_cosim.cosim.algorithm import ALGORITHMS
 from srm_cosim.cosim.connections import COUPLINGS, ConnectionMap, MapError, validate
+from srm_cosim.cosim.finite import FiniteGuard, NonFiniteOutput
+from srm_cosim.cosim.isolate import run_isolated
 from srm_cosim.cosim.kernel import NATIVE, choose
-from srm_cosim.cosim.observer import Observer
-from srm_cosim.cosim.results import Result
+from srm_cosim.cosim.limits import Limits
+from srm_cosim.cosim.observer import Observer, step_count
+from srm_cosim.cosim.results import Result, SimulationError
 from srm_cosim.cosim.system import Member, SystemStructure, build_structure, recorded_outputs
-from srm_cosim.errors import SrmCosimError, UserError
+from srm_cosim.errors import UserError
 from srm_cosim.fmi.flat import FlatDescription
 from srm_cosim.fmi.fmu import FmuCallError, RealBuffer, file_key, model_description
 from srm_cosim.fmi.fmu3 import native_steppable
@@ -34,14 +37,6 @@ from srm_cosim.fmi.members import member_kind, open_fmu
 from srm_cosim.fmi.solver import Solver, check_step
 
 CHUNK = 2000  # steps between progress updates (and the longest run of steps without a Python check)
-
-
-class SimulationError(SrmCosimError, RuntimeError):
-    """An FMU failed during the run; `result` holds everything recorded until then."""
-
-    def __init__(self, message: str, result: Result):
-        super().__init__(message)
-        self.result = result
 
 
 class Session:
@@ -79,7 +74,7 @@ class Session:
             fmu = self._instances[key] = open_fmu(path, name, solver=solver)
         elif id(fmu) in self._used:
             fmu.reset()
-            fmu.messages.clear()
+            fmu.clear_log()
             self.reused += 1
         self._used.add(id(fmu))
         return fmu
@@ -130,14 +125,6 @@ class _NoProgress:
         pass
 
 
-def step_count(start_time: float, stop_time: float, h: float) -> int:
-    """The number of steps of h from start to stop; refuses a stop time off the grid."""
-    n = int(round((stop_time - start_time) / h))
-    if n < 1 or abs(start_time + n * h - stop_time) > 1e-9 * max(1.0, abs(stop_time)):
-        raise UserError(f"stop time {stop_time} s is not start time {start_time} s plus a whole number of {h} s steps")
-    return n
-
-
 class Master:
     """Parameters:
     cmap        the connection map (validated here against the model descriptions)
@@ -155,6 +142,9 @@ class Master:
     kernel      what steps the run: "native" (the C kernel, kernel.py), "python" (the loops of
                 algorithm.py) or None: native when it loads here, else python with a note in the
                 Result saying so; both give bit-identical results
+    limits      what a misbehaving FMU is allowed (limits.py: call timeout, memory, NaN outputs,
+                log volume); default: the map's (ConnectionMap.limits). A call timeout or memory
+                limit runs the FMUs in a child process (isolate.py)
     """
 
     def __init__(
@@ -170,8 +160,13 @@ class Master:
         progress: ProgressFactory | bool | None = None,
         allow_unit_mismatch: bool = False,
         kernel: str | None = None,
+        limits: Limits | None = None,
     ):
         self.cmap = cmap
+        self.limits = limits or cmap.limits
+        self.in_child = False  # isolate.py sets it in the child that runs the FMUs
+        self.open: Callable[..., Instance] = open_fmu  # what instantiates a member (isolate.py notes its calls)
+        self.memory_base: int | None = None  # the child's address space [bytes] under a memory limit
         self.kernel, kernel_note = choose(kernel)
         self.coupling = coupling or cmap.coupling or "jacobi"
         if self.coupling not in COUPLINGS:
@@ -259,8 +254,9 @@ class Master:
                 if session is not None:
                     fmu = session.instance(name, spec.path, spec.solver)
                 else:
-                    fmu = open_fmu(spec.path, name, solver=spec.solver)
+                    fmu = self.open(spec.path, name, solver=spec.solver)
                 fmus.append(fmu)
+                fmu.log_limit = (self.limits.log_lines, self.limits.log_bytes)
                 fmu.initialize(self.start_values(name), start_time, stop_time)
         except BaseException:
             if session is None:
@@ -308,11 +304,20 @@ class Master:
     # ------------------------------------------------------------------ run
     def run(self, stop_time: float, start_time: float = 0.0, session: Session | None = None) -> Result:
         """Runs from start_time to stop_time; with a session, on its instances (see Session),
-        which stay alive after the run, else on fresh ones freed at the end."""
+        which stay alive after the run, else on fresh ones freed at the end. With a call timeout
+        or a memory limit the run goes into a child process (isolate.run_isolated): a thread
+        cannot stop an FMU's C call in progress, a parent can kill the process making it."""
+        if self.limits.needs_child and not self.in_child:
+            if session is not None:
+                raise UserError(
+                    "call_timeout and memory_limit run the FMUs in a child process, so instances cannot be "
+                    "kept in a session"
+                )
+            return run_isolated(self, stop_time, start_time)
         h = self.step_size
         n = step_count(start_time, stop_time, h)
         clock = time.perf_counter()
-        fmus = self._instantiate(start_time, stop_time, session)
+        fmus = self._instantiate(start_time, stop_time, session)  # a failure here: FmuCallError, no rows
         self.timing = {"setup": time.perf_counter() - clock}
 
         def release() -> None:  # a session's instances stay for its next run
@@ -327,8 +332,35 @@ class Master:
         except BaseException:
             release()
             raise
+        guard = FiniteGuard(self.structure, self._output_names(), self.limits.nonfinite)
+        try:
+            failure, completed = self._step(n, fmus, algorithm, observer, guard)
+        finally:
+            release()
+        points = start_time + observer.kept_points(completed) * h  # the same t0 + k*h as the steps
+        ran = "native" if type(algorithm) in NATIVE.values() else "python"  # what stepped, not what was asked
+        notes = [*self.notes, *(note for fmu in fmus for note in fmu.notes), *guard.notes]
+        notes += [fmu.log_note for fmu in fmus if fmu.log_note]
+        result = Result(points, observer.signals(completed), self.coupling, h, failure, notes, ran)
+        if failure:
+            raise SimulationError(f"co-simulation stopped: {failure}", result)
+        return result
+
+    def _output_names(self) -> dict[str, dict[int, str]]:
+        """Per FMU, the names of its Real variables by value reference (for the finiteness guard)."""
+        return {
+            name: {v.valueReference: v.name for v in md.modelVariables if v.type in ("Real", "Float64")}
+            for name, md in self.descriptions.items()
+        }
+
+    def _step(
+        self, n: int, fmus: list[Instance], algorithm: Any, observer: Observer, guard: FiniteGuard
+    ) -> tuple[str | None, int]:
+        """Every step, in runs (_chunks), each run's recorded outputs checked by the guard; returns
+        the failure (None: none) and the last point whose row is complete and kept."""
         bar = self.progress(n) if callable(self.progress) else _NoProgress()
-        failure = None
+        t0, h = algorithm.t0, algorithm.h
+        checked = 0  # the points before this one are checked
         try:
             driven = self._driven(n, fmus)
             algorithm.start()
@@ -339,18 +371,21 @@ class Master:
                         d.buffer.values[:] = d.table[k0]
                         fmus[d.member].write(d.buffer)
                 algorithm.advance(k0, k1)
+                rows, points = observer.kept_between(checked, k1)
+                guard.check(observer.real[rows], points, t0, h)  # a view: rows are consecutive
+                checked = k1 + 1
                 bar.update(k1 - k0)
             self.timing["stepping"] = time.perf_counter() - clock
-        except FmuCallError as exc:
-            failure = str(exc)
+            return None, algorithm.completed
+        except NonFiniteOutput as exc:
+            return str(exc), exc.point - 1
+        except FmuCallError as exc:  # a NaN that an FMU made before may be the cause: it is reported first
+            completed = algorithm.completed
+            try:
+                rows, points = observer.kept_between(checked, completed)
+                guard.check(observer.real[rows], points, t0, h)
+            except NonFiniteOutput as first:
+                return f"{first}; then {exc.brief}", first.point - 1
+            return str(exc), completed
         finally:
             bar.close()
-            release()
-        completed = algorithm.completed
-        points = start_time + observer.kept_points(completed) * h  # the same t0 + k*h as the steps
-        ran = "native" if type(algorithm) in NATIVE.values() else "python"  # what stepped, not what was asked
-        notes = [*self.notes, *(note for fmu in fmus for note in fmu.notes)]
-        result = Result(points, observer.signals(completed), self.coupling, h, failure, notes, ran)
-        if failure:
-            raise SimulationError(f"co-simulation stopped: {failure}", result)
-        return result

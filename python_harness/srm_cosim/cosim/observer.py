@@ -21,6 +21,14 @@ DOUBLE = ctypes.sizeof(ctypes.c_double)
 INT32 = ctypes.sizeof(ctypes.c_int32)
 
 
+def step_count(start_time: float, stop_time: float, h: float) -> int:
+    """The number of steps of h from start to stop; refuses a stop time off the grid."""
+    n = int(round((stop_time - start_time) / h))
+    if n < 1 or abs(start_time + n * h - stop_time) > 1e-9 * max(1.0, abs(stop_time)):
+        raise UserError(f"stop time {stop_time} s is not start time {start_time} s plus a whole number of {h} s steps")
+    return n
+
+
 class Observer:
     """Parameters: the system's row layout, the number of steps, record every n-th point, and
     what allocates the two matrices (shape, dtype) -> zeroed array (isolate.py: shared memory)."""
@@ -71,9 +79,21 @@ class Observer:
         return real.tolist(), integer.tolist()
 
     def kept_points(self, completed: int) -> np.ndarray:
-        """The step indices k of the rows that hold data when the points 0..completed are computed."""
+        """The step indices k of the rows that hold data when the points 0..completed are computed
+        (none when completed is -1: not even the start point is complete)."""
         points = np.arange(0, completed + 1, self.decimation)
         return np.append(points, completed) if completed == self.steps and completed % self.decimation else points
+
+    def kept_between(self, k0: int, k1: int) -> tuple[slice, np.ndarray]:
+        """The rows (consecutive: a slice) and step indices of the kept points k0..k1 (both included)."""
+        d = self.decimation
+        points = np.arange(-(-k0 // d) * d, k1 + 1, d)
+        if k1 == self.steps and self.steps % d and k0 <= k1:
+            points = np.append(points, k1)  # the stop time, off the grid: the last row, right after
+        if not len(points):
+            return slice(0, 0), points
+        first = int(points[0]) // d
+        return slice(first, first + len(points)), points
 
     def recorded_rows(self, completed: int) -> int:
         """How many rows hold data when the points 0..completed have been computed."""

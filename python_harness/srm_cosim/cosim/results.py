@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from srm_cosim.errors import SrmCosimError
+
 
 @dataclass
 class Result:
@@ -34,6 +36,14 @@ class Result:
     def write_csv(self, out_dir: str | Path, prefix: str = "") -> list[Path]:
         """One CSV per FMU, FMPy layout: time first, names as in its model description."""
         return [write_csv(Path(out_dir) / f"{prefix}{fmu}.csv", self.of(fmu)) for fmu in self.signals]
+
+
+class SimulationError(SrmCosimError, RuntimeError):
+    """An FMU failed during the run; `result` holds everything recorded until then."""
+
+    def __init__(self, message: str, result: Result):
+        super().__init__(message)
+        self.result = result
 
 
 class Recorder:

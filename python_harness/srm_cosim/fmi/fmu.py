@@ -263,6 +263,12 @@ class Fmu(Instance):
     def _log2(self, env: Any, name: bytes, status: int, category: bytes, message: bytes) -> None:
         self._log(status, category, message)
 
+    def last_successful_time(self) -> float | None:
+        try:
+            return float(self.fmpy.getRealStatus(2))  # fmi2LastSuccessfulTime
+        except Exception:
+            return None
+
     def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
         self._call("fmi2SetupExperiment", self.fmpy.setupExperiment, None, start_time, stop_time)
         self.grid = (start_time, 0.0, 0)

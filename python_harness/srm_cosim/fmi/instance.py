@@ -8,6 +8,7 @@ fmu3.py (FMI 3.0 CS) and me.py (Model Exchange) to Python code that calls fmpy's
 from __future__ import annotations
 
 import ctypes
+from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,23 +22,31 @@ from srm_cosim.errors import SrmCosimError
 from srm_cosim.fmi.kinds import Kind
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
-FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
+FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL, FMI2_PENDING = range(6)
+LOG_LINES, LOG_BYTES = 10_000, 4_000_000  # what an instance keeps of its messages by default (cosim/limits.py)
 
 
 class FmuCallError(SrmCosimError, RuntimeError):
     """An FMI call returned Discard, Error or Fatal (or the instance could not be created)."""
 
-    def __init__(self, instance: str, function: str, status: int, time: float | None, messages: list[str]):
+    def __init__(
+        self, instance: str, function: str, status: int, time: float | None, messages: list[str], detail: str = ""
+    ):
         when = f" at t = {time:.9g} s" if time is not None else ""
         label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
         self.prefix = "fmi3" if function.startswith("fmi3") else "fmi2"  # the status type's name
-        text = f"{instance}: {function} returned {self.prefix}{label}{when}"
+        self.detail = detail  # what the master makes of the status (Discard, Pending), or ""
+        text = f"{instance}: {function} returned {self.prefix}{label}{when}{detail}"
         if messages:
             text += "\n  " + "\n  ".join(messages[-5:])
         super().__init__(text)
         self.instance, self.function, self.status, self.time = instance, function, status, time
         self.messages = list(messages)
         self.label = label
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Picklable (an isolated run's child hands it to the parent): rebuilt from its parts."""
+        return FmuCallError, (self.instance, self.function, self.status, self.time, self.messages, self.detail)
 
     @property
     def brief(self) -> str:
@@ -47,6 +56,8 @@ class FmuCallError(SrmCosimError, RuntimeError):
             (m.split(": ", 1)[-1] for m in reversed(self.messages) if m.startswith(("[Error]", "[Fatal]"))), None
         )
         call = f"{self.function} returned {self.prefix}{self.label}{when}"
+        if self.detail:
+            return f"{self.instance}: {call}{self.detail}"
         return f"{self.instance}: {reason} ({call})" if reason else f"{self.instance}: {call}"
 
 
@@ -89,7 +100,12 @@ class Instance:
         self.model_description = md
         self.kind = kind
         self.variables: dict[str, ScalarVariable] = {v.name: v for v in md.modelVariables}
-        self.messages: list[str] = []
+        self.messages: list[str] = []  # the first log_limit[0] lines (and log_limit[1] bytes) of a run
+        self.log_limit = (LOG_LINES, LOG_BYTES)
+        self.logged_bytes = 0
+        self.dropped_lines = 0  # messages past the limit: counted, the last five kept in _tail
+        self.dropped_bytes = 0
+        self._tail: deque[str] = deque(maxlen=5)
         self.grid = (0.0, 0.0, 0)  # (t0, h, k): the current communication point is t0 + k*h
         self.freed = False
         self.fatal = False  # a call returned Fatal: no further call to this FMU is allowed
@@ -147,7 +163,37 @@ class Instance:
     def _log(self, status: int, category: bytes | None, message: bytes | None) -> None:
         label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
         text = (category or b"").decode(errors="replace"), (message or b"").decode(errors="replace")
-        self.messages.append(f"[{label}] {text[0]}: {text[1]}")
+        line = f"[{label}] {text[0]}: {text[1]}"
+        lines, size = self.log_limit
+        if len(self.messages) < lines and self.logged_bytes + len(line) <= size:
+            self.messages.append(line)
+            self.logged_bytes += len(line)
+        else:  # a flood: counted, and the last few kept for the message of a failure
+            self.dropped_lines += 1
+            self.dropped_bytes += len(line)
+            self._tail.append(line)
+
+    def recent_messages(self) -> list[str]:
+        """What a failure reports: the kept messages, then the last ones dropped by the limit."""
+        return [*self.messages, *self._tail] if self._tail else self.messages
+
+    def clear_log(self) -> None:
+        """Messages and their counts back to none (a session's instance, at its next run)."""
+        self.messages.clear()
+        self._tail.clear()
+        self.logged_bytes = self.dropped_lines = self.dropped_bytes = 0
+
+    @property
+    def log_note(self) -> str | None:
+        """A run's note on the messages the limit dropped (None: none dropped)."""
+        if not self.dropped_lines:
+            return None
+        lines, size = self.log_limit
+        return (
+            f"{self.name}: {self.dropped_lines:,} log lines ({self.dropped_bytes:,} bytes) dropped after the first "
+            f"{len(self.messages):,} (limit: {lines:,} lines, {size:,} bytes; --log-limit, coupling.log_lines, "
+            "coupling.log_bytes)"
+        )
 
     @property
     def time(self) -> float:
@@ -156,12 +202,32 @@ class Instance:
         return t0 + k * h
 
     def check(self, function: str, status: int, time: float | None = None) -> int:
-        """Raises FmuCallError for a status above Warning; returns the status otherwise."""
+        """Raises FmuCallError for a status above Warning; returns the status otherwise. A
+        Discard from a step stops the run there (with the FMU's last successful time); Pending
+        is refused: only an asynchronous step may return it, which the master never asks for."""
         if status > FMI2_WARNING:
             self.fatal = self.fatal or status == FMI2_FATAL
             call = self.calls.get(function, function)
-            raise FmuCallError(self.name, call, status, self.time if time is None else time, self.messages)
+            detail = ""
+            if status == FMI2_DISCARD and function == "fmi2DoStep":
+                last = self.last_successful_time()
+                known = f" (its last successful time: {last:.9g} s)" if last is not None else ""
+                detail = (
+                    f": the FMU could not complete the step{known}; the run stops at the step's start "
+                    "(a fixed-step master does not retry with a smaller step)"
+                )
+            elif status == FMI2_PENDING:
+                detail = (
+                    ": only an asynchronous step may return it (canRunAsynchronuously), which the master "
+                    "never asks for; refused"
+                )
+            when = self.time if time is None else time
+            raise FmuCallError(self.name, call, status, when, self.recent_messages(), detail)
         return status
+
+    def last_successful_time(self) -> float | None:
+        """After a Discarded step: fmi2GetRealStatus(fmi2LastSuccessfulTime), None when unknown."""
+        return None
 
     def _call(self, function: str, call: Callable[..., Any], *args: Any) -> Any:
         """A call through fmpy's wrapper, whose failures become FmuCallError with the status."""
@@ -170,7 +236,7 @@ class Instance:
         except Exception as exc:
             status = getattr(exc, "status", FMI2_ERROR)
             self.fatal = self.fatal or status == FMI2_FATAL
-            raise FmuCallError(self.name, function, status, self.time, self.messages) from None
+            raise FmuCallError(self.name, function, status, self.time, self.recent_messages()) from None
 
     # ------------------------------------------------------------------ look-ups
     def variable(self, name: str) -> ScalarVariable:
