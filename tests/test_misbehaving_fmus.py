@@ -247,3 +247,27 @@ def test_a_failing_initialization_in_isolation_is_the_same_error(fault_fmu, prob
         run_isolated(master(fault_fmu, probe_fmu, "error", step=AT_INITIALIZATION), 0.1)
     assert err.value.function == "fmi2ExitInitializationMode" and err.value.instance == "faulty"
     assert "fails on purpose" in str(err.value)
+
+
+def test_pending_is_refused_with_a_message(fault_fmu):
+    """fmi2Pending comes only from an asynchronous step, which the master never asks for."""
+    from srm_cosim.fmi.fmu import Fmu
+
+    with Fmu(fault_fmu, "faulty") as fmu:
+        with pytest.raises(FmuCallError) as err:
+            fmu.check("fmi2DoStep", 5, 0.02)
+    assert str(err.value).startswith(
+        "faulty: fmi2DoStep returned fmi2Pending at t = 0.02 s: only an asynchronous step may return it"
+    )
+
+
+def test_a_session_run_with_a_timeout_runs_in_the_child_on_fresh_instances(fault_fmu, probe_fmu, clean):
+    from srm_cosim.cosim.master import Session
+
+    with Session() as session:
+        run_master = master(fault_fmu, probe_fmu, "hang", limits=Limits(call_timeout=1.0))
+        with pytest.raises(SimulationError) as err:
+            run_master.run(0.1, session=session)
+        assert not session._instances  # nothing was instantiated in this process
+    assert HUNG in str(err.value)
+    assert any("on fresh instances, not on the session's" in note for note in err.value.result.notes)

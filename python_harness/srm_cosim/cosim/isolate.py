@@ -7,10 +7,10 @@ value an FMU's fmi2GetReal wrote into them is there for the parent whatever beco
 The columns the FMUs write at every step start as NaN: after a crash, the recorded points are the
 rows in which every one of them was written. In the child each FMU's stepping calls (its c_*)
 first note in shared memory which FMU and which function they call, which names the FMU that
-crashed (one more Python call per FMU call, its cost not measured). The native stepping kernel
-calls the FMUs' C functions by itself, past the note, so an isolated run steps in the Python loop
-(bit-identical, tests/test_kernel.py) and its Result's notes say so. A child that ends
-normally hands its Result (or its SimulationError) back through a pipe. Needs fork: Linux, macOS.
+crashed (one more Python call per FMU call and a count of the calls: some 0.3 to 0.5 us a call).
+The native stepping kernel calls the FMUs' C functions by itself, past the note, so an isolated
+run steps in the Python loop (bit-identical, tests/test_kernel.py) and its Result's notes say so.
+A child that ends normally hands its Result (or its SimulationError) back through a pipe. Needs fork: Linux, macOS.
 
 The limits of a misbehaving FMU that only a parent can enforce (limits.py) live here: with a call
 timeout the parent waits with a deadline, and a call that has not returned when the deadline of

@@ -308,11 +308,12 @@ class Master:
         or a memory limit the run goes into a child process (isolate.run_isolated): a thread
         cannot stop an FMU's C call in progress, a parent can kill the process making it."""
         if self.limits.needs_child and not self.in_child:
-            if session is not None:
-                raise UserError(
-                    "call_timeout and memory_limit run the FMUs in a child process, so instances cannot be "
-                    "kept in a session"
-                )
+            if session is not None:  # a sweep's points with a limit: fresh instances in each child
+                self.notes = [
+                    *self.notes,
+                    "call_timeout / memory_limit: the FMUs ran in a child process on fresh instances, "
+                    "not on the session's",
+                ]
             return run_isolated(self, stop_time, start_time)
         h = self.step_size
         n = step_count(start_time, stop_time, h)

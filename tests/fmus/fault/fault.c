@@ -14,7 +14,17 @@
 
 #include "fmi2_cs.h"
 
-enum { KIND_NONE, KIND_ERROR, KIND_FATAL, KIND_SEGFAULT, KIND_HANG, KIND_NAN, KIND_DISCARD, KIND_FLOOD, KIND_GROW };
+enum {
+    KIND_NONE,
+    KIND_ERROR,
+    KIND_FATAL,
+    KIND_SEGFAULT,
+    KIND_HANG,
+    KIND_NAN,
+    KIND_DISCARD,
+    KIND_FLOOD,
+    KIND_GROW
+};
 #define AT_INITIALIZATION (-2)
 
 void model_initial_outputs(FmuInstance *c)
@@ -55,11 +65,13 @@ static fmi2Status grow(FmuInstance *c)
     size_t bytes = (size_t)c->s.i[VI_fault_amount] << 20;
     FaultBlock *block = malloc(bytes < sizeof *block ? sizeof *block : bytes);
     if (!block) {
-        fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2DoStep: step %d: malloc of %d MB failed (out of memory)",
-                c->s.model.steps, c->s.i[VI_fault_amount]);
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "fmi2DoStep: step %d: malloc of %d MB failed (out of memory)", c->s.model.steps,
+                c->s.i[VI_fault_amount]);
         return fmi2Error;
     }
-    memset(block, 1, bytes < sizeof *block ? sizeof *block : bytes); /* touched: resident, not only reserved */
+    memset(block, 1,
+           bytes < sizeof *block ? sizeof *block : bytes); /* touched: resident, not only reserved */
     block->next = c->res.grown;
     c->res.grown = block;
     return fmi2OK;
@@ -70,12 +82,12 @@ static fmi2Status misbehave(FmuInstance *c, const char *where, double t)
 {
     switch (c->s.i[VI_fault_kind]) {
     case KIND_ERROR:
-        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: step %d at t = %g s fails on purpose (fmi2Error)", where,
-                c->s.model.steps, t);
+        fmu_log(c, fmi2Error, LOG_logStatusError, "%s: step %d at t = %g s fails on purpose (fmi2Error)",
+                where, c->s.model.steps, t);
         return fmi2Error;
     case KIND_FATAL:
-        fmu_log(c, fmi2Fatal, LOG_logStatusError, "%s: step %d at t = %g s fails on purpose (fmi2Fatal)", where,
-                c->s.model.steps, t);
+        fmu_log(c, fmi2Fatal, LOG_logStatusError, "%s: step %d at t = %g s fails on purpose (fmi2Fatal)",
+                where, c->s.model.steps, t);
         return fmi2Fatal;
     case KIND_SEGFAULT:
         raise(SIGSEGV);   /* what a wild pointer brings, without undefined behaviour in the source */
