@@ -204,12 +204,14 @@ def test_the_cli_prints_the_dropped_count_once(fault_fmu, probe_fmu, tmp_path):
 # ---------------------------------------------------------------------- memory growth
 @pytest.mark.parametrize("isolated", [False, True], ids=["limit-alone", "isolated"])
 def test_memory_growth_ends_at_the_memory_limit(fault_fmu, probe_fmu, clean, isolated):
-    """50 MB a step from step 0 under a 400 MB limit: a malloc fails within 8 steps, in the child."""
+    """50 MB a step from step 0 under a 400 MB limit: a malloc fails after some 8 steps (the child's
+    address space at its start, against which the limit is set, may shrink a little), in the child;
+    without the limit all 100 steps would take 5 GB."""
     run_master = master(fault_fmu, probe_fmu, "grow", step=0, amount=50, limits=Limits(memory_limit=400))
     text, result = failure(run_master, isolated=isolated)
     assert "faulty: fmi2DoStep returned fmi2Error at t = " in text and "malloc of 50 MB failed (out of memory)" in text
     assert "of its memory limit of 400 MB (memory_limit)" in text
-    assert 1 <= len(result.time) <= 9
+    assert 1 <= len(result.time) <= 12
     assert_kept(result, clean, len(result.time))
 
 
@@ -219,7 +221,7 @@ def test_the_cli_memory_limit(fault_fmu, probe_fmu, tmp_path):
     proc = cli(map_file, tmp_path / "out", "--memory-limit", "400")
     assert proc.returncode == 1, proc.stderr
     assert "malloc of 50 MB failed (out of memory)" in proc.stderr
-    assert 1 <= len(csv_rows(tmp_path / "out" / "faulty.csv")) <= 9
+    assert 1 <= len(csv_rows(tmp_path / "out" / "faulty.csv")) <= 12
 
 
 # ---------------------------------------------------------------------- failures at the start
