@@ -4,7 +4,7 @@ before anything runs: each fault is one MapError naming the map entry. Validatio
 each connection's units (fmi_units.py): the conversions the master applies, and the notes.
 
     [fmus.plant]
-    path = "dist/SRMPlant.fmu"            # relative to the map file
+    path = "dist/SRMPlant.fmu"            # relative to the map file's folder, or absolute
     parameters = { speed_mode = 1 }
     inputs = { T_load = 0.0 }             # constant input values
     solver = { name = "cvode", rtol = 1e-6 }   # a Model Exchange FMU: how the master integrates it
@@ -20,6 +20,13 @@ each connection's units (fmi_units.py): the conversions the master applies, and 
     [roles]                               # optional: which FMU is the drive's plant, which its
     plant = "plant"                       # controller (default: the FMUs named so, if any)
     controller = "controller"
+
+What a map may name: any FMU, by an absolute path or one relative to the map's folder ('..'
+included), and any file in a parameter such as machine_data; a map is the user's own file and is
+trusted like the command line. What comes from an archive is not: an SSP's references stay inside
+it (interop/ssp_read.py), and every archive is checked before it is unpacked (fmi/archive.py).
+A map file itself must be UTF-8 TOML or JSON of at most MAX_MAP_BYTES, with tables where tables
+belong; anything else is one MapError naming the file and the entry.
 """
 
 from __future__ import annotations
@@ -43,6 +50,7 @@ else:  # Python 3.10
     import tomli as tomllib
 
 COUPLINGS = ("jacobi", "gauss-seidel")
+MAX_MAP_BYTES = 16 << 20  # a map of a thousand FMUs is well under 1 MB
 ROLES = ("plant", "controller")  # the parts of a drive the harness reads figures and settings from
 
 
@@ -132,8 +140,28 @@ def _solver(entry: Any, label: str) -> Solver | None:
         raise MapError(str(exc)) from None
 
 
+def _table(value: Any, label: str) -> dict[str, Any]:
+    """A section or entry that must be a table (None: empty)."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise MapError(f"{label}: expected a table, got {value!r:.60}")
+    return value
+
+
+def _fmu_path(value: Any, name: str, base_dir: Path) -> Path:
+    """An FMU's path as the map gives it: absolute, or relative to the map's folder."""
+    if not isinstance(value, str) or not value or "\0" in value:
+        raise MapError(
+            f'fmus.{name}.path: expected the path of an .fmu file, e.g. path = "dist/SRMPlant.fmu", got {value!r:.60}'
+        )
+    path = Path(value)
+    return path if path.is_absolute() else base_dir / path
+
+
 def map_from_dict(data: dict[str, Any], *, base_dir: Path = Path("."), origin: str = "<map>") -> ConnectionMap:
     """Builds a map from parsed TOML/JSON; relative FMU paths are taken from base_dir."""
+    data = _table(data, origin)
     unknown = set(data) - {"fmus", "connections", "coupling", "roles", "preset"}
     if unknown:
         raise MapError(
@@ -143,7 +171,7 @@ def map_from_dict(data: dict[str, Any], *, base_dir: Path = Path("."), origin: s
     if preset is not None and not isinstance(preset, str):
         raise MapError(f'preset: expected the name of a drive preset, e.g. preset = "bench", got {preset!r}')
     fmus: dict[str, FmuSpec] = {}
-    for name, spec in (data.get("fmus") or {}).items():
+    for name, spec in _table(data.get("fmus"), "fmus").items():
         if "." in name:
             raise MapError(f"fmus.{name}: an FMU name may not contain '.'")
         if not isinstance(spec, dict) or "path" not in spec:
@@ -151,24 +179,23 @@ def map_from_dict(data: dict[str, Any], *, base_dir: Path = Path("."), origin: s
         extra = set(spec) - {"path", "parameters", "inputs", "solver"}
         if extra:
             raise MapError(f"fmus.{name}: unknown key(s) {sorted(extra)}; expected path, parameters, inputs, solver")
-        path = Path(spec["path"])
         fmus[name] = FmuSpec(
             name,
-            path if path.is_absolute() else base_dir / path,
-            dict(spec.get("parameters") or {}),
-            dict(spec.get("inputs") or {}),
+            _fmu_path(spec["path"], name, base_dir),
+            dict(_table(spec.get("parameters"), f"fmus.{name}.parameters")),
+            dict(_table(spec.get("inputs"), f"fmus.{name}.inputs")),
             _solver(spec.get("solver"), f"fmus.{name}.solver"),
         )
     if not fmus:
         raise MapError(f"{origin}: the map names no FMU ([fmus.<name>] with a path)")
     connections = []
-    for source, targets in (data.get("connections") or {}).items():
+    for source, targets in _table(data.get("connections"), "connections").items():
         for target in targets if isinstance(targets, list) else [targets]:
             label = f'"{source}" = "{target}"'
             sf, sv = _split(source, label)
             tf, tv = _split(target, label)
             connections.append(Connection(sf, sv, tf, tv))
-    coupling = data.get("coupling") or {}
+    coupling = _table(data.get("coupling"), "coupling")
     mode = coupling.get("mode")
     if mode is not None and mode not in COUPLINGS:
         raise MapError(f"coupling.mode: expected one of {COUPLINGS}, got {mode!r}")
@@ -188,13 +215,21 @@ def load_map(path: str | Path) -> ConnectionMap:
     path = Path(path)
     if not path.is_file():
         raise MapError(f"connection map '{path}' does not exist")
+    language = "JSON" if path.suffix.lower() == ".json" else "TOML"
+    if path.stat().st_size > MAX_MAP_BYTES:
+        raise MapError(
+            f"{path}: {path.stat().st_size / (1 << 20):.1f} MB; expected a connection map of at most "
+            f"{MAX_MAP_BYTES >> 20} MB"
+        )
     try:
-        if path.suffix.lower() == ".json":
-            data = json.loads(path.read_text())
-        else:
-            data = tomllib.loads(path.read_text())
+        text = path.read_bytes().decode("utf-8")
+        data = json.loads(text) if language == "JSON" else tomllib.loads(text)
+    except UnicodeDecodeError as exc:
+        raise MapError(f"{path}: byte {exc.start} is not UTF-8 text; expected a {language} connection map") from None
+    except RecursionError:
+        raise MapError(f"{path}: nested too deeply to read; expected a {language} connection map") from None
     except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise MapError(f"{path}: not valid {'JSON' if path.suffix.lower() == '.json' else 'TOML'}: {exc}") from None
+        raise MapError(f"{path}: not valid {language}: {exc}") from None
     return map_from_dict(data, base_dir=path.parent, origin=str(path))
 
 

@@ -35,6 +35,7 @@ from pathlib import Path
 from fmpy import extract
 from fmpy import platform as HOST_PLATFORM
 
+from srm_cosim.fmi.archive import check_archive
 from srm_cosim.locations import cache_dir, cache_limit_bytes
 
 MANIFEST = ".srm-cosim-entry.json"
@@ -100,7 +101,9 @@ def _extract_into(
     fmu: Path, root: Path, entry: Path, digest: str, platform: str, include: Callable[[str], bool] | None = None
 ) -> None:
     """Extracts (what runs on `platform`, or what `include` takes) to a temporary folder in the
-    cache, then renames it into place; a process that lost the race discards its copy."""
+    cache, then renames it into place; a process that lost the race discards its copy. The archive
+    is checked first (fmi/archive.py: no entry outside the folder, no link, no bomb)."""
+    check_archive(fmu, "SSP" if platform == "ssp" else "FMU")
     temporary = Path(tempfile.mkdtemp(prefix=".tmp-", dir=root))
     try:
         extract(fmu, temporary, include=include or members_for(platform))
@@ -195,10 +198,12 @@ def _entry_for(archive: Path, tag: str, include: Callable[[str], bool], required
 
 
 def temporary_extraction(
-    fmu: Path, platform: str = HOST_PLATFORM, include: Callable[[str], bool] | None = None
+    fmu: Path, platform: str = HOST_PLATFORM, include: Callable[[str], bool] | None = None, kind: str = "FMU"
 ) -> Path:
     """A process's own extraction (the cache off, or not writable): what runs on `platform` (or
-    what `include` takes), in a temporary folder removed when the process exits."""
+    what `include` takes), in a temporary folder removed when the process exits; the archive is
+    checked first (fmi/archive.py)."""
+    check_archive(fmu, kind)
     folder = Path(tempfile.mkdtemp(prefix="srm-cosim-fmu-"))
     atexit.register(shutil.rmtree, folder, ignore_errors=True)
     return Path(extract(fmu, folder, include=include or members_for(platform)))

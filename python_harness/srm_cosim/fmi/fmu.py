@@ -22,6 +22,7 @@ from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2CallbackFunctions, fmi2CallbackL
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 from srm_cosim.errors import UserError
+from srm_cosim.fmi.archive import ArchiveError, check_archive, check_xml
 from srm_cosim.fmi.cache import cached_extraction, temporary_extraction
 from srm_cosim.fmi.flat import scalar_view
 from srm_cosim.fmi.instance import (  # noqa: F401 (FmuCallError, RealBuffer, STATUS_NAMES: imported from here too)
@@ -79,6 +80,8 @@ def _extraction(path: Path, platform: str) -> str:
         except OSError:  # a cache that cannot be written (a read-only home): this process's own copy
             entry = None
         return str(entry if entry is not None else temporary_extraction(path, platform))
+    except ArchiveError:  # a hostile archive, refused before extraction: its own message
+        raise
     except Exception as exc:  # zipfile's errors, OSError, fmpy's plain Exception for an illegal member path
         raise FmuFileError(f"FMU '{path}' cannot be extracted: {exc}") from None
 
@@ -108,13 +111,26 @@ def _reason(exc: Exception) -> str:
     return lines[0] if lines else type(exc).__name__
 
 
+def _checked_description(path: Path) -> None:
+    """The archive and its modelDescription.xml as fmi/archive.py wants them, before fmpy reads
+    the description with lxml's defaults (no entity may reach them, nor a bomb)."""
+    check_archive(path, "FMU")
+    with zipfile.ZipFile(path) as archive:
+        if "modelDescription.xml" not in archive.namelist():
+            return  # fmpy says so, as before
+        data = archive.read("modelDescription.xml")
+    check_xml(data, f"FMU '{path}': modelDescription.xml")
+
+
 def model_description(path: str | Path) -> ModelDescription:
     """An FMU's model description as scalars (fmi/flat.py: an FMI 3.0 one flattened, its arrays
-    as elements), read once per process and file version."""
+    as elements), read once per process and file version; the archive and the XML are checked
+    first (fmi/archive.py), a hostile one refused with ArchiveError."""
     path = Path(path)
     md = _known(_DESCRIBED, path)
     if md is None:
         key = file_key(_readable(path))
+        _checked_description(path)
         try:
             md = _DESCRIBED[key] = scalar_view(read_model_description(str(path)))
         except Exception as exc:  # fmpy raises plain Exceptions, lxml its own, zipfile KeyError

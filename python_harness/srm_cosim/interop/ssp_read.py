@@ -14,12 +14,15 @@ from fmpy.ssp.ssd import Component, read_ssd, read_ssv
 from lxml import etree
 
 from srm_cosim.cosim.connections import Connection, ConnectionMap, FmuSpec
+from srm_cosim.fmi.archive import check_archive, check_xml, safe_root
 from srm_cosim.fmi.cache import cached_members, temporary_extraction
 from srm_cosim.fmi.fmu import coerce, model_description
 from srm_cosim.interop.ssp_format import FMU_TYPE, OMS, OSP, SSD, SSD_NAME, SspError, SspSystem, qualified
 
 # ---------------------------------------------------------------------------------- reading
 _EXTRACTED: dict[tuple[str, int, int], Path] = {}
+XML_MEMBERS = (".ssd", ".ssv", ".ssm", ".ssb")  # the SSP files fmpy parses (a binding's source among them)
+FILE_PARAMETERS = ("machine_data",)  # our FMUs' parameters that name a file: an SSP may not set them
 
 
 def _extracted(path: Path, members: Iterable[str]) -> Path:
@@ -36,7 +39,7 @@ def _extracted(path: Path, members: Iterable[str]) -> Path:
             entry = cached_members(path, wanted, "ssp")
         except OSError:
             entry = None
-        folder = _EXTRACTED[key] = entry or temporary_extraction(path, include=set(wanted).__contains__)
+        folder = _EXTRACTED[key] = entry or temporary_extraction(path, include=set(wanted).__contains__, kind="SSP")
     return folder
 
 
@@ -86,6 +89,11 @@ def _apply(
     var = variables[fmu].get(name)
     if var is None:
         raise SspError(f"{origin}: parameter set '{set_label}': {fmu} has no variable '{name}'")
+    if name in FILE_PARAMETERS and str(text).strip():
+        raise SspError(
+            f"{origin}: parameter set '{set_label}': {fmu}.{name} = {str(text)!r}: an SSP may not name a file "
+            f'outside the archive; expected "" (the FMU\'s own data), or give it with --set {fmu}.{name}=PATH'
+        )
     if var.causality not in ("parameter", "input"):
         raise SspError(
             f"{origin}: parameter set '{set_label}': {fmu}.{name} has causality '{var.causality}'; "
@@ -122,16 +130,37 @@ def _components(origin: str, system: Any, members: set[str]) -> dict[str, Any]:
     return components
 
 
+def _check_references(origin: str, root: Any, members: set[str]) -> None:
+    """Every file the SSD names (a parameter binding's .ssv, a mapping, a signal dictionary) is an
+    entry of the archive: an SSP's references stay inside it (a component's FMU: _components)."""
+    if root is None:
+        return  # not well-formed: read_ssd says so
+    for element in root.iter():
+        source = element.get("source")
+        if source is None or element.tag == qualified(SSD, "Component") or source in members:
+            continue
+        name = element.get("name")
+        label = etree.QName(element).localname + (f" '{name}'" if name else "")
+        raise SspError(
+            f"{origin}: {SSD_NAME}: {label} names '{source}', which is not an entry of the archive; "
+            "expected a reference inside the SSP"
+        )
+
+
 def _open(path: Path) -> _Archive:
     origin = str(path)
     if not path.is_file():
         raise SspError(f"SSP '{path}' does not exist")
     if not zipfile.is_zipfile(path):
         raise SspError(f"SSP '{path}' is not a zip archive (expected an .ssp file)")
+    check_archive(path, "SSP")  # before any entry is read or extracted
     with zipfile.ZipFile(path) as archive:
         members = set(archive.namelist())
         if SSD_NAME not in members:
             raise SspError(f"{origin}: no {SSD_NAME} in the archive")
+        for member in sorted(m for m in members if m.endswith(XML_MEMBERS) and m != SSD_NAME):
+            check_xml(archive.read(member), f"{origin}: {member}")  # before fmpy parses it with lxml's defaults
+        _check_references(origin, safe_root(archive.read(SSD_NAME), f"{origin}: {SSD_NAME}"), members)
         try:
             ssd = read_ssd(str(path), validate=True)
         except Exception as exc:  # fmpy raises plain Exceptions, lxml its own, zipfile KeyError

@@ -11,6 +11,7 @@ extended linearly outside the second axis, positions are folded with a torque si
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +46,12 @@ AXIS_ATTRIBUTES: dict[str, str] = {"x": "x", "i": "i", "psi": "psi", "T": "torqu
 
 #: the header records, each "<keyword> <value>"; the integer ones are converted
 HEADER_RECORDS = ("name", "phases", "stator_poles", "rotor_poles", "source")
+
+#: what the reader takes from a file before parsing it (the shipped files are 0.3 and 2.3 MB, a
+#: table row of 2000 columns about 30 kB): beyond these a file is refused, not read into memory
+MAX_FILE_BYTES = 256 << 20
+MAX_LINE_CHARS = 1 << 20
+_CONTROL_BYTE = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")  # not text (tab, LF, VT, FF, CR are)
 
 
 class MachineDataError(UserError):
@@ -217,6 +224,7 @@ class _Records:
 
     def __init__(self, path: str | Path, text: str) -> None:
         self.path = path
+        self.size_bytes = len(text)
         raw = text.splitlines()
         self.last_line = max(len(raw), 1)
         stripped = ((number, line.split("#", 1)[0].strip()) for number, line in enumerate(raw, start=1))
@@ -244,7 +252,22 @@ class _Records:
         try:
             return int(token)
         except ValueError:
-            raise MachineDataError(self.path, line, f"an integer expected for {what}, found {token!r}") from None
+            raise MachineDataError(self.path, line, f"an integer expected for {what}, found {token!r:.40}") from None
+
+    def size(self, line: int, tokens: Sequence[str], what: str) -> list[int]:
+        """The counts a record announces (an axis's length, a table's rows and columns): each at
+        least 1, and no more values in all than the file's bytes can hold (a number and a space
+        each), so a record announcing a billion points is refused before anything is read."""
+        counts = [self.integer(line, token, what) for token in tokens]
+        if min(counts) < 1:
+            raise MachineDataError(self.path, line, f"a positive {what} expected, found {' x '.join(tokens)}")
+        if math.prod(counts) * 2 > self.size_bytes:
+            raise MachineDataError(
+                self.path,
+                line,
+                f"{what} {' x '.join(tokens)} announces more values than the file's {self.size_bytes} bytes can hold",
+            )
+        return counts
 
 
 Header = dict[str, tuple[int, str]]  # record -> (line, text)
@@ -266,9 +289,10 @@ def _read_records(records: _Records) -> tuple[Header, dict[str, np.ndarray], dic
         if keyword in HEADER_RECORDS:
             header[keyword] = (line, rest.strip())
         elif keyword == "axis" and len(fields) == 3 and fields[0] in AXIS_UNITS:
-            axes[fields[0]] = records.numbers(records.integer(line, fields[2], "the axis length"), f"axis {fields[0]}")
+            (length,) = records.size(line, fields[2:], "the axis length")
+            axes[fields[0]] = records.numbers(length, f"axis {fields[0]}")
         elif keyword == "table" and len(fields) == 4 and fields[0] in TABLES:
-            rows, cols = (records.integer(line, token, "the table size") for token in fields[2:])
+            rows, cols = records.size(line, fields[2:], "the table size")
             tables[fields[0]] = np.array(
                 [records.numbers(cols, f"table {fields[0]}, row {row + 1}") for row in range(rows)]
             ).reshape(rows, cols)
@@ -282,6 +306,34 @@ def _read_records(records: _Records) -> tuple[Header, dict[str, np.ndarray], dic
             )
 
 
+def _text(path: str | Path) -> str:
+    """The file as ASCII text, refused (MachineDataError) when it is too large, holds binary data
+    or a line longer than MAX_LINE_CHARS."""
+    size = Path(path).stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise MachineDataError(
+            path,
+            1,
+            f"a machine-data file of at most {MAX_FILE_BYTES >> 20} MB expected, found {size / (1 << 20):.0f} MB",
+        )
+    raw = Path(path).read_bytes()
+    try:
+        text = raw.decode("ascii")
+    except UnicodeDecodeError as exc:
+        raise MachineDataError(path, raw[: exc.start].count(b"\n") + 1, "ASCII text expected") from None
+    junk = _CONTROL_BYTE.search(raw)
+    if junk is not None:
+        line = raw[: junk.start()].count(b"\n") + 1
+        raise MachineDataError(path, line, f"ASCII text expected, found the control byte 0x{raw[junk.start()]:02x}")
+    lengths = [len(line) for line in text.splitlines()] or [0]
+    if max(lengths) > MAX_LINE_CHARS:
+        number = next(n for n, length in enumerate(lengths, start=1) if length > MAX_LINE_CHARS)
+        raise MachineDataError(
+            path, number, f"a line of at most {MAX_LINE_CHARS} characters expected, found {lengths[number - 1]}"
+        )
+    return text
+
+
 def load(path: str | Path) -> MachineData:
     """Reads a srm-machine-data v1 file into a MachineData, checking only that it parses.
 
@@ -293,12 +345,7 @@ def load(path: str | Path) -> MachineData:
         ValueError: if the tables do not fit their axes
         OSError: if the file cannot be read
     """
-    raw = Path(path).read_bytes()
-    try:
-        text = raw.decode("ascii")
-    except UnicodeDecodeError as exc:
-        raise MachineDataError(path, raw[: exc.start].count(b"\n") + 1, "ASCII text expected") from None
-    records = _Records(path, text)
+    records = _Records(path, _text(path))
     line, content = records.next(f"'{FORMAT_HEADER}' expected")
     if content.split() != FORMAT_HEADER.split():
         raise MachineDataError(path, line, f"'{FORMAT_HEADER}' expected as the first line")
