@@ -21,8 +21,7 @@ import stat
 import zipfile
 from collections.abc import Iterable
 from pathlib import Path
-
-from lxml import etree
+from typing import Any
 
 from srm_cosim.errors import UserError
 
@@ -138,12 +137,7 @@ def check_archive(path: str | Path, kind: str = "FMU") -> None:
     _CHECKED.add(key)
 
 
-_PARSER = etree.XMLParser(
-    resolve_entities=False, no_network=True, huge_tree=False, load_dtd=False, dtd_validation=False
-)
-
-
-def _deepest(root: etree._Element, bound: int) -> int:
+def _deepest(root: Any, bound: int) -> int:
     """The element nesting of a tree, counted up to one past `bound`."""
     deepest, stack = 0, [(root, 1)]
     while stack and deepest <= bound:
@@ -153,14 +147,19 @@ def _deepest(root: etree._Element, bound: int) -> int:
     return deepest
 
 
-def safe_root(data: bytes, origin: str) -> etree._Element | None:
+def safe_root(data: bytes, origin: str) -> Any:
     """The root of an XML file parsed without entities, DTD or network, refused (ArchiveError)
     when it has a DTD (<!DOCTYPE>: the only way to entities, external or exponential, and neither
     FMI nor SSP uses one) or nests deeper than MAX_XML_DEPTH. None for a file that is not
     well-formed: its reader says so in its own words."""
+    from lxml import etree  # here, not at import: `srm-cosim --help` and a warm run need no lxml before fmpy
+
+    parser = etree.XMLParser(
+        resolve_entities=False, no_network=True, huge_tree=False, load_dtd=False, dtd_validation=False
+    )
     deep = f"{origin}: elements nested deeper than {MAX_XML_DEPTH} levels; expected a flat FMI or SSP file"
     try:
-        tree = etree.parse(io.BytesIO(data), _PARSER)
+        tree = etree.parse(io.BytesIO(data), parser)
     except etree.XMLSyntaxError as exc:
         if "depth" in str(exc).lower():  # libxml2 stops at 256 levels by itself
             raise ArchiveError(deep) from None
