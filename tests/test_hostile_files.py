@@ -5,6 +5,7 @@ extraction cache (docs/robustness.md, the threat model). Each archive is built h
 
 from __future__ import annotations
 
+import io
 import os
 import re
 import shutil
@@ -204,6 +205,25 @@ def default_map_toml(plant: Path, controller: Path, wiring: tuple[Path, Path]) -
     return "\n".join(lines) + "\n"
 
 
+def test_a_hostile_fmu_of_a_recorded_case_is_refused_by_verify(place, plant_fmu, controller_fmu):
+    """`verify --references DIR` opens the FMUs the cases' maps name: a case recorded on our plant,
+    the plant then swapped for a zip slip, is refused before anything is extracted."""
+    plant = place / "in" / "plant.fmu"
+    shutil.copy(plant_fmu, plant)
+    cmap = place / "in" / "map.toml"
+    cmap.write_text(default_map_toml(plant, controller_fmu, (plant_fmu, controller_fmu)))
+    refs = place / "out" / "refs"
+    recorded = cli(place, "reference", "--record", "swapped", "--output", str(refs), "--connections", str(cmap),
+                   "--stop-time", "0.002")  # fmt: skip
+    assert recorded.returncode == 0, recorded.stderr
+    shutil.rmtree(place / "cache")  # what follows must extract nothing
+    (place / "cache").mkdir()
+    copy_with(plant_fmu, plant, [("../../../evil.txt", b"x")])
+    proc = cli(place, "verify", "--references", str(refs))
+    refused(proc, r"srm-cosim: .*FMU '.*plant\.fmu': entry '\.\./\.\./\.\./evil\.txt' leaves the archive's folder .*")
+    nothing_written_outside(place)
+
+
 @pytest.mark.parametrize("cache", ["on", "off"])
 def test_every_extraction_checks_the_archive_first(place, plant_fmu, cache, monkeypatch):
     """The extraction paths themselves refuse (not only model_description before them): the
@@ -300,7 +320,21 @@ def ssp_cases(place: Path) -> dict[str, tuple[list[Entry], Callable[[str, bytes]
         parameter = b'<ssv:Parameter name="machine_data"><ssv:String value="/etc/passwd"/></ssv:Parameter>'
         return data.replace(b"<ssv:Parameters>", b"<ssv:Parameters>" + parameter, 1)
 
+    def slipping_fmu(data: bytes) -> bytes:
+        with zipfile.ZipFile(io.BytesIO(data)) as old:
+            buffer = io.BytesIO()
+            with zipfile.ZipFile(buffer, "w") as new:
+                for info in old.infolist():
+                    new.writestr(info, old.read(info.filename))
+                new.writestr("../../../evil.txt", b"x")
+        return buffer.getvalue()
+
     return {
+        "a member FMU with a zip slip": (
+            [],
+            only("resources/SRMPlant.fmu", slipping_fmu),
+            r"FMU '{ssp}:resources/SRMPlant\.fmu': entry '\.\./\.\./\.\./evil\.txt' leaves the archive's folder .*",
+        ),
         "zip slip": ([("../../../evil.txt", b"x")], None, r"SSP '{ssp}': entry '\.\./\.\./\.\./evil\.txt' leaves .*"),
         "symbolic link": (
             [(symlink("resources/evil.txt", "/etc/passwd"), b"/etc/passwd")],
@@ -343,8 +377,8 @@ def test_a_hostile_ssp_is_refused_by_run(place, drive_ssp, case):
     ssp = copy_with(drive_ssp, place / "in" / "hostile.ssp", extra, change)
     proc = cli(place, "run", "--ssp", str(ssp), "--no-plot", "--quiet", "--output", str(place / "out"))
     refused(proc, "srm-cosim: " + message.replace("{ssp}", re.escape(str(ssp))))
-    # the SSP's own FMUs are extracted when the refusal comes from the values, not the archive
-    nothing_written_outside(place, extracted=case == "machine_data set by the SSP")
+    # the SSP's FMUs are extracted when the refusal comes from the values or a member FMU
+    nothing_written_outside(place, extracted=case in ("machine_data set by the SSP", "a member FMU with a zip slip"))
 
 
 def test_our_own_fmus_and_ssp_pass_every_check(plant_fmu, controller_fmu, drive_ssp):

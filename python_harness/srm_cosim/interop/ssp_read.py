@@ -14,6 +14,7 @@ from fmpy.ssp.ssd import Component, read_ssd, read_ssv
 from lxml import etree
 
 from srm_cosim.cosim.connections import Connection, ConnectionMap, FmuSpec
+from srm_cosim.errors import UserError
 from srm_cosim.fmi.archive import check_archive, check_xml, safe_root
 from srm_cosim.fmi.cache import cached_members, temporary_extraction
 from srm_cosim.fmi.fmu import coerce, model_description
@@ -244,6 +245,16 @@ def _fmu_specs(
     return fmus
 
 
+def _member_description(ssp: _Archive, member: str) -> ModelDescription:
+    """A member FMU's model description (the FMU checked as any other, fmi/archive.py); a refusal
+    names the member in the archive ("drive.ssp:resources/X.fmu"), not its extraction's folder."""
+    extracted = ssp.folder / member
+    try:
+        return model_description(extracted)
+    except UserError as exc:
+        raise SspError(str(exc).replace(str(extracted), f"{ssp.path}:{member}")) from None
+
+
 def read_ssp(path: str | Path, parameter_set: str | None = None) -> SspSystem:
     """An .ssp as a map for the master. The start values are the SSD's bindings (component
     level, then system level, which takes precedence, as SSP 1.0 orders them), then the named
@@ -252,7 +263,7 @@ def read_ssp(path: str | Path, parameter_set: str | None = None) -> SspSystem:
     its variable's type, a name no FMU has."""
     path = Path(path)
     ssp = _open(path)
-    descriptions = {name: model_description(ssp.folder / c.source) for name, c in ssp.components.items()}
+    descriptions = {name: _member_description(ssp, c.source) for name, c in ssp.components.items()}
     variables = {name: {v.name: v for v in md.modelVariables} for name, md in descriptions.items()}
     connections = _connections(str(path), ssp)
     values = _bound_values(path, ssp, parameter_set, variables)
