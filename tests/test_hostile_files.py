@@ -10,6 +10,7 @@ import os
 import re
 import shutil
 import stat
+import struct
 import subprocess
 import sys
 import warnings
@@ -224,6 +225,35 @@ def test_a_hostile_fmu_of_a_recorded_case_is_refused_by_verify(place, plant_fmu,
     nothing_written_outside(place)
 
 
+def lying_about_its_size(path: Path, name: str, declared: int) -> Path:
+    """The archive with `name`'s uncompressed size written as `declared` in both of its headers."""
+    data = bytearray(path.read_bytes())
+    encoded = name.encode()
+    for signature, offset in ((b"PK\x03\x04", 22), (b"PK\x01\x02", 24)):
+        name_at = {b"PK\x03\x04": 30, b"PK\x01\x02": 46}[signature]
+        start = data.find(signature)
+        while data[start + name_at : start + name_at + len(encoded)] != encoded:
+            start = data.find(signature, start + 1)
+        data[start + offset : start + offset + 4] = struct.pack("<I", declared)
+    path.write_bytes(bytes(data))
+    return path
+
+
+def test_a_bomb_that_lies_about_its_size_unpacks_no_more_than_it_declares(place, plant_fmu, controller_fmu):
+    """The limits are judged on the declared sizes; zipfile holds each entry to its declared size
+    and CRC, so an entry declaring 100 bytes that inflates to 64 MB writes 100 bytes into the
+    cache's temporary folder, fails its CRC, and the run is refused."""
+    fmu = copy_with(plant_fmu, place / "in" / "liar.fmu", [("resources/zeros.bin", bytes(64 << 20))])
+    lying_about_its_size(fmu, "resources/zeros.bin", 100)
+    cmap = place / "in" / "map.toml"
+    cmap.write_text(default_map_toml(fmu, controller_fmu, (plant_fmu, controller_fmu)))
+    proc = cli(place, "run", "--connections", str(cmap), "--no-plot", "--quiet", "--output", str(place / "out"))
+    refused(
+        proc, rf"srm-cosim: FMU '{re.escape(str(fmu))}' cannot be extracted: Bad CRC-32 for file 'resources/zeros\.bin'"
+    )
+    nothing_written_outside(place)
+
+
 @pytest.mark.parametrize("cache", ["on", "off"])
 def test_every_extraction_checks_the_archive_first(place, plant_fmu, cache, monkeypatch):
     """The extraction paths themselves refuse (not only model_description before them): the
@@ -253,7 +283,13 @@ def test_every_extraction_checks_the_archive_first(place, plant_fmu, cache, monk
             "SRM_COSIM_MAX_UNZIPPED_MB",
             "4",
             [],
-            r"unpacks to 5\.0 MB, more than the 4 MB an archive may \(SRM_COSIM_MAX_UNZIPPED_MB\)",
+            r"unpacks to \d+\.\d MB, more than the 4 MB an archive may \(SRM_COSIM_MAX_UNZIPPED_MB\)",
+        ),
+        (
+            "SRM_COSIM_MAX_ZIP_ENTRIES",
+            "40",  # our plant holds 41 (more in another build)
+            [],
+            r"holds \d+ entries, more than the 40 an archive may \(SRM_COSIM_MAX_ZIP_ENTRIES\)",
         ),
         (
             "SRM_COSIM_MAX_ZIP_RATIO",

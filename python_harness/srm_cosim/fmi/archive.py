@@ -9,6 +9,7 @@ its most compressed entry 17:1) and are set by environment variables read at eac
     SRM_COSIM_MAX_ENTRY_MB      one entry, uncompressed                    (default 512 MB)
     SRM_COSIM_MAX_ZIP_RATIO     uncompressed : compressed of one entry     (default 100)
                                 above RATIO_FROM_BYTES (smaller entries may compress as they like)
+    SRM_COSIM_MAX_ZIP_ENTRIES   entries of one archive                     (default 100000)
 """
 
 from __future__ import annotations
@@ -28,12 +29,14 @@ from srm_cosim.errors import UserError
 MAX_UNZIPPED_MB = 1024.0  # all of an archive: 200 times our plant FMU, still a few seconds to unpack
 MAX_ENTRY_MB = 512.0  # one entry: a binary or a table of a big model fits, a bomb's single entry does not
 MAX_ZIP_RATIO = 100.0  # deflate tops out near 1030:1 on zeros; text and binaries compress 2-20:1
+MAX_ZIP_ENTRIES = 100000.0  # our FMUs hold 41 and 56; a million empty files would fill a disk's inodes
 RATIO_FROM_BYTES = 1 << 20  # the ratio is judged on entries of at least 1 MiB
 MAX_XML_DEPTH = 64  # element nesting; an FMI or SSP file needs about 10 levels
 LIMITS = {
     "SRM_COSIM_MAX_UNZIPPED_MB": MAX_UNZIPPED_MB,
     "SRM_COSIM_MAX_ENTRY_MB": MAX_ENTRY_MB,
     "SRM_COSIM_MAX_ZIP_RATIO": MAX_ZIP_RATIO,
+    "SRM_COSIM_MAX_ZIP_ENTRIES": MAX_ZIP_ENTRIES,
 }
 _MB = 1 << 20
 _CHECKED: set[tuple[str, int, int, tuple[float, ...]]] = set()  # per process: archives found sound
@@ -133,6 +136,11 @@ def check_archive(path: str | Path, kind: str = "FMU") -> None:
             entries = archive.infolist()
     except zipfile.BadZipFile as exc:
         raise ArchiveError(f"{label} is not a readable zip archive: {exc}") from None
+    most = limit("SRM_COSIM_MAX_ZIP_ENTRIES")
+    if len(entries) > most:
+        raise ArchiveError(
+            f"{label}: holds {len(entries)} entries, more than the {most:g} an archive may (SRM_COSIM_MAX_ZIP_ENTRIES)"
+        )
     check_entries(label, entries)
     _CHECKED.add(key)
 
