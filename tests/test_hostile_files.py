@@ -493,7 +493,7 @@ HEADER = b"srm-machine-data 1\nname m\nphases 3\nrotor_poles 8\n"
     [
         (HEADER + b"axis x deg 784481982\n0 1\n", 5, "the axis length 784481982 announces more values than"),
         (HEADER + b"table psi_xi Wb 100000 100000\n", 5, "the table size 100000 x 100000 announces more values"),
-        (HEADER + b"axis x deg -3\n", 5, "a positive the axis length expected, found -3"),
+        (HEADER + b"axis x deg -3\n", 5, "a positive number expected for the axis length, found -3"),
         (HEADER + b"axis x deg 2\n0 \x00\x01\xff\xfe\n", 6, "ASCII text expected"),
         (HEADER + b"\x00\x01\x02\x03junk\n", 5, "ASCII text expected, found the control byte 0x00"),
         (HEADER + b"# " + b"9" * 2000 + b"\nend\n", 5, "a line of at most 1000 characters expected, found 2002"),

@@ -260,7 +260,9 @@ class _Records:
         each), so a record announcing a billion points is refused before anything is read."""
         counts = [self.integer(line, token, what) for token in tokens]
         if min(counts) < 1:
-            raise MachineDataError(self.path, line, f"a positive {what} expected, found {' x '.join(tokens)}")
+            raise MachineDataError(
+                self.path, line, f"a positive number expected for {what}, found {' x '.join(tokens)}"
+            )
         if math.prod(counts) * 2 > self.size_bytes:
             raise MachineDataError(
                 self.path,
@@ -341,7 +343,9 @@ def load(path: str | Path) -> MachineData:
     rules of the format are the C loader's to check, and a file that breaks them may read here.
 
     Raises:
-        MachineDataError: "<file>:<line>: <what was expected>" where the text does not parse
+        MachineDataError: "<file>:<line>: <what was expected>" where the text does not parse, and
+            for a file over MAX_FILE_BYTES, with binary bytes, a line over MAX_LINE_CHARS or a
+            record announcing more values than the file can hold (nothing of it read further)
         ValueError: if the tables do not fit their axes
         OSError: if the file cannot be read
     """
