@@ -196,6 +196,24 @@ def test_a_hostile_fmu_in_a_map_is_refused_by_run(place, plant_fmu, controller_f
     nothing_written_outside(place)
 
 
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["run", "--no-plot", "--quiet", "--output", "{out}", "--plant", "{fmu}"],
+        ["export-ssp", "{out}/drive.ssp", "--plant", "{fmu}"],
+        ["export-fmu", "{out}/drive.fmu", "--plant", "{fmu}"],
+    ],
+    ids=lambda command: command[0],
+)
+def test_a_hostile_plant_is_refused_by_every_command_that_opens_it(place, plant_fmu, command):
+    extra, message = fmu_cases(place)["absolute path"]
+    fmu = copy_with(plant_fmu, place / "in" / "hostile.fmu", extra)
+    args = [a.replace("{out}", str(place / "out")).replace("{fmu}", str(fmu)) for a in command]
+    refused(cli(place, *args), rf"srm-cosim: FMU '{re.escape(str(fmu))}': {message}")
+    assert list((place / "out").iterdir()) == []
+    nothing_written_outside(place)
+
+
 def default_map_toml(plant: Path, controller: Path, wiring: tuple[Path, Path]) -> str:
     """The default drive as a map file with these FMUs' paths, wired as our FMUs `wiring` are."""
     cmap = default_map(*wiring)
