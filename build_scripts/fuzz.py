@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Fuzzing the parsers: the machine-data loader and the FMU-state deserializer of each FMU, with
+"""Fuzzing the parsers and the FMI API: the machine-data loader, the FMU-state deserializer of each
+FMU, and each FMU's FMI 2.0 API driven by call sequences (api_<model>, tests/fuzz/fuzz_api.c), with
 libFuzzer (clang) and ASan+UBSan (tests/fuzz/).
 
     python build_scripts/fuzz.py                 every target, >= 1,000,000 executions each (make fuzz)
@@ -9,7 +10,9 @@ libFuzzer (clang) and ASan+UBSan (tests/fuzz/).
 Each target's working corpus (build/fuzz/corpus/<target>/) starts from seeds written by the
 project's own code (a small machine-data file from gen_machine_data.py and the corruptions of
 tests/md_corruptions.py; FMU states serialized by the FMUs after real steps) and the regression
-corpus tests/fuzz/regression/<target>/. A crash is minimised (libFuzzer -minimize_crash), copied
+corpus tests/fuzz/regression/<target>/; an API target's seeds are call sequences written from the
+reference cases' input tables (api_seeds: parameters, initialization, then per row the inputs and a
+step, with state, replay and serialization checks between). A crash is minimised (libFuzzer -minimize_crash), copied
 into the regression corpus, and the run fails; at the end the corpus is minimised (-merge) and the
 executions, the coverage (edges of the instrumented code) and the findings are printed.
 
@@ -37,7 +40,7 @@ import build_fmu  # noqa: E402
 FUZZ_DIR = ROOT / "tests" / "fuzz"
 REGRESSION = FUZZ_DIR / "regression"
 WORK = ROOT / "build" / "fuzz"
-TARGETS = ["machine_data", "state_SRMPlant", "state_DPTCController"]
+TARGETS = ["machine_data", "state_SRMPlant", "state_DPTCController", "api_SRMPlant", "api_DPTCController"]
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1", "-fno-omit-frame-pointer"]
 MAX_LEN = 8192  # the machine-data seeds are about 5.3 kB, states under 1 kB
 CLANGS = ["clang-14", "clang"]
@@ -72,7 +75,13 @@ def sources(target: str) -> tuple[list[Path], list[Path]]:
     staged = ROOT / "build" / "release" / model / "src"  # what build_fmu.py compiled into dist/<model>.fmu
     if not staged.is_dir():
         raise SystemExit(f"fuzz: {staged} is missing: build the FMUs first (make fmus)")
-    return [FUZZ_DIR / "fuzz_state.c", *sorted(staged.glob("*.c"))], [staged]
+    harness = FUZZ_DIR / ("fuzz_api.c" if target.startswith("api_") else "fuzz_state.c")
+    return [harness, *sorted(staged.glob("*.c"))], [staged]
+
+
+def defines(target: str) -> list[str]:
+    """The harness's own switches: the API target checks the plant's energy balance."""
+    return ["-DFUZZ_PLANT"] if target == "api_SRMPlant" else []
 
 
 def clang() -> str | None:
@@ -105,7 +114,13 @@ def build(target: str, compiler: list[str], flags: list[str], out: Path, extra: 
     """The target, with `extra` C files, by build_fmu's compile_program (the FMUs' strict warnings)."""
     files, include = sources(target)
     return build_fmu.compile_program(
-        [*files, *extra], out, include=include, flags=flags, libs=["-lm"], compiler=compiler, host=False
+        [*files, *extra],
+        out,
+        include=include,
+        flags=[*flags, *defines(target)],
+        libs=["-lm"],
+        compiler=compiler,
+        host=False,
     )
 
 
@@ -123,12 +138,28 @@ def resources_env(target: str) -> dict[str, str]:
     env.pop("LD_PRELOAD", None)
     env["ASAN_OPTIONS"] = "detect_leaks=1:abort_on_error=0"
     env["UBSAN_OPTIONS"] = "print_stacktrace=1:halt_on_error=1"
-    if target.startswith("state_"):
+    if target.startswith(("state_", "api_")):
         from srm_cosim.fmi.fmu import unpacked
 
         model = target.split("_", 1)[1]
         env["FUZZ_RESOURCES"] = (Path(unpacked(ROOT / "dist" / f"{model}.fmu")) / "resources").as_uri()
+    if target.startswith("api_"):
+        env["FUZZ_MACHINE_DATA"] = str(small_machine_data())
     return env
+
+
+def small_machine_data() -> Path:
+    """A 7 x 7 machine-data file from gen_machine_data.py (5.3 kB; the shipped ones are 0.3 and 2.3 MB)."""
+    small = WORK / "small_machine_data.txt"
+    if not small.is_file():
+        WORK.mkdir(parents=True, exist_ok=True)
+        subprocess.run(
+            [sys.executable, str(ROOT / "build_scripts" / "gen_machine_data.py"), "--grid", "coarse"]
+            + ["--nx", "7", "--ni", "7", "--npsi", "7", "--nT", "7", "-o", str(small)],
+            check=True,
+            capture_output=True,
+        )
+    return small
 
 
 def write_seeds(target: str, folder: Path) -> int:
@@ -136,17 +167,13 @@ def write_seeds(target: str, folder: Path) -> int:
     folder.mkdir(parents=True, exist_ok=True)
     seeds: list[bytes] = []
     if target == "machine_data":
-        small = WORK / "small_machine_data.txt"
-        subprocess.run(
-            [sys.executable, str(ROOT / "build_scripts" / "gen_machine_data.py"), "--grid", "coarse"]
-            + ["--nx", "7", "--ni", "7", "--npsi", "7", "--nT", "7", "-o", str(small)],
-            check=True,
-        )
-        text = small.read_text()
+        text = small_machine_data().read_text()
         sys.path.insert(0, str(ROOT / "tests"))
         from md_corruptions import corruptions
 
         seeds = [text.encode()] + [bad.encode() for _, bad, _ in corruptions(text)]
+    elif target.startswith("api_"):
+        seeds = api_seeds(target.split("_", 1)[1])
     else:
         seeds = states(target.split("_", 1)[1])
     for blob in seeds:
@@ -180,6 +207,86 @@ def states(model: str) -> list[bytes]:
             run.set_reals(list(values), list(values.values()))
             run.do_step(1e-4)
     return out
+
+
+# The operations of tests/fuzz/fuzz_api.c (run_operation's opcodes, op % 24) the seeds use.
+OP_SET_REAL, OP_SET_INTEGER, OP_SET_BOOLEAN, OP_SETUP, OP_ENTER, OP_EXIT = 0, 3, 4, 6, 7, 8
+OP_DO_STEP, OP_READ, OP_GET_STATE, OP_SET_STATE, OP_SERIALIZE, OP_REPLAY, OP_TERMINATE = 9, 13, 14, 15, 17, 18, 20
+H_TS = 0  # decode_h's table[0]: 1e-4 s
+SEED_STEPS = 40  # rows of each reference case per seed (the harness steps at most 10 ms per input)
+INT_SPECIALS = [0, 1, -1, 2, 3, 4, 5, 10, 100, 10000, 10001, 2**31 - 1, -(2**31), 12, 16, 1024]  # decode_int's
+# Each reference case is also written with the parameters of a drive on a test bench (converter losses
+# and dead time, an R-C link, a sensor path; the controller's sampling chain and encoder), so the
+# seeds reach the plant's converter and link code and the controller's sensors; and once with the
+# harness's small machine data (FUZZ_MACHINE_DATA: the loader and other tables).
+BENCH = {
+    "SRMPlant": {"V_T0": "1.5", "r_T": "0.02", "V_F0": "1.2", "r_F": "0.015", "t_dead": "1e-6", "E_on": "1e-4"}
+    | {"E_off": "1.5e-4", "E_rr": "5e-5", "R_dc": "0.5", "C_dc": "470e-6", "f_sense": "2e4", "load_mode": "1"},
+    "DPTCController": {"i_gain": "1.01", "i_offset": "0.05", "i_noise_rms": "0.02", "adc_bits": "12"}
+    | {"adc_range": "20", "encoder_counts": "1024", "speed_filter_tau": "2e-3", "noise_seed": "3"},
+}
+OP_SET_STRING, SMALL_MACHINE_DATA = 5, 1  # set_string's values[1]: FUZZ_MACHINE_DATA
+
+
+def api_seeds(model: str) -> list[bytes]:
+    """Call sequences from the reference cases of `model` (their *_in.csv
+    and *_ref.opt): the case's start values, setup, enter and exit initialization, then for each of
+    the first SEED_STEPS rows the inputs and a doStep of 1e-4 s and a read of every variable; a state
+    is taken at row 5, restored at row 20, serialized at row 10 and replayed at row 30; the FMU
+    terminated at the end; each case three times: as it is, with BENCH's parameters, and on the
+    small machine data. Encoded as fuzz_api.c's run_operation decodes them."""
+    import csv
+    import struct
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(ROOT / "modelDescription" / f"{model}.xml").getroot()
+    slots = {}  # name -> (type, slot)
+    base = {"Real": 0, "Integer": 1000, "Boolean": 2000, "String": 3000}
+    for var in root.iter("ScalarVariable"):
+        kind = next(iter(var)).tag
+        slots[var.get("name")] = (kind, int(var.get("valueReference")) - base[kind])
+
+    def setting(name: str, value: str) -> bytes:
+        kind, slot = slots[name]
+        if kind == "Real":  # raw double (decode_real's mode 3)
+            return bytes([OP_SET_REAL, slot, 3, 0]) + struct.pack("<d", float(value))
+        number = int(value in ("true", "True", "1")) if kind == "Boolean" else int(float(value))
+        op = OP_SET_BOOLEAN if kind == "Boolean" else OP_SET_INTEGER
+        if number in INT_SPECIALS:  # decode_int's mode 2
+            return bytes([op, slot, 2, INT_SPECIALS.index(number)])
+        return bytes([op, slot, 3, number & 0xFF]) if -128 <= number <= 127 else b""
+
+    def sequence(starts: bytes, names: list[str], rows: list[list[str]]) -> bytes:
+        program = starts + bytes([OP_SETUP, 0, OP_ENTER, OP_EXIT, OP_READ])
+        for k, row in enumerate(rows):
+            program += b"".join(setting(n, v) for n, v in zip(names, row[1:]) if n in slots)
+            program += bytes([OP_DO_STEP, 0, H_TS, OP_READ])
+            program += {
+                5: bytes([OP_GET_STATE, 0]),
+                10: bytes([OP_SERIALIZE, 0, 0, 0]),
+                20: bytes([OP_SET_STATE, 1]),
+                30: bytes([OP_REPLAY, 3, H_TS, H_TS, H_TS, H_TS]),
+            }.get(k, b"")
+        return program + bytes([OP_TERMINATE, OP_READ])
+
+    folder = ROOT / "python_harness" / "srm_cosim" / "traces" / "references" / model
+    seeds = []
+    for case in sorted(p for p in folder.iterdir() if p.is_dir()):
+        starts = []
+        for line in (case / f"{model}_ref.opt").read_text().splitlines():
+            parts = [p.strip() for p in line.split(",")]
+            if parts[0] == "StartValue" and parts[1] in slots:
+                starts.append(setting(parts[1], parts[2]))
+        with open(case / f"{model}_in.csv", newline="") as f:
+            rows = list(csv.reader(f))
+        names, rows = rows[0][1:], rows[1 : SEED_STEPS + 1]
+        for extra in (
+            b"",
+            b"".join(setting(n, v) for n, v in BENCH[model].items()),
+            bytes([OP_SET_STRING, 0, SMALL_MACHINE_DATA]),
+        ):
+            seeds.append(sequence(b"".join(starts) + extra, names, rows))
+    return seeds
 
 
 def fuzz(target: str, binary: Path, runs: int, max_time: int) -> Report:

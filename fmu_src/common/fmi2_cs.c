@@ -2,6 +2,7 @@
  * It owns the call sequence, variable access by the generated tables, logging, FMU state and
  * the communication-point bookkeeping; the physics lives behind the model_* hooks. */
 #include "fmi2_cs.h"
+#include "build_fingerprint.h" /* BUILD_FINGERPRINT, written by build_fmu.py */
 #include "fmu_util.h"
 
 #include <math.h>
@@ -12,7 +13,7 @@
 #include <string.h>
 
 #define SNAPSHOT_MAGIC 0x53524D53u /* "SRMS" */
-#define SNAPSHOT_VERSION 1u        /* bump when FmuSnapshot's layout changes */
+#define SNAPSHOT_VERSION 2u        /* bump when FmuSnapshot's layout changes (2: the fingerprint) */
 
 /* ---------------------------------------------------------------- call-sequence masks */
 
@@ -696,7 +697,13 @@ fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *state)
     return fmi2OK;
 }
 
-/* Serialized layout: magic, version, GUID length, GUID bytes, payload size, payload. */
+/* Serialized layout: magic, version, GUID length, payload size (the header), GUID bytes, payload:
+ * the snapshot, then the build's fingerprint (BUILD_FINGERPRINT: a hash of the sources and flags
+ * it was compiled from, FINGERPRINT_LENGTH hex digits), so a state from another build is refused
+ * by name. The fingerprint closes the payload, so the header's words and the payload's opening
+ * (the call-sequence state) stay where importers' tools read them. */
+#define FINGERPRINT_LENGTH ((int)(sizeof BUILD_FINGERPRINT - 1))
+#define PAYLOAD_SIZE (sizeof(FmuSnapshot) + (size_t)FINGERPRINT_LENGTH)
 typedef struct {
     uint32_t magic;
     uint32_t version;
@@ -704,10 +711,7 @@ typedef struct {
     uint32_t payload_size;
 } SnapshotHeader;
 
-static size_t serialized_size(void)
-{
-    return sizeof(SnapshotHeader) + strlen(MODEL_GUID) + sizeof(FmuSnapshot);
-}
+static size_t serialized_size(void) { return sizeof(SnapshotHeader) + strlen(MODEL_GUID) + PAYLOAD_SIZE; }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate state, size_t *size)
 {
@@ -727,10 +731,11 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate state, fmi2Byt
         return fmi2Error;
     }
     SnapshotHeader h = {SNAPSHOT_MAGIC, SNAPSHOT_VERSION, (uint32_t)strlen(MODEL_GUID),
-                        (uint32_t)sizeof(FmuSnapshot)};
+                        (uint32_t)PAYLOAD_SIZE};
     memcpy(bytes, &h, sizeof h);
     memcpy(bytes + sizeof h, MODEL_GUID, h.guid_length);
     memcpy(bytes + sizeof h + h.guid_length, state, sizeof(FmuSnapshot));
+    memcpy(bytes + sizeof h + h.guid_length + sizeof(FmuSnapshot), BUILD_FINGERPRINT, FINGERPRINT_LENGTH);
     return fmi2OK;
 }
 
@@ -741,6 +746,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
     if (!pointer_ok(c, function, state, "FMUstate")) return fmi2Error;
     SnapshotHeader h;
     const char *why = NULL;
+    const fmi2Byte *other_build = NULL; /* the fingerprint of a state from another build */
     if (!serializedState || size < sizeof h) {
         why = "shorter than its header";
     } else {
@@ -752,8 +758,16 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
         else if (h.guid_length != strlen(MODEL_GUID) || size < sizeof h + h.guid_length ||
                  memcmp(serializedState + sizeof h, MODEL_GUID, h.guid_length) != 0)
             why = "from another FMU (GUID differs)";
-        else if (h.payload_size != sizeof(FmuSnapshot) || size != serialized_size())
+        else if (h.payload_size != PAYLOAD_SIZE || size != serialized_size())
             why = "truncated or of another size";
+        else if (memcmp(serializedState + size - FINGERPRINT_LENGTH, BUILD_FINGERPRINT, FINGERPRINT_LENGTH) !=
+                 0)
+            other_build = serializedState + size - FINGERPRINT_LENGTH;
+    }
+    if (other_build) {
+        fmu_log(c, fmi2Error, error_category(), "%s: the state is from build %.*s, this FMU is build %s",
+                function, FINGERPRINT_LENGTH, (const char *)other_build, BUILD_FINGERPRINT);
+        return fmi2Error;
     }
     if (why) {
         fmu_log(c, fmi2Error, error_category(), "%s: the %zu-byte state is %s", function, size, why);

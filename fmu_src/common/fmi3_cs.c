@@ -6,6 +6,7 @@
  * intermediate update, Model Exchange, Scheduled Execution, derivatives) answers fmi3Error with
  * the reason. */
 #include "fmi2_cs.h" /* the instance, the call states and the model hooks the cores are written on */
+#include "build_fingerprint.h" /* BUILD_FINGERPRINT, written by build_fmu.py */
 #include "fmu_util.h"
 
 /* the standard header declares its preemption callbacks without prototypes */
@@ -27,7 +28,7 @@
 #include <string.h>
 
 #define SNAPSHOT_MAGIC 0x33524D53u /* "SRM3": an FMI 3.0 build's state */
-#define SNAPSHOT_VERSION 1u        /* bump when FmuSnapshot's layout changes */
+#define SNAPSHOT_VERSION 2u        /* bump when FmuSnapshot's layout changes (2: the fingerprint) */
 #define TIME_VR 4000u              /* the independent variable: gen_fmi3_description.TIME_VR */
 
 /* An FMI 3.0 instance is the shared instance plus the FMI 3.0 callbacks; the model hooks get
@@ -808,7 +809,9 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 }
 
 /* Serialized layout, as the FMI 2.0 build's with its own magic: magic, version, token length,
- * token bytes, payload size, payload. */
+ * payload size, token bytes, payload: the snapshot, then the build's fingerprint. */
+#define FINGERPRINT_LENGTH ((int)(sizeof BUILD_FINGERPRINT - 1))
+#define PAYLOAD_SIZE (sizeof(FmuSnapshot) + (size_t)FINGERPRINT_LENGTH)
 typedef struct {
     uint32_t magic;
     uint32_t version;
@@ -816,10 +819,7 @@ typedef struct {
     uint32_t payload_size;
 } SnapshotHeader;
 
-static size_t serialized_size(void)
-{
-    return sizeof(SnapshotHeader) + strlen(MODEL_GUID) + sizeof(FmuSnapshot);
-}
+static size_t serialized_size(void) { return sizeof(SnapshotHeader) + strlen(MODEL_GUID) + PAYLOAD_SIZE; }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
 {
@@ -840,10 +840,12 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, f
         return fmi3Error;
     }
     SnapshotHeader h = {SNAPSHOT_MAGIC, SNAPSHOT_VERSION, (uint32_t)strlen(MODEL_GUID),
-                        (uint32_t)sizeof(FmuSnapshot)};
+                        (uint32_t)PAYLOAD_SIZE};
     memcpy(serializedState, &h, sizeof h);
     memcpy(serializedState + sizeof h, MODEL_GUID, h.token_length);
     memcpy(serializedState + sizeof h + h.token_length, FMUState, sizeof(FmuSnapshot));
+    memcpy(serializedState + sizeof h + h.token_length + sizeof(FmuSnapshot), BUILD_FINGERPRINT,
+           FINGERPRINT_LENGTH);
     return fmi3OK;
 }
 
@@ -854,6 +856,7 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
     if (!pointer_ok(c, function, FMUState, "FMUState")) return fmi3Error;
     SnapshotHeader h;
     const char *why = NULL;
+    const fmi3Byte *other_build = NULL; /* the fingerprint of a state from another build */
     if (!serializedState || size < sizeof h) {
         why = "shorter than its header";
     } else {
@@ -865,8 +868,16 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
         else if (h.token_length != strlen(MODEL_GUID) || size < sizeof h + h.token_length ||
                  memcmp(serializedState + sizeof h, MODEL_GUID, h.token_length) != 0)
             why = "from another FMU (instantiationToken differs)";
-        else if (h.payload_size != sizeof(FmuSnapshot) || size != serialized_size())
+        else if (h.payload_size != PAYLOAD_SIZE || size != serialized_size())
             why = "truncated or of another size";
+        else if (memcmp(serializedState + size - FINGERPRINT_LENGTH, BUILD_FINGERPRINT, FINGERPRINT_LENGTH) !=
+                 0)
+            other_build = serializedState + size - FINGERPRINT_LENGTH;
+    }
+    if (other_build) {
+        fmu_log(c, fmi2Error, error_category(), "%s: the state is from build %.*s, this FMU is build %s",
+                function, FINGERPRINT_LENGTH, (const char *)other_build, BUILD_FINGERPRINT);
+        return fmi3Error;
     }
     if (why) {
         fmu_log(c, fmi2Error, error_category(), "%s: the %zu-byte state is %s", function, size, why);

@@ -245,7 +245,11 @@ static int check_sensor_state(FmuInstance *c)
 
 fmi2Status model_check_snapshot(FmuInstance *c)
 {
-    if (c->s.call_state == ST_INSTANTIATED) return fmi2OK;
+    /* Only a state that can step is checked: in initialization mode the parameters are not checked
+     * yet (fmi2ExitInitializationMode does), and after termination or an error nothing steps; such a
+     * state taken from this instance must be taken back (fuzz_api: a state taken in initialization
+     * mode with a parameter not yet refused was itself refused). */
+    if (c->s.call_state != ST_STEP_COMPLETE) return fmi2OK;
     if (!check_parameters(c) || !md_fmu_matches(c, c->s.model.machine_checksum) || !check_angles(c) ||
         !check_sensor_state(c))
         return fmi2Error;

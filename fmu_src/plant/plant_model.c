@@ -156,6 +156,7 @@ static int check_parameters(FmuInstance *c, const char *function)
         {V_T_pwm, r[V_T_pwm] >= 1e-6 && r[V_T_pwm] <= 1.0, "within 1e-6..1 s"},
         {V_max_substep, r[V_max_substep] >= 1e-9 && r[V_max_substep] <= 1.0, "within 1e-9..1 s"},
         {V_theta_0, isfinite(r[V_theta_0]) && fabs(r[V_theta_0]) < 1e6, "finite, |theta_0| < 1e6 rad"},
+        {V_omega_0, fabs(r[V_omega_0]) <= PLANT_OMEGA_MAX, "within -1e4..1e4 rad/s"},
         /* a drop near the link voltage would leave nothing to drive the phase */
         {V_V_T0, r[V_V_T0] >= 0.0 && r[V_V_T0] <= 0.1 * r[V_U_dc], "within 0..U_dc/10"},
         {V_r_T, r[V_r_T] >= 0.0 && r[V_r_T] <= 10.0, "within 0..10 Ohm"},
@@ -217,7 +218,11 @@ fmi2Status model_exit_initialization(FmuInstance *c)
 
 fmi2Status model_check_snapshot(FmuInstance *c)
 {
-    if (c->s.call_state == ST_INSTANTIATED) return fmi2OK;
+    /* Only a state that can step is checked: in initialization mode the parameters are not checked
+     * yet (fmi2ExitInitializationMode does), and after termination or an error nothing steps; such a
+     * state taken from this instance must be taken back (fuzz_api: a state taken in initialization
+     * mode with a parameter not yet refused was itself refused). */
+    if (c->s.call_state != ST_STEP_COMPLETE) return fmi2OK;
     if (!check_parameters(c, "fmi2SetFMUstate") || !md_fmu_matches(c, c->s.model.machine_checksum))
         return fmi2Error;
     return fmi2OK;
@@ -415,6 +420,14 @@ static fmi2Status integrate_step(FmuInstance *c, double t, double h, StepAccumul
 
 fmi2Status model_do_step(FmuInstance *c, double t, double h)
 {
+    const int held = c->s.i[VI_speed_mode] == 1;
+    const double speed = held ? c->s.r[V_omega_set] : c->s.model.plant.omega;
+    if (!(fabs(speed) <= PLANT_OMEGA_MAX)) {
+        fmu_log(c, fmi2Error, LOG_logStatusError,
+                "fmi2DoStep: %s = %g rad/s at t = %.9g s is beyond the plant's range |omega| <= %g rad/s",
+                held ? "omega_set" : "omega", speed, t, PLANT_OMEGA_MAX);
+        return fmi2Error;
+    }
     StepAccumulator acc;
     memset(&acc, 0, sizeof acc);
     acc.T_e_min = INFINITY;
@@ -434,7 +447,7 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
     for (int k = 0; k < PLANT_PHASES && !bad; k++)
         if (!isfinite(s->psi[k])) bad = REAL_VARS[V_PSI[k]].name;
     if (!bad && !isfinite(s->theta)) bad = "theta";
-    if (!bad && !isfinite(s->omega)) bad = "omega";
+    if (!bad && !(fabs(s->omega) <= PLANT_OMEGA_MAX)) bad = "omega"; /* beyond the range: diverged */
     if (bad) {
         fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2DoStep: state '%s' diverged at t = %.9g s", bad,
                 t + h);
@@ -444,5 +457,16 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
         fmu_log(c, fmi2OK, LOG_logEvents, "t = %.9g s: %d phase(s) reached zero flux and were clamped", t + h,
                 acc.clamp_events);
     write_outputs(c, &acc, h);
+    /* Beyond the flux axis the tables are extrapolated and the energy accounting drifts (the fuzzer
+     * found 1.6 % of E_in at 1.1 x the axis): the results are kept, with a warning saying so. */
+    const MdAxis *flux = &c->res.md->ax_psi;
+    for (int k = 0; k < PLANT_PHASES; k++) {
+        if (fabs(s->psi[k]) <= flux->v[flux->n - 1]) continue;
+        fmu_log(c, fmi2Warning, LOG_logStatusWarning,
+                "fmi2DoStep: '%s' = %g Wb at t = %.9g s is beyond the machine data's flux axis (%g Wb): the "
+                "tables are extrapolated",
+                REAL_VARS[V_PSI[k]].name, s->psi[k], t + h, flux->v[flux->n - 1]);
+        return fmi2Warning;
+    }
     return fmi2OK;
 }

@@ -385,6 +385,11 @@ void plant_integrate(const PlantParams *p, PlantState *s, const PhaseDrive drive
     pack(s, scratch);
     if (sensing) currents_at(p, s->clamped, y, i0);
     double n = ceil(dt / p->max_substep - 1e-9); /* a double: no overflow for any dt */
+    /* the speed the interval starts with, and what the load alone adds over it (free mechanics) */
+    const double w = fabs(y[Y_OMEGA]) + (p->held_speed ? 0.0 : fabs(p->T_load) * dt / p->J);
+    double n_theta = ceil(w * dt / PLANT_THETA_SUBSTEP - 1e-9);
+    if (!(n_theta <= PLANT_THETA_SUBSTEPS)) n_theta = PLANT_THETA_SUBSTEPS; /* NaN too */
+    if (n < n_theta) n = n_theta;
     if (n < 1.0) n = 1.0;
     /* Substep ends are fractions of dt, so the interval ends exactly at dt. */
     double done = 0.0;
