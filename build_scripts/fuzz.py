@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Fuzzing the parsers and the FMI API: the machine-data loader, the FMU-state deserializer of each
-FMU, and each FMU's FMI 2.0 API driven by call sequences (api_<model>, tests/fuzz/fuzz_api.c), with
+"""Fuzzing the parsers and the FMI API: the machine-data loader (text and packed), the FMU-state
+deserializer of each FMU, and each FMU's FMI 2.0 API driven by call sequences (api_<model>, tests/fuzz/fuzz_api.c), with
 libFuzzer (clang) and ASan+UBSan (tests/fuzz/).
 
     python build_scripts/fuzz.py                 every target, >= 1,000,000 executions each (make fuzz)
@@ -40,7 +40,14 @@ import build_fmu  # noqa: E402
 FUZZ_DIR = ROOT / "tests" / "fuzz"
 REGRESSION = FUZZ_DIR / "regression"
 WORK = ROOT / "build" / "fuzz"
-TARGETS = ["machine_data", "state_SRMPlant", "state_DPTCController", "api_SRMPlant", "api_DPTCController"]
+TARGETS = [
+    "machine_data",
+    "machine_data_packed",
+    "state_SRMPlant",
+    "state_DPTCController",
+    "api_SRMPlant",
+    "api_DPTCController",
+]
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1", "-fno-omit-frame-pointer"]
 MAX_LEN = 8192  # the machine-data seeds are about 5.3 kB, states under 1 kB
 CLANGS = ["clang-14", "clang"]
@@ -71,6 +78,8 @@ def sources(target: str) -> tuple[list[Path], list[Path]]:
     if target == "machine_data":
         machine = ROOT / "fmu_src" / "machine"
         return [FUZZ_DIR / "fuzz_machine_data.c", machine / "machine_data.c"], [machine]
+    if target == "machine_data_packed":  # the harness includes machine_data.c (its checksum, byte order)
+        return [FUZZ_DIR / "fuzz_machine_data_packed.c"], [ROOT / "fmu_src" / "machine"]
     model = target.split("_", 1)[1]
     staged = ROOT / "build" / "release" / model / "src"  # what build_fmu.py compiled into dist/<model>.fmu
     if not staged.is_dir():
@@ -143,7 +152,7 @@ def resources_env(target: str) -> dict[str, str]:
 
         model = target.split("_", 1)[1]
         env["FUZZ_RESOURCES"] = (Path(unpacked(ROOT / "dist" / f"{model}.fmu")) / "resources").as_uri()
-    if target.startswith("api_"):
+    if target.startswith("api_") or target == "machine_data_packed":
         env["FUZZ_MACHINE_DATA"] = str(small_machine_data())
     return env
 
@@ -172,6 +181,9 @@ def write_seeds(target: str, folder: Path) -> int:
         from md_corruptions import corruptions
 
         seeds = [text.encode()] + [bad.encode() for _, bad, _ in corruptions(text)]
+    elif target == "machine_data_packed":  # the packed form the build writes, whole and cut short
+        packed = build_fmu.packed_machine_data(small_machine_data(), WORK).read_bytes()
+        seeds = [packed, packed[: len(packed) // 2], packed[:300]]
     elif target.startswith("api_"):
         seeds = api_seeds(target.split("_", 1)[1])
     else:

@@ -300,6 +300,8 @@ static int sense_motion(FmuInstance *c, double t, double *theta, double *omega)
 
 fmi2Status model_do_step(FmuInstance *c, double t, double h)
 {
+    double outputs_before[N_REAL]; /* put back if the step leaves an output non-finite */
+    memcpy(outputs_before, c->s.r, sizeof outputs_before);
     const double Ts = c->s.r[V_Ts];
     /* The master's step may differ from Ts by rounding only (t_(k+1) - t_k of a t0 + k*h clock). */
     if (fabs(h - Ts) > 1e-6 * Ts) {
@@ -357,5 +359,14 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
     for (int k = 0; k < CTRL_PHASES; k++) c->s.r[V_I_MEAS[k]] = i[k];
     c->s.r[V_theta_meas] = theta;
     c->s.r[V_omega_est] = cp.omega;
+    /* every output finite, or the step is an error naming the first that is not (the fuzzer: an
+     * input current of 1.8e308 A, finite, made T_est infinite with fmi2OK) */
+    for (int k = 0; k < N_REAL; k++) {
+        if (REAL_VARS[k].causality != CAUS_OUTPUT || isfinite(c->s.r[k])) continue;
+        fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2DoStep: output '%s' = %g at t = %.9g s is not finite",
+                REAL_VARS[k].name, c->s.r[k], t);
+        memcpy(c->s.r, outputs_before, sizeof outputs_before); /* read after the error: finite */
+        return fmi2Error;
+    }
     return fmi2OK;
 }

@@ -4,6 +4,7 @@
 #include "machine_data.h"
 
 #include <ctype.h>
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -418,7 +419,7 @@ static int parse(Parser *p, MachineData *md)
     p->line = end_line; /* what is missing is found missing at 'end' */
     if (check_complete(p, seen_line, axes, n_axes, tables, n_tables)) return -1;
     md->half_pitch = M_PI / md->rotor_poles;
-    md->stroke = 2.0 * M_PI / (md->phases * md->rotor_poles);
+    md->stroke = 2.0 * M_PI / ((double)md->phases * md->rotor_poles); /* fuzz: an int product overflowed */
     md->inv_period = 1.0 / (2.0 * md->half_pitch);
     return 0;
 }
@@ -554,12 +555,16 @@ static int load_packed(const char *path, long text_size, MachineData *md)
     }
     ok = ok && (size_t)size == header + 8 * doubles + 8;
     if (ok) {
+        /* positive ints, as the text's records, before they are cast */
+        for (int k = 0; k < 3; k++)
+            ok = ok && get_u64(h + 16 + 8 * k) >= 1 && get_u64(h + 16 + 8 * k) <= INT_MAX;
+    }
+    if (ok) {
         md->phases = (int)get_u64(h + 16);
         md->stator_poles = (int)get_u64(h + 24);
         md->rotor_poles = (int)get_u64(h + 32);
         memcpy(md->name, h + 40, NAME_BYTES);
         md->name[NAME_BYTES - 1] = '\0';
-        ok = md->phases > 0 && md->stator_poles > 0 && md->rotor_poles > 0;
     }
     const unsigned char *v = b + header;
     for (int k = 0; ok && k < N_AXES; k++) {
@@ -659,7 +664,8 @@ static MachineData *parse_owned(const char *name, char *text, size_t size, const
     if (packed_source && load_packed(packed_source, (long)size, md) == 0) {
         md->packed = 1;
         md->half_pitch = M_PI / md->rotor_poles;
-        md->stroke = 2.0 * M_PI / (md->phases * md->rotor_poles);
+        md->stroke =
+            2.0 * M_PI / ((double)md->phases * md->rotor_poles); /* fuzz: an int product overflowed */
         md->inv_period = 1.0 / (2.0 * md->half_pitch);
         free(text);
         return md;

@@ -150,13 +150,15 @@ static int check_parameters(FmuInstance *c, const char *function)
         const char *expected;
     } checks[] = {
         {V_U_dc, r[V_U_dc] > 0.0, "> 0"},
-        {V_R, r[V_R] >= 0.0, ">= 0"},
+        /* a phase resistance far above the machine's (0.9 Ohm) makes the phase ODE too stiff for the
+         * substeps (the fuzzer: R = 1e227 Ohm gave E_cu > E_in) */
+        {V_R, r[V_R] >= 0.0 && r[V_R] <= 10.0, ">= 0 and <= 10 Ohm"},
         {V_J, r[V_J] > 0.0, "> 0"},
         {V_B, r[V_B] >= 0.0, ">= 0"},
         {V_T_pwm, r[V_T_pwm] >= 1e-6 && r[V_T_pwm] <= 1.0, "within 1e-6..1 s"},
         {V_max_substep, r[V_max_substep] >= 1e-9 && r[V_max_substep] <= 1.0, "within 1e-9..1 s"},
         {V_theta_0, isfinite(r[V_theta_0]) && fabs(r[V_theta_0]) < 1e6, "finite, |theta_0| < 1e6 rad"},
-        {V_omega_0, fabs(r[V_omega_0]) <= PLANT_OMEGA_MAX, "within -1e4..1e4 rad/s"},
+        {V_omega_0, fabs(r[V_omega_0]) <= PLANT_OMEGA_MAX, "within -1e5..1e5 rad/s"},
         /* a drop near the link voltage would leave nothing to drive the phase */
         {V_V_T0, r[V_V_T0] >= 0.0 && r[V_V_T0] <= 0.1 * r[V_U_dc], "within 0..U_dc/10"},
         {V_r_T, r[V_r_T] >= 0.0 && r[V_r_T] <= 10.0, "within 0..10 Ohm"},
@@ -420,12 +422,16 @@ static fmi2Status integrate_step(FmuInstance *c, double t, double h, StepAccumul
 
 fmi2Status model_do_step(FmuInstance *c, double t, double h)
 {
-    const int held = c->s.i[VI_speed_mode] == 1;
-    const double speed = held ? c->s.r[V_omega_set] : c->s.model.plant.omega;
-    if (!(fabs(speed) <= PLANT_OMEGA_MAX)) {
-        fmu_log(c, fmi2Error, LOG_logStatusError,
-                "fmi2DoStep: %s = %g rad/s at t = %.9g s is beyond the plant's range |omega| <= %g rad/s",
-                held ? "omega_set" : "omega", speed, t, PLANT_OMEGA_MAX);
+    double outputs_before[N_REAL]; /* put back if the step leaves an output non-finite */
+    memcpy(outputs_before, c->s.r, sizeof outputs_before);
+    /* a held speed beyond the range (a free rotor's is its own: the substeps follow it, the event
+     * budget ends a chattering brake) */
+    if (c->s.i[VI_speed_mode] == 1 && !(fabs(c->s.r[V_omega_set]) <= PLANT_OMEGA_MAX)) {
+        fmu_log(
+            c, fmi2Error, LOG_logStatusError,
+            "fmi2DoStep: omega_set = %g rad/s at t = %.9g s is beyond the plant's range |omega| <= %g rad/s: "
+            "the state would have diverged",
+            c->s.r[V_omega_set], t, PLANT_OMEGA_MAX);
         return fmi2Error;
     }
     StepAccumulator acc;
@@ -447,7 +453,11 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
     for (int k = 0; k < PLANT_PHASES && !bad; k++)
         if (!isfinite(s->psi[k])) bad = REAL_VARS[V_PSI[k]].name;
     if (!bad && !isfinite(s->theta)) bad = "theta";
-    if (!bad && !(fabs(s->omega) <= PLANT_OMEGA_MAX)) bad = "omega"; /* beyond the range: diverged */
+    if (!bad && !isfinite(s->omega)) bad = "omega";
+    /* a free rotor against a constant load beyond the range (the fuzzer: T_load = -1e300 N.m gave
+     * omega = 1e294 rad/s with fmi2OK); against the brake the event budget decides
+     * (tests/test_plant_load.py's chattering rotor passes such speeds on its way there) */
+    if (!bad && c->s.i[VI_load_mode] == LOAD_CONSTANT && !(fabs(s->omega) <= PLANT_OMEGA_MAX)) bad = "omega";
     if (bad) {
         fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2DoStep: state '%s' diverged at t = %.9g s", bad,
                 t + h);
@@ -457,6 +467,14 @@ fmi2Status model_do_step(FmuInstance *c, double t, double h)
         fmu_log(c, fmi2OK, LOG_logEvents, "t = %.9g s: %d phase(s) reached zero flux and were clamped", t + h,
                 acc.clamp_events);
     write_outputs(c, &acc, h);
+    /* every output finite, or the step is an error naming the first that is not (as the controller's) */
+    for (int k = 0; k < N_REAL; k++) {
+        if (REAL_VARS[k].causality != CAUS_OUTPUT || isfinite(c->s.r[k])) continue;
+        fmu_log(c, fmi2Error, LOG_logStatusError, "fmi2DoStep: output '%s' = %g at t = %.9g s is not finite",
+                REAL_VARS[k].name, c->s.r[k], t + h);
+        memcpy(c->s.r, outputs_before, sizeof outputs_before); /* read after the error: finite */
+        return fmi2Error;
+    }
     /* Beyond the flux axis the tables are extrapolated and the energy accounting drifts (the fuzzer
      * found 1.6 % of E_in at 1.1 x the axis): the results are kept, with a warning saying so. */
     const MdAxis *flux = &c->res.md->ax_psi;

@@ -385,9 +385,9 @@ void plant_integrate(const PlantParams *p, PlantState *s, const PhaseDrive drive
     pack(s, scratch);
     if (sensing) currents_at(p, s->clamped, y, i0);
     double n = ceil(dt / p->max_substep - 1e-9); /* a double: no overflow for any dt */
-    /* the speed the interval starts with, and what the load alone adds over it (free mechanics) */
-    const double w = fabs(y[Y_OMEGA]) + (p->held_speed ? 0.0 : fabs(p->T_load) * dt / p->J);
-    double n_theta = ceil(w * dt / PLANT_THETA_SUBSTEP - 1e-9);
+    /* at the speed the interval starts with (a free rotor that speeds up beyond the range within a
+     * step is refused after it, model_do_step) */
+    double n_theta = ceil(fabs(y[Y_OMEGA]) * dt / PLANT_THETA_SUBSTEP - 1e-9);
     if (!(n_theta <= PLANT_THETA_SUBSTEPS)) n_theta = PLANT_THETA_SUBSTEPS; /* NaN too */
     if (n < n_theta) n = n_theta;
     if (n < 1.0) n = 1.0;

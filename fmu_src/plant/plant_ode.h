@@ -74,12 +74,13 @@ typedef struct {
  * otherwise take ever smaller event steps and never end. */
 #define PLANT_MAX_EVENTS 10000
 /* The rotor's motion is resolved too: a substep turns the rotor by at most PLANT_THETA_SUBSTEP rad
- * (at most PLANT_THETA_SUBSTEPS more substeps for it), and a speed above PLANT_OMEGA_MAX rad/s
- * (95,000 rpm) is refused; the fuzzer found the energy balance off by 4 % at 5000 rad/s and by
- * orders of magnitude at 1e300 rad/s with only max_substep (docs/robustness.md). */
+ * at the speed it starts with (at most PLANT_THETA_SUBSTEPS substeps for it), and a speed above
+ * PLANT_OMEGA_MAX rad/s (955,000 rpm) is refused as a held speed; the fuzzer found the energy
+ * balance off by 4 % at 5000 rad/s and by 1e204 J at a held 1e300 rad/s with only max_substep
+ * (docs/robustness.md). */
 #define PLANT_THETA_SUBSTEP 0.02
 #define PLANT_THETA_SUBSTEPS 4096.0
-#define PLANT_OMEGA_MAX 1e4
+#define PLANT_OMEGA_MAX 1e5
 
 /* Phase current and torque at the present state (0 for a clamped phase). */
 void plant_phase_quantities(const PlantParams *p, const PlantState *s, double i[PLANT_PHASES],

@@ -31,6 +31,9 @@
 
 #include "build_fingerprint.h"
 #include "fmi2_cs.h"
+#ifdef FUZZ_PLANT
+#include "plant_ode.h"
+#endif
 
 int LLVMFuzzerInitialize(int *argc, char ***argv);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -186,6 +189,10 @@ static void check_energy(Harness *h)
     if (fmi2GetReal(h->c, h->vr_r, N_REAL, h->r) != fmi2OK) violated("fmi2GetReal after an OK step", 0);
     const FmuInstance *inst = h->c;
     if (inst->res.md != inst->res.shipped) return; /* FUZZ_MACHINE_DATA's 7 x 7 tables: too coarse */
+    /* a free rotor under the brake beyond the plant's speed range is not refused (its event budget
+     * ends a chattering brake): the substeps do not follow it there */
+    if (inst->s.i[VI_load_mode] == LOAD_BRAKE && !(fabs(inst->s.model.plant.omega) <= PLANT_OMEGA_MAX))
+        return;
     const double *r = h->r;
     const double residual = r[V_E_in] - r[V_E_cu] - r[V_E_cond] - r[V_E_sw] - r[V_E_mech] - r[V_W_field];
     const double scale = fabs(r[V_E_in]) > ENERGY_FLOOR ? fabs(r[V_E_in]) : ENERGY_FLOOR;

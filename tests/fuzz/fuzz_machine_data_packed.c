@@ -1,0 +1,93 @@
+/* libFuzzer target: the packed machine-data reader (fmu_src/machine/machine_data.c, load_packed:
+ * the tables of a text file as the build wrote them, docs/machine-data-format.md), which md_load
+ * takes instead of parsing the text when the packed file names the text's size and checksum and is
+ * whole. The input is the packed file next to a small text file (FUZZ_MACHINE_DATA); before it is
+ * written, the harness sets the text's size and checksum in its header and the file's own checksum
+ * at its end, so that mutations reach past those checks (the axes' and tables' sizes, the poles,
+ * the values). Whatever md_load returns is then looked up everywhere, NaN and outside the axes
+ * included; a refused packed file must leave the text parsed instead. machine_data.c is included so
+ * the harness uses the loader's own checksum and byte order. Built with ASan and UBSan. */
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "machine_data.c"
+
+int LLVMFuzzerInitialize(int *argc, char ***argv);
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+typedef struct {
+    char text_path[4096], packed_path[4096];
+    size_t text_size;
+    unsigned long long text_checksum;
+} Fixture;
+
+static Fixture *fixture; /* the fuzzer's process-wide fixture */
+
+static void look_up(const MachineData *md)
+{
+    const MdTable *tables[] = {&md->psi_xi, &md->T_xi,    &md->Wc_xi,  &md->i_xpsi,
+                               &md->T_xpsi, &md->Wf_xpsi, &md->psi_xT, &md->i_xT};
+    const double S = md->half_pitch;
+    const double xs[] = {-1.0, 0.0, 0.5 * S, S, 2.0 * S, 1e9, NAN};
+    volatile double sink = 0.0;
+    for (size_t t = 0; t < sizeof tables / sizeof tables[0]; t++) {
+        const MdAxis *y = tables[t]->y;
+        const double ys[] = {-1.0, y->v[0], 0.5 * (y->v[0] + y->v[y->n - 1]), y->v[y->n - 1], 1e9, NAN};
+        for (size_t a = 0; a < sizeof xs / sizeof xs[0]; a++)
+            for (size_t b = 0; b < sizeof ys / sizeof ys[0]; b++) {
+                int sign;
+                sink += md_lookup(tables[t], md_fold_position(md, xs[a], &sign), ys[b]);
+            }
+    }
+    (void)sink;
+}
+
+int LLVMFuzzerInitialize(int *argc, char ***argv)
+{
+    (void)argc;
+    (void)argv;
+    static Fixture f;
+    const char *source = getenv("FUZZ_MACHINE_DATA");
+    char folder[] = "/tmp/fuzz_md_packed.XXXXXX";
+    FILE *in = source ? fopen(source, "rb") : NULL;
+    if (!in || !mkdtemp(folder)) {
+        fprintf(stderr, "fuzz_machine_data_packed: set FUZZ_MACHINE_DATA to a machine-data text file\n");
+        exit(2);
+    }
+    static char text[1 << 20];
+    f.text_size = fread(text, 1, sizeof text, in);
+    fclose(in);
+    snprintf(f.text_path, sizeof f.text_path, "%s/machine_data.txt", folder);
+    snprintf(f.packed_path, sizeof f.packed_path, "%s/machine_data.bin", folder);
+    FILE *out = fopen(f.text_path, "wb");
+    if (!out || fwrite(text, 1, f.text_size, out) != f.text_size || fclose(out) != 0) exit(2);
+    const unsigned long long hash = checksum(text, f.text_size);
+    f.text_checksum = hash ? hash : 1; /* as parse_owned stores it */
+    fixture = &f;
+    return 0;
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    const Fixture *f = fixture;
+    unsigned char *b = malloc(size ? size : 1);
+    if (!b) abort();
+    memcpy(b, data, size);
+    const size_t at = sizeof PACKED_MAGIC;
+    if (size >= at + 16 + 8) {
+        put_u64(b + at, (unsigned long long)f->text_size);
+        put_u64(b + at + 8, f->text_checksum);
+        put_u64(b + size - 8, checksum((const char *)b, size - 8));
+    }
+    FILE *out = fopen(f->packed_path, "wb");
+    if (!out || fwrite(b, 1, size, out) != size || fclose(out) != 0) abort();
+    free(b);
+    char err[600] = "";
+    MachineData *md = md_load(f->text_path, err, sizeof err);
+    if (!md) abort(); /* the text is good: a bad packed file must fall back to it */
+    look_up(md);
+    md_free(md);
+    return 0;
+}
