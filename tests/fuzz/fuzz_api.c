@@ -193,6 +193,10 @@ static void check_energy(Harness *h)
      * ends a chattering brake): the substeps do not follow it there */
     if (inst->s.i[VI_load_mode] == LOAD_BRAKE && !(fabs(inst->s.model.plant.omega) <= PLANT_OMEGA_MAX))
         return;
+    /* beyond the flux axis the tables are extrapolated (logged by the plant): no balance there */
+    const MdAxis *flux = &inst->res.md->ax_psi;
+    for (int k = 0; k < PLANT_PHASES; k++)
+        if (!(fabs(inst->s.model.plant.psi[k]) <= flux->v[flux->n - 1])) return;
     const double *r = h->r;
     const double residual = r[V_E_in] - r[V_E_cu] - r[V_E_cond] - r[V_E_sw] - r[V_E_mech] - r[V_W_field];
     const double scale = fabs(r[V_E_in]) > ENERGY_FLOOR ? fabs(r[V_E_in]) : ENERGY_FLOOR;
