@@ -173,8 +173,10 @@ static int check_parameters(FmuInstance *c, const char *function)
         {V_R_dc, r[V_R_dc] >= 0.0 && r[V_R_dc] <= 1e3, "within 0..1000 Ohm (0: a stiff link)"},
         {V_C_dc,
          r[V_R_dc] == 0.0 ? r[V_C_dc] >= 0.0 && isfinite(r[V_C_dc])
-                          : r[V_C_dc] <= 10.0 && r[V_R_dc] * r[V_C_dc] >= 4e-9,
-         "within 0..10 F, and with R_dc > 0 large enough that R_dc*C_dc >= 4e-9 s"},
+                          : r[V_C_dc] <= 10.0 && r[V_R_dc] * r[V_C_dc] >= 1e-6,
+         /* the substeps stay above R_dc*C_dc/4: a faster link than 1 us is a stiff one */
+         "within 0..10 F, and with R_dc > 0 large enough that R_dc*C_dc >= 1e-6 s (a faster link is a stiff "
+         "one: R_dc = 0)"},
         {V_f_sense, r[V_f_sense] >= 0.0 && r[V_f_sense] <= 1e8, "within 0..1e8 Hz (0: an exact sensor)"},
     };
     for (size_t k = 0; k < sizeof checks / sizeof checks[0]; k++) {
