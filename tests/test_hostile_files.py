@@ -305,9 +305,9 @@ def test_every_extraction_checks_the_archive_first(place, plant_fmu, cache, monk
         ),
         (
             "SRM_COSIM_MAX_ZIP_ENTRIES",
-            "40",  # our plant holds 41 (more in another build)
+            "{entries - 1}",  # one fewer than the plant under test holds (41 shipped, fewer when linux64 only)
             [],
-            r"holds \d+ entries, more than the 40 an archive may \(SRM_COSIM_MAX_ZIP_ENTRIES\)",
+            r"holds \d+ entries, more than the {entries - 1} an archive may \(SRM_COSIM_MAX_ZIP_ENTRIES\)",
         ),
         (
             "SRM_COSIM_MAX_ZIP_RATIO",
@@ -319,6 +319,10 @@ def test_every_extraction_checks_the_archive_first(place, plant_fmu, cache, monk
 )
 def test_the_bomb_limits_are_set_by_the_environment(place, plant_fmu, variable, value, extra, message):
     fmu = copy_with(plant_fmu, place / "in" / "big.fmu", extra)
+    with zipfile.ZipFile(fmu) as archive:
+        below = str(len(archive.infolist()) - 1)
+    value = value.replace("{entries - 1}", below)
+    message = None if message is None else message.replace("{entries - 1}", below)
     proc = cli(place, "info", str(fmu), **{variable: value})
     if message is None:
         refused(proc, rf"srm-cosim: {variable}=abc: expected a positive number")
