@@ -34,6 +34,8 @@
 #ifdef FUZZ_PLANT
 #include "plant_ode.h"
 #endif
+#define FUZZ_WITH_FMI
+#include "fuzz_support.h"
 
 int LLVMFuzzerInitialize(int *argc, char ***argv);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -110,16 +112,6 @@ typedef struct {
 } Harness;
 
 static Harness *harness; /* the fuzzer's process-wide fixture, not part of the FMU */
-
-static void quiet(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                  fmi2String message, ...)
-{
-    (void)env;
-    (void)name;
-    (void)status;
-    (void)category;
-    (void)message;
-}
 
 static void violated(const char *what, int detail)
 {
